@@ -1,0 +1,69 @@
+//! Arguments and helpers shared by the subcommands.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+use rfog_physics::GyroConfig;
+
+/// The gyro configuration file and its overrides.
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Gyro and bench configuration (TOML), e.g. examples/paper.toml.
+    #[arg(long, short = 'c', value_name = "FILE")]
+    pub config: PathBuf,
+    /// Override a configuration value, e.g. --set modulator.drive=push_pull (repeatable).
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    pub overrides: Vec<String>,
+}
+
+impl ConfigArgs {
+    /// Reads, overrides and validates the configuration.
+    pub fn load(&self) -> Result<GyroConfig> {
+        Ok(GyroConfig::load(&self.config, &self.overrides)?)
+    }
+}
+
+/// Output format of tabular results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Aligned text columns for a terminal.
+    Table,
+    /// Comma-separated values with a header row.
+    Csv,
+    /// One JSON document.
+    Json,
+}
+
+/// Prints rows of cells as aligned columns (numbers right-aligned).
+pub fn print_table(header: &[&str], rows: &[Vec<String>]) {
+    let widths: Vec<usize> = (0..header.len())
+        .map(|i| {
+            rows.iter()
+                .map(|r| r[i].len())
+                .chain([header[i].len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let line = |cells: Vec<&str>| {
+        let padded: Vec<String> = cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:>w$}"))
+            .collect();
+        println!("{}", padded.join("  ").trim_end());
+    };
+    line(header.to_vec());
+    for row in rows {
+        line(row.iter().map(String::as_str).collect());
+    }
+}
+
+/// Prints rows as CSV with a header.
+pub fn print_csv(header: &[&str], rows: &[Vec<String>]) {
+    println!("{}", header.join(","));
+    for row in rows {
+        println!("{}", row.join(","));
+    }
+}

@@ -1,0 +1,203 @@
+//! `rfog saw`: the sawtooth <-> equivalent-rate calculator of eq. (3)-(8), checked against the
+//! signal generator's limits.
+
+use anyhow::{bail, Result};
+use clap::Args;
+use rfog_physics::sawtooth::serrodyne_order_power;
+use rfog_physics::{GyroConfig, Ramp, SawtoothSetting};
+use serde::Serialize;
+
+use crate::common::{print_csv, print_table, ConfigArgs, Format};
+
+/// Arguments of `rfog saw`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    rfog saw -c examples/paper.toml --rates -50,-40,-30,-20,-10,10,20,30,40,50\n  \
+    rfog saw -c examples/paper.toml --frequencies-hz 8160,-16320 --format json\n  \
+    rfog saw -c examples/paper.toml --rates 30 --set modulator.drive=push_pull\n\n\
+    A positive rate is a rising ramp (symmetry 100 %), a negative one a falling ramp (0 %).")]
+pub struct SawArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Equivalent rates to emulate, °/s, comma-separated.
+    #[arg(
+        long,
+        value_name = "DEG_S,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required_unless_present = "frequencies_hz",
+        conflicts_with = "frequencies_hz"
+    )]
+    rates: Vec<f64>,
+    /// Inverse: sawtooth frequencies, Hz, comma-separated; a negative one is a falling ramp.
+    #[arg(
+        long,
+        value_name = "HZ,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    frequencies_hz: Vec<f64>,
+    /// Peak-to-peak amplitude into high-Z, V; default signal_generator.amplitude_vpp or 2·Vπ.
+    #[arg(long, value_name = "V")]
+    amplitude_vpp: Option<f64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+#[derive(Debug, Serialize)]
+struct Row {
+    rate_deg_s: f64,
+    frequency_hz: f64,
+    amplitude_vpp: f64,
+    ramp: &'static str,
+    symmetry_percent: Option<f64>,
+    /// V_saw/(2Vπ).
+    amplitude_ratio: f64,
+    /// Optical power left at the unshifted carrier, sinc²(a): what backscatter suppression sees.
+    carrier_leakage: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    drive: &'static str,
+    signal_generator: &'static str,
+    rows: Vec<Row>,
+}
+
+/// Runs `rfog saw`.
+pub fn run(args: &SawArgs) -> Result<()> {
+    let config = args.config.load()?;
+    let calc = config.sawtooth();
+    let amplitude_vpp = args
+        .amplitude_vpp
+        .unwrap_or_else(|| config.sawtooth_amplitude_vpp());
+    if !(amplitude_vpp.is_finite() && amplitude_vpp > 0.0) {
+        bail!("--amplitude-vpp {amplitude_vpp}: must be a positive number");
+    }
+    let settings: Vec<SawtoothSetting> = if args.frequencies_hz.is_empty() {
+        args.rates
+            .iter()
+            .map(|&r| calc.setting_for_rate(r, amplitude_vpp))
+            .collect()
+    } else {
+        args.frequencies_hz
+            .iter()
+            .map(|&f| SawtoothSetting {
+                frequency_hz: f.abs(),
+                amplitude_vpp,
+                ramp: if f > 0.0 {
+                    Ramp::Rising
+                } else if f < 0.0 {
+                    Ramp::Falling
+                } else {
+                    Ramp::Off
+                },
+            })
+            .collect()
+    };
+    check_limits(&config, &settings)?;
+    let a = calc.amplitude_ratio(amplitude_vpp);
+    let rows: Vec<Row> = settings
+        .iter()
+        .map(|s| Row {
+            rate_deg_s: calc.rate_for_setting(s),
+            frequency_hz: s.frequency_hz,
+            amplitude_vpp: s.amplitude_vpp,
+            ramp: s.ramp.name(),
+            symmetry_percent: s.ramp.symmetry_percent(),
+            amplitude_ratio: a,
+            carrier_leakage: serrodyne_order_power(a, 0),
+        })
+        .collect();
+    let output = Output {
+        drive: config.drive().name(),
+        signal_generator: config.signal_generator_model().name(),
+        rows,
+    };
+    print_output(&output, args.format);
+    Ok(())
+}
+
+/// Refuses any setting beyond the signal generator's ramp limits, naming the limit.
+fn check_limits(config: &GyroConfig, settings: &[SawtoothSetting]) -> Result<()> {
+    let limits = config.ramp_limits();
+    let model = config.signal_generator_model().name();
+    let mut problems = Vec::new();
+    for s in settings.iter().filter(|s| s.ramp != Ramp::Off) {
+        if s.amplitude_vpp > limits.max_amplitude_vpp {
+            problems.push(format!(
+                "amplitude {:.3} Vpp is above the {model}'s limit of {} Vpp into high-Z \
+                 (signal_generator.max_amplitude_vpp)",
+                s.amplitude_vpp, limits.max_amplitude_vpp
+            ));
+        }
+        if s.frequency_hz > limits.max_frequency_hz {
+            problems.push(format!(
+                "{:.1} Hz ({:.2} °/s) is above the {model}'s ramp limit of {} Hz \
+                 (signal_generator.max_frequency_hz)",
+                s.frequency_hz,
+                config.sawtooth().rate_for_setting(s),
+                limits.max_frequency_hz
+            ));
+        }
+        if s.frequency_hz < limits.min_frequency_hz {
+            problems.push(format!(
+                "{} Hz is below the {model}'s lowest ramp frequency of {} Hz",
+                s.frequency_hz, limits.min_frequency_hz
+            ));
+        }
+    }
+    problems.dedup();
+    if !problems.is_empty() {
+        bail!(
+            "refused, beyond the signal generator's limits:\n  {}",
+            problems.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
+fn print_output(output: &Output, format: Format) {
+    if format == Format::Json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(output).expect("rows serialize")
+        );
+        return;
+    }
+    let header = [
+        "rate_deg_s",
+        "frequency_hz",
+        "amplitude_vpp",
+        "ramp",
+        "symmetry_percent",
+        "carrier_leakage",
+    ];
+    let cells: Vec<Vec<String>> = output
+        .rows
+        .iter()
+        .map(|r| {
+            vec![
+                format!("{:.4}", r.rate_deg_s),
+                format!("{:.2}", r.frequency_hz),
+                format!("{:.3}", r.amplitude_vpp),
+                r.ramp.to_owned(),
+                r.symmetry_percent
+                    .map(|s| format!("{s:.0}"))
+                    .unwrap_or_default(),
+                format!("{:.3e}", r.carrier_leakage),
+            ]
+        })
+        .collect();
+    match format {
+        Format::Csv => print_csv(&header, &cells),
+        _ => {
+            println!(
+                "# drive: {}, signal generator: {}",
+                output.drive, output.signal_generator
+            );
+            print_table(&header, &cells);
+        }
+    }
+}

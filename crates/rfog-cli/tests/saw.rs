@@ -1,0 +1,167 @@
+//! `rfog saw` as a user runs it: the real binary, the real example file.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn rfog(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .current_dir(repo())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn table_1_of_the_paper() {
+    let out = rfog(&[
+        "saw",
+        "--config",
+        "examples/paper.toml",
+        "--rates",
+        "-50,-40,-30,-20,-10,10,20,30,40,50",
+        "--format",
+        "json",
+    ]);
+    let v = json(&out);
+    assert_eq!(v["drive"], "single");
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 10);
+    let table_1_khz = [
+        40.80, 32.64, 24.48, 16.32, 8.16, 8.16, 16.32, 24.48, 32.64, 40.80,
+    ];
+    for (row, khz) in rows.iter().zip(table_1_khz) {
+        let f = row["frequency_hz"].as_f64().unwrap();
+        assert!((f / 1e3 - khz).abs() / khz < 1e-3, "{row}");
+        assert_eq!(row["amplitude_vpp"].as_f64().unwrap(), 13.68);
+        let rate = row["rate_deg_s"].as_f64().unwrap();
+        assert_eq!(
+            row["ramp"],
+            if rate < 0.0 { "falling" } else { "rising" },
+            "{row}"
+        );
+    }
+}
+
+#[test]
+fn push_pull_and_inverse() {
+    let v = json(&rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "30",
+        "--format",
+        "json",
+        "--set",
+        "modulator.drive=push_pull",
+    ]));
+    let f = v["rows"][0]["frequency_hz"].as_f64().unwrap();
+    assert!((f - 24_476.78 / 2.0).abs() < 0.05, "{f}");
+
+    let v = json(&rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--frequencies-hz",
+        "-8158.93",
+        "--format",
+        "json",
+    ]));
+    let rate = v["rows"][0]["rate_deg_s"].as_f64().unwrap();
+    assert!((rate + 10.0).abs() < 1e-4, "{rate}");
+}
+
+#[test]
+fn csv_has_header_and_rows() {
+    let out = rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "-10,10",
+        "--format",
+        "csv",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(
+        lines[0].starts_with("rate_deg_s,frequency_hz,amplitude_vpp,ramp"),
+        "{text}"
+    );
+    assert_eq!(lines.len(), 3);
+    assert!(
+        lines[1].contains("falling") && lines[2].contains("rising"),
+        "{text}"
+    );
+}
+
+#[test]
+fn out_of_limits_is_refused_naming_the_limit() {
+    let out = rfog(&["saw", "-c", "examples/paper.toml", "--rates", "300"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("signal_generator.max_frequency_hz") && err.contains("200000"),
+        "{err}"
+    );
+
+    let out = rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "10",
+        "--amplitude-vpp",
+        "25",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("signal_generator.max_amplitude_vpp"));
+
+    // A tighter limit from the config is honoured.
+    let out = rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "50",
+        "--set",
+        "signal_generator.max_frequency_hz=40e3",
+    ]);
+    assert!(!out.status.success());
+}
+
+#[test]
+fn bad_config_names_file_and_key() {
+    let out = rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "10",
+        "--set",
+        "modulator.v_pi_v=0",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("examples/paper.toml") && err.contains("modulator.v_pi_v"),
+        "{err}"
+    );
+
+    let out = rfog(&["saw", "-c", "no/such.toml", "--rates", "10"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such.toml"));
+}

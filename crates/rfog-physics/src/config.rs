@@ -1,0 +1,246 @@
+//! The gyro-and-bench configuration file (TOML): parsing, `--set` overrides and validation.
+//!
+//! Every error names the file and the key (and the line, where the key is in the file).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::resonator::Resonator;
+use crate::sagnac::Coil;
+use crate::sawtooth::{Drive, SawtoothCalculator};
+use crate::signal_generator::{RampLimits, SignalGeneratorModel};
+
+mod sections;
+mod validate;
+
+pub use sections::*;
+
+/// What went wrong reading a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML, or a key is unknown, missing or of the wrong type.
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    /// A `--set key.path=value` override is malformed.
+    #[error("--set {expression}: {message}")]
+    Override { expression: String, message: String },
+    /// A value is impossible (negative length, Vπ = 0, coupling above 1, ...).
+    #[error("{path}{line}: {key} = {value}: {message}", line = line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid {
+        path: PathBuf,
+        line: Option<usize>,
+        key: String,
+        value: String,
+        message: String,
+    },
+}
+
+/// One gyro and its bench, as read from a TOML file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroConfig {
+    /// Identity of the unit under test.
+    pub gyro: GyroSection,
+    /// Sensing coil.
+    pub coil: CoilSection,
+    /// Ring resonator.
+    pub resonator: ResonatorSection,
+    /// Phase modulators and the triangle modulation.
+    pub modulator: ModulatorSection,
+    /// Laser source.
+    pub laser: LaserSection,
+    /// Photodetectors and ADC.
+    #[serde(default)]
+    pub detector: DetectorSection,
+    /// Laser lock loop (accumulation filter and PI controller).
+    #[serde(rename = "loop")]
+    pub lock: LoopSection,
+    /// Open-loop rate output.
+    pub output: OutputSection,
+    /// Signal generator for the sawtooth.
+    pub signal_generator: SignalGeneratorSection,
+    /// Rate table.
+    #[serde(default)]
+    pub turntable: TurntableSection,
+    /// Digital-twin settings.
+    #[serde(default)]
+    pub simulation: SimulationSection,
+    /// The test plan, interpreted by the test station (kept as raw TOML here).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan: Option<toml::Table>,
+}
+
+impl GyroConfig {
+    /// Reads `path`, applies `--set key.path=value` overrides in order, and validates.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path, overrides)
+    }
+
+    /// Parses TOML text (`path` is used in messages only), applies overrides and validates.
+    pub fn from_toml_str(
+        text: &str,
+        path: &Path,
+        overrides: &[String],
+    ) -> Result<Self, ConfigError> {
+        let text = apply_overrides(text, path, overrides)?;
+        let config: GyroConfig = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: path.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        config.validate().map_err(|v| ConfigError::Invalid {
+            path: path.to_owned(),
+            line: find_key_line(&text, &v.key),
+            key: v.key,
+            value: v.value,
+            message: v.message,
+        })?;
+        Ok(config)
+    }
+
+    /// The coil for the Sagnac relation.
+    pub fn coil(&self) -> Coil {
+        Coil {
+            fiber_length_m: self.coil.fiber_length_m,
+            diameter_m: self.coil.diameter_m,
+            index: self.coil.group_index,
+            wavelength_m: self.coil.wavelength_nm * 1e-9,
+            wound_fraction: self.coil.wound_fraction,
+        }
+    }
+
+    /// The resonator, from the finesse if given, else from couplers and losses.
+    pub fn resonator(&self) -> Resonator {
+        let r = &self.resonator;
+        let round_trip_amplitude = match r.finesse {
+            Some(f) => Resonator::round_trip_amplitude_from_finesse(f),
+            None => Resonator::round_trip_amplitude_from_losses(
+                r.coupling_in,
+                r.coupling_out,
+                r.total_loss_db(self.coil.fiber_length_m),
+            ),
+        };
+        Resonator {
+            round_trip_amplitude,
+            coupling_in: r.coupling_in,
+            coupling_out: r.coupling_out,
+            fsr_hz: self.coil().fsr_hz(),
+        }
+    }
+
+    /// The sawtooth calculator for this gyro's coil, modulator and drive.
+    pub fn sawtooth(&self) -> SawtoothCalculator {
+        SawtoothCalculator {
+            coil: self.coil(),
+            v_pi_v: self.modulator.v_pi_v,
+            drive: self.modulator.drive,
+        }
+    }
+
+    /// Nominal sawtooth amplitude: the configured one, else 2·Vπ.
+    pub fn sawtooth_amplitude_vpp(&self) -> f64 {
+        self.signal_generator
+            .amplitude_vpp
+            .unwrap_or(2.0 * self.modulator.v_pi_v)
+    }
+
+    /// The signal generator's ramp limits: configured values over the model's datasheet.
+    pub fn ramp_limits(&self) -> RampLimits {
+        let sg = &self.signal_generator;
+        // validate() guarantees custom models carry both limits.
+        let sheet = sg.model.datasheet_limits().unwrap_or(RampLimits {
+            max_amplitude_vpp: f64::NAN,
+            max_frequency_hz: f64::NAN,
+            min_frequency_hz: 1e-6,
+        });
+        RampLimits {
+            max_amplitude_vpp: sg.max_amplitude_vpp.unwrap_or(sheet.max_amplitude_vpp),
+            max_frequency_hz: sg.max_frequency_hz.unwrap_or(sheet.max_frequency_hz),
+            min_frequency_hz: sheet.min_frequency_hz,
+        }
+    }
+
+    /// The drive configuration.
+    pub fn drive(&self) -> Drive {
+        self.modulator.drive
+    }
+
+    /// The signal-generator model.
+    pub fn signal_generator_model(&self) -> SignalGeneratorModel {
+        self.signal_generator.model
+    }
+}
+
+/// Applies `key.path=value` overrides to TOML text, keeping its layout (so line numbers in later
+/// messages still point into the user's file). A value that does not parse as TOML is a string.
+fn apply_overrides(text: &str, path: &Path, overrides: &[String]) -> Result<String, ConfigError> {
+    if overrides.is_empty() {
+        return Ok(text.to_owned());
+    }
+    let mut doc: toml_edit::DocumentMut =
+        text.parse()
+            .map_err(|e: toml_edit::TomlError| ConfigError::Parse {
+                path: path.to_owned(),
+                message: e.to_string().trim_end().to_owned(),
+            })?;
+    for expression in overrides {
+        let bad = |message: &str| ConfigError::Override {
+            expression: expression.clone(),
+            message: message.to_owned(),
+        };
+        let (key, raw) = expression
+            .split_once('=')
+            .ok_or_else(|| bad("expected key.path=value"))?;
+        let parts: Vec<&str> = key.trim().split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(bad("empty key segment"));
+        }
+        let raw = raw.trim();
+        let value: toml_edit::Value = raw.parse().unwrap_or_else(|_| toml_edit::Value::from(raw));
+        let (last, tables) = parts.split_last().expect("split yields at least one part");
+        let mut table = doc.as_table_mut() as &mut dyn toml_edit::TableLike;
+        for part in tables {
+            let entry = table
+                .entry(part)
+                .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+            table = entry
+                .as_table_like_mut()
+                .ok_or_else(|| bad(&format!("`{part}` is not a table")))?;
+        }
+        table.insert(last, toml_edit::Item::Value(value));
+    }
+    Ok(doc.to_string())
+}
+
+/// Line (1-based) where `section.key` is assigned in TOML text, for messages. Understands
+/// `[section]` headers and `key = ...` lines, which is how config files are written.
+fn find_key_line(text: &str, dotted_key: &str) -> Option<usize> {
+    let (section, key) = dotted_key.rsplit_once('.').unwrap_or(("", dotted_key));
+    let mut current = String::new();
+    for (index, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(header) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+            current = header.trim().to_owned();
+        } else if current == section {
+            if let Some((k, _)) = line.split_once('=') {
+                if k.trim() == key {
+                    return Some(index + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests;

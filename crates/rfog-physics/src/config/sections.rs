@@ -1,0 +1,237 @@
+//! The sections of the configuration file. Keys carry their unit in the name.
+
+use serde::{Deserialize, Serialize};
+
+use crate::sawtooth::Drive;
+use crate::signal_generator::SignalGeneratorModel;
+
+/// `[gyro]`: identity of the unit under test.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroSection {
+    /// Serial number; the key of the test history.
+    pub serial: String,
+    /// Free-text description.
+    #[serde(default)]
+    pub description: String,
+}
+
+/// `[coil]`: the sensing coil and the light in it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoilSection {
+    /// Fiber length of the resonator loop, m.
+    pub fiber_length_m: f64,
+    /// Mean coil diameter, m.
+    pub diameter_m: f64,
+    /// Group index of the fiber (used for the Sagnac relation and the round-trip time).
+    pub group_index: f64,
+    /// Vacuum wavelength of the laser, nm.
+    pub wavelength_nm: f64,
+    /// Fraction of the loop's fiber wound on the coil (pigtails and couplers are not).
+    #[serde(default = "one")]
+    pub wound_fraction: f64,
+}
+
+/// `[resonator]`: couplers and losses, or the finesse given directly.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResonatorSection {
+    /// Power coupling of C1 into the ring, k1 (0..1).
+    pub coupling_in: f64,
+    /// Power coupling of C2 out of the ring, k2 (0..1).
+    pub coupling_out: f64,
+    /// Excess loss of each coupler, dB.
+    #[serde(default)]
+    pub coupler_excess_loss_db: f64,
+    /// Fiber attenuation, dB/km.
+    #[serde(default)]
+    pub fiber_loss_db_per_km: f64,
+    /// Loss of one splice, dB.
+    #[serde(default)]
+    pub splice_loss_db: f64,
+    /// Number of splices in the loop.
+    #[serde(default)]
+    pub splice_count: u32,
+    /// Finesse; when given it sets the round-trip amplitude and the losses above are ignored.
+    #[serde(default)]
+    pub finesse: Option<f64>,
+}
+
+impl ResonatorSection {
+    /// All round-trip losses besides the couplers' through ratios, dB.
+    pub fn total_loss_db(&self, fiber_length_m: f64) -> f64 {
+        2.0 * self.coupler_excess_loss_db
+            + self.fiber_loss_db_per_km * fiber_length_m / 1e3
+            + self.splice_loss_db * f64::from(self.splice_count)
+    }
+}
+
+/// `[modulator]`: phase modulators PM1/PM2 and the triangle modulation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModulatorSection {
+    /// Half-wave voltage Vπ, V.
+    pub v_pi_v: f64,
+    /// How the sawtooth is wired to the modulators.
+    pub drive: Drive,
+    /// Triangle modulation frequency f_m, Hz.
+    pub triangle_frequency_hz: f64,
+    /// Square-wave FM deviation of the triangle, ±Hz (Φ·f_m/π).
+    pub triangle_deviation_hz: f64,
+}
+
+/// `[laser]`: the narrow-linewidth source.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LaserSection {
+    /// Lorentzian linewidth (Wiener phase noise), Hz.
+    pub linewidth_hz: f64,
+    /// Optical power into the Y branch, W.
+    pub power_w: f64,
+    /// Relative intensity noise, dB/Hz.
+    #[serde(default = "default_rin")]
+    pub rin_db_per_hz: f64,
+    /// Current-to-frequency tuning coefficient K_i, Hz/A.
+    pub current_tuning_hz_per_a: f64,
+}
+
+/// `[detector]`: photodetectors, preamplifiers and ADC.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorSection {
+    /// Responsivity, A/W.
+    pub responsivity_a_per_w: f64,
+    /// Input-referred current noise of the preamplifier (thermal), A/√Hz.
+    pub thermal_noise_a_per_rthz: f64,
+    /// Transimpedance gain, V/A.
+    pub transimpedance_v_per_a: f64,
+    /// ADC resolution, bits.
+    pub adc_bits: u32,
+    /// ADC full scale, V.
+    pub adc_full_scale_v: f64,
+    /// Whether shot, thermal and RIN noise and quantization are simulated.
+    pub noise: bool,
+}
+
+impl Default for DetectorSection {
+    fn default() -> Self {
+        Self {
+            responsivity_a_per_w: 0.9,
+            thermal_noise_a_per_rthz: 2e-12,
+            transimpedance_v_per_a: 1e4,
+            adc_bits: 14,
+            adc_full_scale_v: 2.0,
+            noise: true,
+        }
+    }
+}
+
+/// `[loop]`: digital accumulation filter 1/(1+τs) and PI controller K_p(1+τ1·s)/(τ1·s).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoopSection {
+    /// Accumulation filter time constant τ, s.
+    pub accumulation_time_s: f64,
+    /// Proportional gain K_p, Hz of laser tuning per unit of normalized CW error.
+    pub proportional_gain_hz: f64,
+    /// Integral time τ1, s.
+    pub integral_time_s: f64,
+}
+
+/// `[output]`: the open-loop CCW rate output.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Output sample rate, Hz.
+    pub rate_hz: f64,
+    /// Counts per unit of normalized CCW demodulated error.
+    pub gain_counts: f64,
+}
+
+/// `[signal_generator]`: the instrument that makes the sawtooth, and its waveform's flaws.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignalGeneratorSection {
+    /// Model (decides the SCPI dialect and the datasheet limits).
+    pub model: SignalGeneratorModel,
+    /// Overrides the datasheet's largest amplitude into high-Z, Vpp.
+    #[serde(default)]
+    pub max_amplitude_vpp: Option<f64>,
+    /// Overrides the datasheet's highest ramp frequency, Hz.
+    #[serde(default)]
+    pub max_frequency_hz: Option<f64>,
+    /// Sawtooth amplitude to set, Vpp; 2·Vπ when absent.
+    #[serde(default)]
+    pub amplitude_vpp: Option<f64>,
+    /// Flyback (fall) time of the ramp, s.
+    #[serde(default)]
+    pub flyback_s: f64,
+    /// Relative error of the delivered amplitude (0.01 = 1 % high).
+    #[serde(default)]
+    pub amplitude_error: f64,
+    /// Relative error of the delivered frequency, ppm.
+    #[serde(default)]
+    pub frequency_error_ppm: f64,
+}
+
+/// `[turntable]`: the rate table and its disturbances.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurntableSection {
+    /// Largest rate the table may be commanded to, °/s.
+    pub max_rate_deg_s: f64,
+    /// Largest angular acceleration, °/s².
+    pub max_acceleration_deg_s2: f64,
+    /// Relative rate error of the table, ppm.
+    pub rate_error_ppm: f64,
+    /// Rate ripple at the revolution frequency, fraction of the rate.
+    pub ripple_fraction: f64,
+    /// Site latitude, ° (Earth rate on a vertical input axis).
+    pub latitude_deg: f64,
+    /// Resonance jitter from table vibration, Hz rms per °/s of table rate.
+    pub vibration_jitter_hz_per_deg_s: f64,
+    /// Frequency of the table vibration, Hz.
+    pub vibration_frequency_hz: f64,
+}
+
+impl Default for TurntableSection {
+    fn default() -> Self {
+        Self {
+            max_rate_deg_s: 500.0,
+            max_acceleration_deg_s2: 100.0,
+            rate_error_ppm: 0.0,
+            ripple_fraction: 0.0,
+            latitude_deg: 0.0,
+            vibration_jitter_hz_per_deg_s: 0.0,
+            vibration_frequency_hz: 100.0,
+        }
+    }
+}
+
+/// `[simulation]`: the digital twin.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    /// Seed of every random source.
+    pub seed: u64,
+    /// Field sub-steps per round trip, M.
+    pub substeps_per_round_trip: u32,
+}
+
+impl Default for SimulationSection {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            substeps_per_round_trip: 1,
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_rin() -> f64 {
+    -150.0
+}

@@ -1,0 +1,15 @@
+//! Pure maths of a resonator fiber optic gyro (RFOG): units, the Sagnac relation, the serrodyne
+//! sawtooth and its equivalent rate, the ring resonator, and the gyro/bench configuration.
+//!
+//! No I/O beyond reading a configuration file; everything is SI `f64` inside.
+
+pub mod config;
+pub mod resonator;
+pub mod sagnac;
+pub mod sawtooth;
+pub mod signal_generator;
+pub mod units;
+
+pub use config::{ConfigError, GyroConfig};
+pub use sagnac::Coil;
+pub use sawtooth::{Drive, Ramp, SawtoothSetting};
