@@ -1,9 +1,68 @@
 //! Errors of the test station, each with the context needed to act on it.
 
+use std::time::Duration;
+
 /// What went wrong on the bench.
 #[derive(Debug, thiserror::Error)]
 pub enum StationError {
     /// A gyro frame specification is malformed.
     #[error("frame spec: {0}")]
     FrameSpec(String),
+    /// Connecting to an instrument failed.
+    #[error("{address}: cannot connect: {source}")]
+    Connect {
+        address: String,
+        source: std::io::Error,
+    },
+    /// Reading or writing failed.
+    #[error("{address}: `{command}`: {source}")]
+    Io {
+        address: String,
+        command: String,
+        source: std::io::Error,
+    },
+    /// The instrument closed the connection.
+    #[error("{address}: connection closed by the instrument during `{command}`")]
+    Disconnected { address: String, command: String },
+    /// No answer in time.
+    #[error("{address}: no answer to `{command}` within {timeout:?}")]
+    Timeout {
+        address: String,
+        command: String,
+        timeout: Duration,
+    },
+    /// The instrument's error queue reported an error.
+    #[error("{address}: instrument error after `{command}`: {message}")]
+    Instrument {
+        address: String,
+        command: String,
+        message: String,
+    },
+    /// A setting read back differs from what was sent.
+    #[error("{address}: {setting} reads back {read} but {sent} was sent")]
+    Readback {
+        address: String,
+        setting: String,
+        sent: String,
+        read: String,
+    },
+    /// An answer could not be understood.
+    #[error("{address}: cannot understand the answer {answer:?} to `{command}`")]
+    Protocol {
+        address: String,
+        command: String,
+        answer: String,
+    },
+    /// `*IDN?` (or the table's identity) is not the instrument the plan names.
+    #[error(
+        "{address}: identifies as {found:?}, but the plan expects {expected:?}; refusing to run"
+    )]
+    Identity {
+        address: String,
+        expected: String,
+        found: String,
+    },
+    /// A command would exceed a configured limit; it was not sent.
+    #[error("refused before sending: {0}")]
+    Limit(String),
 }

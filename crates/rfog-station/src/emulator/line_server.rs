@@ -1,0 +1,156 @@
+//! A TCP server for line-oriented instruments: one connection at a time, faults applied.
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use super::Faults;
+
+/// An emulated instrument: answers one command line (queries return `Some`).
+pub trait LineDevice: Send {
+    /// Handles one line; `Some(answer)` for a query.
+    fn handle(&mut self, line: &str) -> Option<String>;
+    /// Queue an instrument error (fault injection).
+    fn inject_error(&mut self);
+    /// Make the next readback of the main setting wrong by 1 % (fault injection).
+    fn inject_wrong_readback(&mut self);
+}
+
+/// A running emulator; stops when dropped.
+pub struct EmulatorHandle {
+    address: SocketAddr,
+    received: Arc<Mutex<Vec<String>>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl EmulatorHandle {
+    /// The address it listens on.
+    pub fn address(&self) -> SocketAddr {
+        self.address
+    }
+
+    /// Every command line received so far, in order.
+    pub fn received(&self) -> Vec<String> {
+        self.received.lock().expect("received-lines lock").clone()
+    }
+}
+
+impl Drop for EmulatorHandle {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Serves `device` on `listener` in a background thread.
+pub fn serve_lines(
+    listener: TcpListener,
+    device: Arc<Mutex<dyn LineDevice>>,
+    faults: Faults,
+) -> std::io::Result<EmulatorHandle> {
+    let address = listener.local_addr()?;
+    listener.set_nonblocking(true)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop_thread = stop.clone();
+    let received = Arc::new(Mutex::new(Vec::new()));
+    let received_thread = received.clone();
+    let thread = std::thread::spawn(move || {
+        let mut state = FaultState {
+            faults,
+            lines: 0,
+            received: received_thread,
+        };
+        while !stop_thread.load(Ordering::SeqCst) {
+            match listener.accept() {
+                Ok((stream, _)) => {
+                    let _ = serve_connection(stream, &device, &mut state, &stop_thread);
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(5)),
+            }
+        }
+    });
+    Ok(EmulatorHandle {
+        address,
+        received,
+        stop,
+        thread: Some(thread),
+    })
+}
+
+struct FaultState {
+    faults: Faults,
+    lines: u64,
+    received: Arc<Mutex<Vec<String>>>,
+}
+
+fn take_if_due(slot: &mut Option<u64>, lines: u64) -> bool {
+    if slot.is_some_and(|n| lines >= n) {
+        *slot = None;
+        true
+    } else {
+        false
+    }
+}
+
+fn serve_connection(
+    stream: TcpStream,
+    device: &Arc<Mutex<dyn LineDevice>>,
+    state: &mut FaultState,
+    stop: &AtomicBool,
+) -> std::io::Result<()> {
+    stream.set_nonblocking(false)?;
+    stream.set_read_timeout(Some(Duration::from_millis(50)))?;
+    let mut writer = stream.try_clone()?;
+    let mut reader = BufReader::new(stream);
+    let mut stalled = false;
+    let mut line = String::new();
+    while !stop.load(Ordering::SeqCst) {
+        match reader.read_line(&mut line) {
+            Ok(0) => return Ok(()),
+            Ok(_) => {}
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                continue; // partial line stays in `line`
+            }
+            Err(e) => return Err(e),
+        }
+        state.lines += 1;
+        let command = std::mem::take(&mut line);
+        state
+            .received
+            .lock()
+            .expect("received-lines lock")
+            .push(command.trim().to_owned());
+        let f = &mut state.faults;
+        if take_if_due(&mut f.disconnect_after, state.lines) {
+            return Ok(()); // dropping the stream closes it
+        }
+        if take_if_due(&mut f.stall_after, state.lines) {
+            stalled = true;
+        }
+        let mut dev = device.lock().expect("emulated device lock");
+        if take_if_due(&mut f.error_at, state.lines) {
+            dev.inject_error();
+        }
+        if take_if_due(&mut f.wrong_readback_after, state.lines) {
+            dev.inject_wrong_readback();
+        }
+        let answer = dev.handle(command.trim());
+        drop(dev);
+        if let (Some(answer), false) = (answer, stalled) {
+            writer.write_all(answer.as_bytes())?;
+            writer.write_all(b"\n")?;
+        }
+    }
+    Ok(())
+}

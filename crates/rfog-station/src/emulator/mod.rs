@@ -1,0 +1,9 @@
+//! Protocol emulators on loopback: the same wire protocols as the real instruments, driven by the
+//! digital twin, with injectable faults, so the real drivers are tested end to end.
+
+mod faults;
+mod line_server;
+pub mod sg;
+
+pub use faults::Faults;
+pub use line_server::{serve_lines, EmulatorHandle, LineDevice};

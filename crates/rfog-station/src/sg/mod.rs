@@ -1,0 +1,200 @@
+//! Signal generators that make the sawtooth: the `RampSource` role and its SCPI drivers.
+
+mod dialect;
+
+pub use dialect::{number as dialect_number, Dialect, RampState};
+
+use std::time::Duration;
+
+use rfog_physics::signal_generator::RampLimits;
+use rfog_physics::{Ramp, SawtoothSetting};
+
+use crate::error::StationError;
+use crate::transport::LineClient;
+
+/// The role of the signal generator in a test: set a sawtooth, or switch it off.
+pub trait RampSource: Send {
+    /// The instrument's identity string (`*IDN?`).
+    fn identity(&mut self) -> Result<String, StationError>;
+    /// Sets the sawtooth (or switches the output off for `Ramp::Off`), reads every setting back
+    /// and drains the error queue.
+    fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError>;
+    /// Switches the output off. Called on every exit path.
+    fn output_off(&mut self) -> Result<(), StationError>;
+}
+
+/// Checks a setting against the generator's limits before anything is sent.
+pub fn check_ramp_limits(
+    setting: &SawtoothSetting,
+    limits: &RampLimits,
+) -> Result<(), StationError> {
+    if setting.ramp == Ramp::Off {
+        return Ok(());
+    }
+    let ok = setting.amplitude_vpp.is_finite()
+        && setting.amplitude_vpp > 0.0
+        && setting.amplitude_vpp <= limits.max_amplitude_vpp
+        && setting.frequency_hz.is_finite()
+        && setting.frequency_hz >= limits.min_frequency_hz
+        && setting.frequency_hz <= limits.max_frequency_hz;
+    if ok {
+        Ok(())
+    } else {
+        Err(StationError::Limit(format!(
+            "sawtooth {:.3} Hz at {:.3} Vpp is outside the generator's limits \
+             ({}..{} Hz, at most {} Vpp into high-Z)",
+            setting.frequency_hz,
+            setting.amplitude_vpp,
+            limits.min_frequency_hz,
+            limits.max_frequency_hz,
+            limits.max_amplitude_vpp
+        )))
+    }
+}
+
+/// A signal generator over raw SCPI/TCP in one of the supported dialects.
+#[derive(Debug)]
+pub struct ScpiGenerator {
+    client: LineClient,
+    dialect: Dialect,
+    limits: RampLimits,
+}
+
+impl ScpiGenerator {
+    /// Connects; nothing is sent until `identity` or `apply`.
+    pub fn connect(
+        address: &str,
+        dialect: Dialect,
+        limits: RampLimits,
+        timeout: Duration,
+    ) -> Result<Self, StationError> {
+        Ok(Self {
+            client: LineClient::connect(address, timeout)?,
+            dialect,
+            limits,
+        })
+    }
+
+    fn send_checked(&mut self, commands: &[String]) -> Result<(), StationError> {
+        for c in commands {
+            self.client.send(c)?;
+        }
+        // *OPC? waits for the commands to complete; then the error queue must be empty.
+        let opc = self.client.query("*OPC?")?;
+        if opc.trim() != "1" {
+            return Err(self.protocol("*OPC?", &opc));
+        }
+        self.drain_errors(commands.last().map_or("", String::as_str))
+    }
+
+    fn drain_errors(&mut self, after: &str) -> Result<(), StationError> {
+        let mut errors = Vec::new();
+        for _ in 0..32 {
+            let answer = self.client.query(self.dialect.error_query())?;
+            let code: i64 = answer
+                .split(',')
+                .next()
+                .and_then(|c| c.trim().parse().ok())
+                .ok_or_else(|| self.protocol(self.dialect.error_query(), &answer))?;
+            if code == 0 {
+                break;
+            }
+            errors.push(answer);
+        }
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(StationError::Instrument {
+                address: self.client.address().to_owned(),
+                command: after.to_owned(),
+                message: errors.join("; "),
+            })
+        }
+    }
+
+    fn protocol(&self, command: &str, answer: &str) -> StationError {
+        StationError::Protocol {
+            address: self.client.address().to_owned(),
+            command: command.to_owned(),
+            answer: answer.to_owned(),
+        }
+    }
+
+    fn verify(&mut self, want: &RampState) -> Result<(), StationError> {
+        let got = self.dialect.read_state(&mut self.client)?;
+        let address = self.client.address().to_owned();
+        let mismatch = |setting: &str, sent: String, read: String| StationError::Readback {
+            address: address.clone(),
+            setting: setting.to_owned(),
+            sent,
+            read,
+        };
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9;
+        if got.output_on != want.output_on {
+            return Err(mismatch(
+                "output",
+                on_off(want.output_on),
+                on_off(got.output_on),
+            ));
+        }
+        if !want.output_on {
+            return Ok(());
+        }
+        if !got.ramp_function {
+            return Err(mismatch("function", "RAMP".into(), "not RAMP".into()));
+        }
+        if !got.high_z {
+            return Err(mismatch("load", "high-Z".into(), "50 ohm".into()));
+        }
+        for (name, sent, read) in [
+            ("frequency (Hz)", want.frequency_hz, got.frequency_hz),
+            ("amplitude (Vpp)", want.amplitude_vpp, got.amplitude_vpp),
+            ("offset (V)", want.offset_v, got.offset_v),
+            ("symmetry (%)", want.symmetry_percent, got.symmetry_percent),
+        ] {
+            if !close(sent, read) {
+                return Err(mismatch(name, sent.to_string(), read.to_string()));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn on_off(on: bool) -> String {
+    if on { "ON" } else { "OFF" }.to_owned()
+}
+
+impl RampSource for ScpiGenerator {
+    fn identity(&mut self) -> Result<String, StationError> {
+        self.client.query("*IDN?")
+    }
+
+    fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
+        check_ramp_limits(setting, &self.limits)?;
+        let Some(symmetry_percent) = setting.ramp.symmetry_percent() else {
+            return self.output_off();
+        };
+        let state = RampState {
+            ramp_function: true,
+            frequency_hz: setting.frequency_hz,
+            amplitude_vpp: setting.amplitude_vpp,
+            offset_v: 0.0,
+            symmetry_percent,
+            output_on: true,
+            high_z: true,
+        };
+        let commands = self.dialect.configure_commands(&state);
+        self.send_checked(&commands)?;
+        self.verify(&state)
+    }
+
+    fn output_off(&mut self) -> Result<(), StationError> {
+        let commands = self.dialect.off_commands();
+        self.send_checked(&commands)?;
+        let off = RampState {
+            output_on: false,
+            ..RampState::default()
+        };
+        self.verify(&off)
+    }
+}

@@ -1,0 +1,178 @@
+//! The SCPI drivers against the emulated generators over real loopback sockets.
+
+use std::net::TcpListener;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use rfog_physics::signal_generator::RampLimits;
+use rfog_physics::{Ramp, SawtoothSetting};
+use rfog_station::emulator::sg::EmulatedGenerator;
+use rfog_station::emulator::{serve_lines, EmulatorHandle, Faults};
+use rfog_station::sg::{Dialect, RampSource, ScpiGenerator};
+use rfog_station::StationError;
+
+const WIDE: RampLimits = RampLimits {
+    max_amplitude_vpp: 20.0,
+    max_frequency_hz: 200e3,
+    min_frequency_hz: 1e-6,
+};
+
+type Delivered = Arc<Mutex<Vec<Option<SawtoothSetting>>>>;
+
+fn start(dialect: Dialect, faults: Faults) -> (EmulatorHandle, Delivered) {
+    let delivered: Delivered = Arc::default();
+    let sink = delivered.clone();
+    let device = EmulatedGenerator::new(
+        dialect,
+        WIDE,
+        Box::new(move |w| sink.lock().unwrap().push(w)),
+    );
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    (
+        serve_lines(listener, Arc::new(Mutex::new(device)), faults).unwrap(),
+        delivered,
+    )
+}
+
+fn connect(emu: &EmulatorHandle, dialect: Dialect, limits: RampLimits) -> ScpiGenerator {
+    ScpiGenerator::connect(
+        &emu.address().to_string(),
+        dialect,
+        limits,
+        Duration::from_millis(500),
+    )
+    .unwrap()
+}
+
+fn setting(frequency_hz: f64, ramp: Ramp) -> SawtoothSetting {
+    SawtoothSetting {
+        frequency_hz,
+        amplitude_vpp: 13.68,
+        ramp,
+    }
+}
+
+#[test]
+fn every_dialect_sets_reads_back_and_switches_off() {
+    for dialect in [Dialect::Keysight, Dialect::Rigol, Dialect::Siglent] {
+        let (emu, delivered) = start(dialect, Faults::default());
+        let mut sg = connect(&emu, dialect, WIDE);
+        let idn = sg.identity().unwrap();
+        assert!(idn.to_lowercase().contains(dialect.name()), "{idn}");
+        // Each setting is delivered once complete (a generator passes through intermediate
+        // states while commands arrive; the settle time of a step absorbs them).
+        for want in [
+            setting(8_158.928_41, Ramp::Rising),
+            setting(40_794.6, Ramp::Falling),
+            setting(0.0, Ramp::Off),
+        ] {
+            sg.apply(&want).unwrap();
+            let last = *delivered.lock().unwrap().last().unwrap();
+            assert_eq!(
+                last,
+                (want.ramp != Ramp::Off).then_some(want),
+                "{dialect:?}"
+            );
+        }
+        // High-Z was set before the amplitude on every dialect.
+        let lines = emu.received();
+        let load = lines
+            .iter()
+            .position(|l| l.contains("LOAD") || l.contains("IMP"))
+            .unwrap();
+        let volt = lines
+            .iter()
+            .position(|l| l.starts_with("VOLT ") || l.contains("APPL:RAMP") || l.contains("AMP,"))
+            .unwrap();
+        assert!(load < volt, "{dialect:?}: {lines:?}");
+    }
+}
+
+#[test]
+fn queued_instrument_error_is_reported() {
+    let (emu, _) = start(
+        Dialect::Keysight,
+        Faults {
+            error_at: Some(3),
+            ..Faults::default()
+        },
+    );
+    let mut sg = connect(&emu, Dialect::Keysight, WIDE);
+    let e = sg.apply(&setting(8000.0, Ramp::Rising)).unwrap_err();
+    assert!(matches!(e, StationError::Instrument { .. }), "{e}");
+    assert!(e.to_string().contains("-350"), "{e}");
+}
+
+#[test]
+fn wrong_readback_is_caught() {
+    let (emu, _) = start(
+        Dialect::Rigol,
+        Faults {
+            wrong_readback_after: Some(1),
+            ..Faults::default()
+        },
+    );
+    let mut sg = connect(&emu, Dialect::Rigol, WIDE);
+    let e = sg.apply(&setting(8000.0, Ramp::Rising)).unwrap_err();
+    assert!(
+        e.to_string().contains("frequency (Hz) reads back 8080"),
+        "{e}"
+    );
+}
+
+#[test]
+fn disconnect_and_stall_are_errors_not_hangs() {
+    let (emu, _) = start(
+        Dialect::Siglent,
+        Faults {
+            disconnect_after: Some(2),
+            ..Faults::default()
+        },
+    );
+    let mut sg = connect(&emu, Dialect::Siglent, WIDE);
+    let e = sg.apply(&setting(8000.0, Ramp::Rising)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            StationError::Disconnected { .. } | StationError::Io { .. }
+        ),
+        "{e}"
+    );
+
+    let (emu, _) = start(
+        Dialect::Keysight,
+        Faults {
+            stall_after: Some(1),
+            ..Faults::default()
+        },
+    );
+    let mut sg = connect(&emu, Dialect::Keysight, WIDE);
+    let t = std::time::Instant::now();
+    let e = sg.identity().unwrap_err();
+    assert!(matches!(e, StationError::Timeout { .. }), "{e}");
+    assert!(t.elapsed() < Duration::from_secs(3));
+}
+
+#[test]
+fn out_of_limit_settings_never_leave() {
+    let (emu, delivered) = start(Dialect::Keysight, Faults::default());
+    let tight = RampLimits {
+        max_frequency_hz: 40e3,
+        max_amplitude_vpp: 14.0,
+        ..WIDE
+    };
+    let mut sg = connect(&emu, Dialect::Keysight, tight);
+    for bad in [
+        setting(40_001.0, Ramp::Rising),
+        SawtoothSetting {
+            amplitude_vpp: 14.5,
+            ..setting(8000.0, Ramp::Falling)
+        },
+        setting(f64::NAN, Ramp::Rising),
+    ] {
+        let e = sg.apply(&bad).unwrap_err();
+        assert!(matches!(e, StationError::Limit(_)), "{e}");
+    }
+    assert!(emu.received().is_empty(), "{:?}", emu.received());
+    assert!(delivered.lock().unwrap().is_empty());
+}
