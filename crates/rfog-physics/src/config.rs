@@ -183,7 +183,11 @@ impl GyroConfig {
 
 /// Applies `key.path=value` overrides to TOML text, keeping its layout (so line numbers in later
 /// messages still point into the user's file). A value that does not parse as TOML is a string.
-fn apply_overrides(text: &str, path: &Path, overrides: &[String]) -> Result<String, ConfigError> {
+pub fn apply_overrides(
+    text: &str,
+    path: &Path,
+    overrides: &[String],
+) -> Result<String, ConfigError> {
     if overrides.is_empty() {
         return Ok(text.to_owned());
     }

@@ -4,7 +4,12 @@
 pub mod emulator;
 pub mod error;
 pub mod frame;
+pub mod gyro;
+pub mod plan;
 pub mod sg;
+pub mod sim_bench;
+pub mod table;
 pub mod transport;
+pub mod twin;
 
 pub use error::StationError;

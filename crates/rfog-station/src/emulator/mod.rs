@@ -2,8 +2,10 @@
 //! digital twin, with injectable faults, so the real drivers are tested end to end.
 
 mod faults;
+pub mod gyro;
 mod line_server;
 pub mod sg;
+pub mod table;
 
 pub use faults::Faults;
 pub use line_server::{serve_lines, EmulatorHandle, LineDevice};

@@ -1,0 +1,100 @@
+//! An emulated rate table (Acutronic ACL or Ideal Aerosmith style) driving the twin's table.
+
+use super::LineDevice;
+use crate::sg::dialect_number as number;
+use crate::twin::{lock, SharedTwin, TwinInput};
+
+/// Which table protocol the emulator speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableDialect {
+    /// Acutronic ACL.
+    Acutronic,
+    /// Ideal Aerosmith 3-letter ASCII.
+    Aerosmith,
+}
+
+/// The emulated table controller.
+pub struct EmulatedTable {
+    dialect: TableDialect,
+    twin: SharedTwin,
+    rate_mode: bool,
+    wrong_readback: bool,
+}
+
+impl EmulatedTable {
+    /// A table at rest, driving `twin`.
+    pub fn new(dialect: TableDialect, twin: SharedTwin) -> Self {
+        Self {
+            dialect,
+            twin,
+            rate_mode: false,
+            wrong_readback: false,
+        }
+    }
+
+    fn drive(&mut self, rate_deg_s: f64) {
+        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s });
+    }
+
+    fn measured(&mut self) -> f64 {
+        let r = lock(&self.twin).table_rate_deg_s();
+        if std::mem::take(&mut self.wrong_readback) {
+            r * 1.01
+        } else {
+            r
+        }
+    }
+}
+
+impl LineDevice for EmulatedTable {
+    fn handle(&mut self, line: &str) -> Option<String> {
+        let lower = line.trim().to_ascii_lowercase();
+        match self.dialect {
+            TableDialect::Acutronic => {
+                if lower == "*idn?" {
+                    return Some("ACUTRONIC,ACL-EMULATOR,0001,rfog".into());
+                } else if lower == ":mode:rate 1" {
+                    self.rate_mode = true;
+                } else if let Some(rate) = lower.strip_prefix(":demand:rate 1,").and_then(number) {
+                    if self.rate_mode {
+                        self.drive(rate);
+                    }
+                } else if lower == ":read:rate? 1" {
+                    return Some(format!("{:.6}", self.measured()));
+                } else if lower == ":mode:off 1" {
+                    self.rate_mode = false;
+                    self.drive(0.0);
+                }
+            }
+            TableDialect::Aerosmith => {
+                let (cmd, arg) = lower.split_once(' ').unwrap_or((&lower, ""));
+                match cmd {
+                    "ver" => return Some("IDEAL AEROSMITH 1291BR EMULATOR V1.0 rfog".into()),
+                    "jog" => {
+                        if let Some(rate) = number(arg) {
+                            self.drive(rate);
+                        }
+                    }
+                    "sto" => self.drive(0.0),
+                    "pve" => {
+                        let v = self.measured();
+                        // Position is not modelled: the gyro only senses rate.
+                        return Some(format!("P=0.0000,V={v:.6}"));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        None
+    }
+
+    fn inject_error(&mut self) {
+        // Tables report faults by state, not an error queue: drop out of rate mode.
+        self.rate_mode = false;
+        self.drive(0.0);
+    }
+
+    fn inject_wrong_readback(&mut self) {
+        self.wrong_readback = true;
+    }
+}

@@ -1,0 +1,133 @@
+//! Gyro data: the `GyroSource` role, read from framed byte streams (serial, TCP, UDP).
+
+use std::io::{ErrorKind, Read};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use crate::error::StationError;
+use crate::frame::{FrameDecoder, FrameSpec, LinkStats};
+
+/// One gyro output sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroSample {
+    /// The gyro's own sample counter (or the count received, if frames carry none).
+    pub counter: u64,
+    /// Rate output, counts (or the frame's engineering unit).
+    pub output: f64,
+}
+
+/// The role of the gyro in a test: a stream of samples.
+pub trait GyroSource: Send {
+    /// Where the data come from (for the run record).
+    fn identity(&mut self) -> Result<String, StationError>;
+    /// Nominal output sample rate, Hz.
+    fn sample_rate_hz(&self) -> f64;
+    /// Appends the next `n` samples to `out`.
+    fn read(&mut self, out: &mut Vec<GyroSample>, n: usize) -> Result<(), StationError>;
+    /// Link statistics (checksum errors, sequence gaps).
+    fn link_stats(&self) -> LinkStats;
+}
+
+/// A UDP socket read as a byte stream (each datagram holds whole frames).
+#[derive(Debug)]
+pub struct UdpStream(pub UdpSocket);
+
+impl Read for UdpStream {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.recv(buf)
+    }
+}
+
+/// A gyro whose frames arrive on a byte stream with a read timeout.
+pub struct FramedGyro<R: Read + Send> {
+    address: String,
+    stream: R,
+    decoder: FrameDecoder,
+    sample_rate_hz: f64,
+    timeout: Duration,
+    received: u64,
+    buffer: Vec<u8>,
+}
+
+impl<R: Read + Send> FramedGyro<R> {
+    /// Reads frames of `spec` from `stream` (which must have a read timeout set, or block).
+    pub fn new(
+        address: &str,
+        stream: R,
+        spec: FrameSpec,
+        sample_rate_hz: f64,
+        timeout: Duration,
+    ) -> Result<Self, StationError> {
+        Ok(Self {
+            address: address.to_owned(),
+            stream,
+            decoder: FrameDecoder::new(spec)?,
+            sample_rate_hz,
+            timeout,
+            received: 0,
+            buffer: vec![0; 8192],
+        })
+    }
+}
+
+impl<R: Read + Send> GyroSource for FramedGyro<R> {
+    fn identity(&mut self) -> Result<String, StationError> {
+        Ok(format!("framed gyro at {}", self.address))
+    }
+
+    fn sample_rate_hz(&self) -> f64 {
+        self.sample_rate_hz
+    }
+
+    fn read(&mut self, out: &mut Vec<GyroSample>, n: usize) -> Result<(), StationError> {
+        let mut got = 0;
+        let mut last_frame = Instant::now();
+        while got < n {
+            if let Some(frame) = self.decoder.next_frame() {
+                self.received += 1;
+                out.push(GyroSample {
+                    counter: frame.counter.unwrap_or(self.received),
+                    output: frame.output,
+                });
+                got += 1;
+                last_frame = Instant::now();
+                continue;
+            }
+            let timed_out = || StationError::Timeout {
+                address: self.address.clone(),
+                command: "gyro frame".into(),
+                timeout: self.timeout,
+            };
+            match self.stream.read(&mut self.buffer) {
+                Ok(0) => {
+                    return Err(StationError::Disconnected {
+                        address: self.address.clone(),
+                        command: "gyro frame".into(),
+                    })
+                }
+                Ok(k) => self.decoder.push(&self.buffer[..k]),
+                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                    if last_frame.elapsed() >= self.timeout {
+                        return Err(timed_out());
+                    }
+                }
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(source) => {
+                    return Err(StationError::Io {
+                        address: self.address.clone(),
+                        command: "gyro frame".into(),
+                        source,
+                    })
+                }
+            }
+            if last_frame.elapsed() >= self.timeout {
+                return Err(timed_out());
+            }
+        }
+        Ok(())
+    }
+
+    fn link_stats(&self) -> LinkStats {
+        self.decoder.stats()
+    }
+}

@@ -1,0 +1,539 @@
+//! The test plan: methods, rates, timing, order, groups, static readings, pass/fail limits and
+//! the bench. It lives in the gyro's TOML file as `[plan]`, or in its own file whose top-level
+//! `gyro = "PATH"` names the gyro file.
+
+use std::path::{Path, PathBuf};
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use rfog_physics::{GyroConfig, SawtoothSetting};
+
+use crate::frame::FrameSpec;
+use crate::sg::Dialect;
+use crate::table::TableProtocol;
+
+/// How the input rate is applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Biased sawtooth on the phase modulators (equivalent rotation).
+    Equivalent,
+    /// Real rotation on a rate table.
+    Turntable,
+}
+
+impl Method {
+    /// Name as written in plans and results.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Equivalent => "equivalent",
+            Method::Turntable => "turntable",
+        }
+    }
+}
+
+/// Order of the rates within a group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Order {
+    /// From the most negative to the most positive rate.
+    #[default]
+    Ascending,
+    /// Ascending, then back down (each rate twice, for hysteresis).
+    UpDown,
+    /// Shuffled, seeded by `order_seed` and the group number.
+    Random,
+    /// As listed in `rates_deg_s`.
+    AsGiven,
+}
+
+/// Pass/fail limits; absent limits are not judged.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PassLimits {
+    /// Largest nonlinearity (paper eq. 10, fraction).
+    pub max_nonlinearity: Option<f64>,
+    /// Largest asymmetry |K+ - K-|/K (fraction).
+    pub max_asymmetry: Option<f64>,
+    /// Nominal scale factor, output per °/s.
+    pub scale_factor_nominal: Option<f64>,
+    /// Allowed relative deviation from the nominal scale factor (fraction).
+    pub scale_factor_tolerance: Option<f64>,
+    /// Largest deviation between the methods' scale factors (fraction).
+    pub max_method_deviation: Option<f64>,
+}
+
+/// Which engine the simulated bench runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimEngine {
+    /// Field-level reference engine.
+    #[default]
+    Field,
+    /// Per-modulation-period engine from a discriminant table.
+    Fast,
+}
+
+/// What the sequencer drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BenchKind {
+    /// The digital twin in-process.
+    #[default]
+    Simulated,
+    /// Instruments at the addresses below (real, or our emulators).
+    Instruments,
+}
+
+/// A signal generator on the network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeneratorSpec {
+    /// `host:port` (raw SCPI; Keysight and Siglent 5025, Rigol 5555).
+    pub address: String,
+    /// SCPI dialect; default from `signal_generator.model`.
+    #[serde(default)]
+    pub dialect: Option<Dialect>,
+    /// Text `*IDN?` must contain, else the run is refused.
+    #[serde(default)]
+    pub expect_idn: Option<String>,
+}
+
+/// A rate table on the network.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// `host:port`.
+    pub address: String,
+    /// Protocol.
+    pub protocol: TableProtocol,
+    /// Text the identity must contain, else the run is refused.
+    #[serde(default)]
+    pub expect_idn: Option<String>,
+}
+
+/// How gyro frames arrive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GyroTransport {
+    /// Connect to `host:port`.
+    Tcp,
+    /// Bind `host:port` and receive datagrams.
+    Udp,
+    /// Open a serial device path.
+    Serial,
+}
+
+/// The gyro's data link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroLinkSpec {
+    /// Transport.
+    pub transport: GyroTransport,
+    /// `host:port` or a device path.
+    pub address: String,
+    /// Serial baud rate.
+    #[serde(default = "default_baud")]
+    pub baud_rate: u32,
+    /// Frame format; default: the rfog emulator's frame.
+    #[serde(default)]
+    pub frame: Option<FrameSpec>,
+}
+
+fn default_baud() -> u32 {
+    921_600
+}
+
+/// The bench of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchSpec {
+    /// Simulated (default) or instruments.
+    #[serde(default)]
+    pub kind: BenchKind,
+    /// Engine of the simulated bench.
+    #[serde(default)]
+    pub engine: SimEngine,
+    /// Seconds to wait for any instrument answer or gyro frame.
+    #[serde(default = "default_timeout")]
+    pub timeout_s: f64,
+    /// Signal generator (instruments bench, equivalent method).
+    #[serde(default)]
+    pub signal_generator: Option<GeneratorSpec>,
+    /// Rate table (instruments bench, turntable method).
+    #[serde(default)]
+    pub turntable: Option<TableSpec>,
+    /// Gyro data link (instruments bench).
+    #[serde(default)]
+    pub gyro: Option<GyroLinkSpec>,
+}
+
+fn default_timeout() -> f64 {
+    2.0
+}
+
+impl Default for BenchSpec {
+    fn default() -> Self {
+        Self {
+            kind: BenchKind::default(),
+            engine: SimEngine::default(),
+            timeout_s: default_timeout(),
+            signal_generator: None,
+            turntable: None,
+            gyro: None,
+        }
+    }
+}
+
+/// A test plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    /// Methods, in the order they run.
+    #[serde(default = "default_methods")]
+    pub methods: Vec<Method>,
+    /// Input rates, °/s.
+    #[serde(default = "default_rates")]
+    pub rates_deg_s: Vec<f64>,
+    /// Gyro time dropped at the start of each step, s.
+    #[serde(default = "default_settle")]
+    pub settle_s: f64,
+    /// Gyro time recorded for each step's plateau, s.
+    #[serde(default = "default_dwell")]
+    pub dwell_s: f64,
+    /// Order of the rates.
+    #[serde(default)]
+    pub order: Order,
+    /// Seed of the random order.
+    #[serde(default)]
+    pub order_seed: u64,
+    /// Repeated groups per method.
+    #[serde(default = "default_groups")]
+    pub groups: u32,
+    /// Static reading (no input) before each group, s of gyro time.
+    #[serde(default)]
+    pub static_before_s: f64,
+    /// Static reading after each group, s of gyro time.
+    #[serde(default)]
+    pub static_after_s: f64,
+    /// The table is at rate when its reading is within this, °/s.
+    #[serde(default = "default_table_tolerance")]
+    pub table_tolerance_deg_s: f64,
+    /// Longest wait for the table to reach a rate, s of gyro time.
+    #[serde(default = "default_table_timeout")]
+    pub table_timeout_s: f64,
+    /// Where run directories are made; relative to the plan file.
+    #[serde(default)]
+    pub runs_dir: Option<PathBuf>,
+    /// History database; default: the user's rfog history.
+    #[serde(default)]
+    pub history_db: Option<PathBuf>,
+    /// Pass/fail limits.
+    #[serde(default)]
+    pub limits: PassLimits,
+    /// The bench.
+    #[serde(default)]
+    pub bench: BenchSpec,
+}
+
+fn default_methods() -> Vec<Method> {
+    vec![Method::Equivalent, Method::Turntable]
+}
+fn default_rates() -> Vec<f64> {
+    vec![
+        -50.0, -40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0,
+    ]
+}
+fn default_settle() -> f64 {
+    1.0
+}
+fn default_dwell() -> f64 {
+    5.0
+}
+fn default_groups() -> u32 {
+    1
+}
+fn default_table_tolerance() -> f64 {
+    0.05
+}
+fn default_table_timeout() -> f64 {
+    120.0
+}
+
+/// A plan problem, naming the file and key.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The gyro configuration (or the plan file) could not be read.
+    #[error(transparent)]
+    Config(#[from] rfog_physics::ConfigError),
+    /// The plan file could not be read or parsed.
+    #[error("{path}: {message}")]
+    File { path: PathBuf, message: String },
+    /// A plan value is impossible or beyond a limit.
+    #[error("{path}: plan.{key}: {message}")]
+    Invalid {
+        path: PathBuf,
+        key: String,
+        message: String,
+    },
+}
+
+/// A gyro configuration with its plan, as loaded.
+#[derive(Debug, Clone)]
+pub struct LoadedPlan {
+    /// The gyro and bench.
+    pub config: GyroConfig,
+    /// The plan.
+    pub plan: Plan,
+    /// The file the plan came from.
+    pub path: PathBuf,
+    /// Directory that relative paths in the plan are taken from.
+    pub base_dir: PathBuf,
+}
+
+/// Reads a plan: `path` is a gyro file with `[plan]`, or a plan file with `gyro = "..."`.
+/// `overrides` (`key.path=value`) apply to the gyro configuration, `plan.*` keys included.
+pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanError> {
+    let text = std::fs::read_to_string(path).map_err(|e| PlanError::File {
+        path: path.to_owned(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let top: toml::Table = toml::from_str(&text).map_err(|e| PlanError::File {
+        path: path.to_owned(),
+        message: e.to_string().trim_end().to_owned(),
+    })?;
+    let config = match top.get("gyro").and_then(|g| g.as_str()) {
+        Some(gyro_file) => {
+            if let Some(extra) = top.keys().find(|k| *k != "gyro" && *k != "plan") {
+                return Err(PlanError::File {
+                    path: path.to_owned(),
+                    message: format!("unknown top-level key `{extra}` in a plan file (expected `gyro` and `[plan]`)"),
+                });
+            }
+            let mut config = GyroConfig::load(&base_dir.join(gyro_file), overrides)?;
+            let plan_table = top.get("plan").and_then(|p| p.as_table()).cloned();
+            config.plan = Some(plan_table.unwrap_or_default());
+            apply_plan_overrides(&mut config, path, overrides)?;
+            config
+        }
+        None => GyroConfig::from_toml_str(&text, path, overrides)?,
+    };
+    let plan_table = config.plan.clone().unwrap_or_default();
+    let plan: Plan = plan_table
+        .try_into()
+        .map_err(|e: toml::de::Error| PlanError::File {
+            path: path.to_owned(),
+            message: format!("[plan]: {}", e.message()),
+        })?;
+    let loaded = LoadedPlan {
+        config,
+        plan,
+        path: path.to_owned(),
+        base_dir,
+    };
+    loaded.validate()?;
+    Ok(loaded)
+}
+
+/// With a separate plan file, `plan.*` overrides apply to its table (the gyro file has none).
+fn apply_plan_overrides(
+    config: &mut GyroConfig,
+    path: &Path,
+    overrides: &[String],
+) -> Result<(), PlanError> {
+    let plan_overrides: Vec<String> = overrides
+        .iter()
+        .filter(|o| o.trim_start().starts_with("plan."))
+        .cloned()
+        .collect();
+    if plan_overrides.is_empty() {
+        return Ok(());
+    }
+    let mut wrapper = toml::Table::new();
+    wrapper.insert(
+        "plan".into(),
+        toml::Value::Table(config.plan.clone().unwrap_or_default()),
+    );
+    let text = toml::to_string(&wrapper).expect("a TOML table serializes");
+    let edited = rfog_physics::config::apply_overrides(&text, path, &plan_overrides)?;
+    let table: toml::Table = toml::from_str(&edited).expect("edited TOML parses");
+    config.plan = table.get("plan").and_then(|p| p.as_table()).cloned();
+    Ok(())
+}
+
+impl LoadedPlan {
+    fn invalid(&self, key: &str, message: String) -> PlanError {
+        PlanError::Invalid {
+            path: self.path.clone(),
+            key: key.to_owned(),
+            message,
+        }
+    }
+
+    /// Checks the plan, including every input against the instrument limits, before anything
+    /// is sent to an instrument.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let p = &self.plan;
+        if p.methods.is_empty() {
+            return Err(self.invalid("methods", "must name at least one method".into()));
+        }
+        if p.methods
+            .iter()
+            .enumerate()
+            .any(|(i, m)| p.methods[..i].contains(m))
+        {
+            return Err(self.invalid("methods", "names a method twice".into()));
+        }
+        if p.rates_deg_s.len() < 3 {
+            return Err(self.invalid("rates_deg_s", "needs at least three rates for a fit".into()));
+        }
+        if let Some(r) = p.rates_deg_s.iter().find(|r| !r.is_finite()) {
+            return Err(self.invalid("rates_deg_s", format!("{r} is not a number")));
+        }
+        for (key, v, min) in [
+            ("settle_s", p.settle_s, 0.0),
+            ("static_before_s", p.static_before_s, 0.0),
+            ("static_after_s", p.static_after_s, 0.0),
+        ] {
+            if !(v.is_finite() && v >= min) {
+                return Err(self.invalid(key, format!("{v} must be zero or positive")));
+            }
+        }
+        for (key, v) in [
+            ("dwell_s", p.dwell_s),
+            ("table_tolerance_deg_s", p.table_tolerance_deg_s),
+            ("table_timeout_s", p.table_timeout_s),
+            ("bench.timeout_s", p.bench.timeout_s),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(self.invalid(key, format!("{v} must be positive")));
+            }
+        }
+        if p.groups == 0 {
+            return Err(self.invalid("groups", "must be at least 1".into()));
+        }
+        let rate_hz = self.config.output.rate_hz;
+        if (p.dwell_s * rate_hz) < 2.0 {
+            return Err(self.invalid(
+                "dwell_s",
+                format!(
+                    "{} s holds fewer than two samples at {rate_hz} Hz",
+                    p.dwell_s
+                ),
+            ));
+        }
+        if p.methods.contains(&Method::Equivalent) {
+            let limits = self.config.ramp_limits();
+            for &rate in &p.rates_deg_s {
+                let s = self.sawtooth_for(rate);
+                if let Err(e) = crate::sg::check_ramp_limits(&s, &limits) {
+                    return Err(self.invalid(
+                        "rates_deg_s",
+                        format!("{rate} °/s: {e} (signal_generator.max_*)"),
+                    ));
+                }
+            }
+        }
+        if p.methods.contains(&Method::Turntable) {
+            let max = self.config.turntable.max_rate_deg_s;
+            if let Some(r) = p.rates_deg_s.iter().find(|r| r.abs() > max) {
+                return Err(self.invalid(
+                    "rates_deg_s",
+                    format!("{r} °/s is beyond turntable.max_rate_deg_s = {max}"),
+                ));
+            }
+        }
+        if p.bench.kind == BenchKind::Instruments {
+            if p.bench.gyro.is_none() {
+                return Err(self.invalid(
+                    "bench.gyro",
+                    "an instruments bench needs the gyro's data link".into(),
+                ));
+            }
+            if p.methods.contains(&Method::Equivalent) && p.bench.signal_generator.is_none() {
+                return Err(self.invalid(
+                    "bench.signal_generator",
+                    "the equivalent method needs a signal generator".into(),
+                ));
+            }
+            if p.methods.contains(&Method::Turntable) && p.bench.turntable.is_none() {
+                return Err(self.invalid(
+                    "bench.turntable",
+                    "the turntable method needs a rate table".into(),
+                ));
+            }
+            if let Some(frame) = p.bench.gyro.as_ref().and_then(|g| g.frame.as_ref()) {
+                frame
+                    .validate()
+                    .map_err(|e| self.invalid("bench.gyro.frame", e.to_string()))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The sawtooth that emulates `rate_deg_s` for this gyro.
+    pub fn sawtooth_for(&self, rate_deg_s: f64) -> SawtoothSetting {
+        self.config
+            .sawtooth()
+            .setting_for_rate(rate_deg_s, self.config.sawtooth_amplitude_vpp())
+    }
+
+    /// The rates of one group, in plan order.
+    pub fn group_rates(&self, group: u32) -> Vec<f64> {
+        let p = &self.plan;
+        let mut rates = p.rates_deg_s.clone();
+        match p.order {
+            Order::AsGiven => {}
+            Order::Ascending => rates.sort_by(f64::total_cmp),
+            Order::UpDown => {
+                rates.sort_by(f64::total_cmp);
+                let down: Vec<f64> = rates.iter().rev().skip(1).copied().collect();
+                rates.extend(down);
+            }
+            Order::Random => {
+                let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                    p.order_seed ^ u64::from(group).rotate_left(32),
+                );
+                rates.shuffle(&mut rng);
+            }
+        }
+        rates
+    }
+
+    /// Number of gyro samples in `seconds` of gyro time.
+    pub fn samples_in(&self, seconds: f64) -> usize {
+        (seconds * self.config.output.rate_hz).round() as usize
+    }
+
+    /// The effective configuration (gyro and plan) as TOML: what the run directory stores.
+    pub fn effective_toml(&self) -> String {
+        let mut config = self.config.clone();
+        config.plan = Some(toml::Table::try_from(&self.plan).expect("a plan serializes"));
+        toml::to_string(&config).expect("a configuration serializes")
+    }
+
+    /// Directory for run directories.
+    pub fn runs_dir(&self) -> PathBuf {
+        match &self.plan.runs_dir {
+            Some(d) if d.is_absolute() => d.clone(),
+            Some(d) => self.base_dir.join(d),
+            None => PathBuf::from("runs"),
+        }
+    }
+}
+
+/// SHA-256 of a text, hex.
+pub fn sha256_hex(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,141 @@
+use std::path::{Path, PathBuf};
+
+use super::*;
+
+fn paper() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml")
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn tempdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rfog-plan-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn paper_plan_loads() {
+    let p = load_plan(&paper(), &[]).unwrap();
+    assert_eq!(p.plan.methods, vec![Method::Equivalent, Method::Turntable]);
+    assert_eq!(p.plan.groups, 3);
+    assert_eq!(p.group_rates(1).first(), Some(&-50.0));
+    assert_eq!(p.plan.bench.kind, BenchKind::Simulated);
+}
+
+#[test]
+fn separate_plan_file_names_the_gyro() {
+    let dir = tempdir("separate");
+    let gyro = std::fs::read_to_string(paper()).unwrap();
+    let gyro = &gyro[..gyro.find("[plan]").unwrap()];
+    write(&dir, "gyro.toml", gyro);
+    let plan = write(
+        &dir,
+        "plan.toml",
+        "gyro = \"gyro.toml\"\n[plan]\nmethods = [\"turntable\"]\ndwell_s = 1.0\n",
+    );
+    let p = load_plan(
+        &plan,
+        &["plan.groups=2".into(), "coil.diameter_m=0.2".into()],
+    )
+    .unwrap();
+    assert_eq!(p.plan.methods, vec![Method::Turntable]);
+    assert_eq!(p.plan.groups, 2);
+    assert_eq!(p.config.coil.diameter_m, 0.2);
+    assert_eq!(p.plan.rates_deg_s.len(), 11, "default rates 0, ±10..±50");
+
+    let bad = write(
+        &dir,
+        "bad.toml",
+        "gyro = \"gyro.toml\"\nextra = 1\n[plan]\n",
+    );
+    let e = load_plan(&bad, &[]).unwrap_err().to_string();
+    assert!(e.contains("bad.toml") && e.contains("`extra`"), "{e}");
+}
+
+#[test]
+fn bad_plans_name_file_and_key() {
+    let e = load_plan(&paper(), &["plan.dwel_s=3".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("paper.toml") && e.contains("dwel_s"), "{e}");
+    let e = load_plan(&paper(), &["plan.dwell_s=-1".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.dwell_s"), "{e}");
+    let e = load_plan(&paper(), &["plan.groups=0".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.groups"), "{e}");
+    // 300 °/s needs a 245 kHz ramp: beyond the 33500B before anything is sent.
+    let e = load_plan(&paper(), &["plan.rates_deg_s=[-300, 0, 300]".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.rates_deg_s") && e.contains("300"), "{e}");
+    let e = load_plan(
+        &paper(),
+        &[
+            "plan.methods=[\"turntable\"]".into(),
+            "plan.rates_deg_s=[-450, 0, 450]".into(),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("turntable.max_rate_deg_s"), "{e}");
+    let e = load_plan(&paper(), &["plan.bench.kind=\"instruments\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.bench.gyro"), "{e}");
+}
+
+#[test]
+fn orders() {
+    let p = load_plan(
+        &paper(),
+        &[
+            "plan.rates_deg_s=[10, -10, 0]".into(),
+            "plan.order=\"up_down\"".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(p.group_rates(1), vec![-10.0, 0.0, 10.0, 0.0, -10.0]);
+    let p = load_plan(
+        &paper(),
+        &[
+            "plan.rates_deg_s=[10, -10, 0]".into(),
+            "plan.order=\"as_given\"".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(p.group_rates(1), vec![10.0, -10.0, 0.0]);
+    let p = load_plan(
+        &paper(),
+        &["plan.order=\"random\"".into(), "plan.order_seed=5".into()],
+    )
+    .unwrap();
+    let (a, b) = (p.group_rates(1), p.group_rates(2));
+    assert_ne!(a, b, "groups are shuffled differently");
+    assert_eq!(a, p.group_rates(1), "and reproducibly");
+    let mut sorted = a.clone();
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(sorted, p.plan.rates_deg_s);
+}
+
+#[test]
+fn effective_toml_round_trips_and_hashes() {
+    let p = load_plan(&paper(), &[]).unwrap();
+    let text = p.effective_toml();
+    let dir = tempdir("effective");
+    let stored = write(&dir, "plan.toml", &text);
+    let again = load_plan(&stored, &[]).unwrap();
+    assert_eq!(again.plan, p.plan);
+    assert_eq!(sha256_hex(&again.effective_toml()), sha256_hex(&text));
+    assert_eq!(
+        sha256_hex("abc"),
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    );
+}

@@ -1,0 +1,121 @@
+//! The simulated bench in-process: generator, table and gyro roles over one shared twin.
+
+use rfog_physics::signal_generator::RampLimits;
+use rfog_physics::SawtoothSetting;
+
+use crate::error::StationError;
+use crate::frame::LinkStats;
+use crate::gyro::{GyroSample, GyroSource};
+use crate::sg::{check_ramp_limits, RampSource};
+use crate::table::{check_rate_limit, RateTable, TableLimits};
+use crate::twin::{lock, SharedTwin, TwinInput};
+
+/// The twin's sawtooth input, as a signal generator.
+pub struct SimGenerator {
+    twin: SharedTwin,
+    limits: RampLimits,
+}
+
+impl SimGenerator {
+    /// A generator with the configured limits driving `twin`.
+    pub fn new(twin: SharedTwin, limits: RampLimits) -> Self {
+        Self { twin, limits }
+    }
+}
+
+impl RampSource for SimGenerator {
+    fn identity(&mut self) -> Result<String, StationError> {
+        Ok("rfog,simulated signal generator,in-process".into())
+    }
+
+    fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
+        check_ramp_limits(setting, &self.limits)?;
+        let input = match setting.ramp.symmetry_percent() {
+            Some(_) => TwinInput::Sawtooth(*setting),
+            None => TwinInput::None,
+        };
+        lock(&self.twin).set_input(input);
+        Ok(())
+    }
+
+    fn output_off(&mut self) -> Result<(), StationError> {
+        lock(&self.twin).set_input(TwinInput::None);
+        Ok(())
+    }
+}
+
+/// The twin's turntable, as a rate table.
+pub struct SimTable {
+    twin: SharedTwin,
+    limits: TableLimits,
+}
+
+impl SimTable {
+    /// A table with the configured limits carrying `twin`.
+    pub fn new(twin: SharedTwin, limits: TableLimits) -> Self {
+        Self { twin, limits }
+    }
+}
+
+impl RateTable for SimTable {
+    fn identity(&mut self) -> Result<String, StationError> {
+        Ok("rfog,simulated rate table,in-process".into())
+    }
+
+    fn command_rate(&mut self, rate_deg_s: f64) -> Result<(), StationError> {
+        check_rate_limit(rate_deg_s, &self.limits)?;
+        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s });
+        Ok(())
+    }
+
+    fn read_rate(&mut self) -> Result<f64, StationError> {
+        Ok(lock(&self.twin).table_rate_deg_s())
+    }
+
+    fn stop(&mut self) -> Result<(), StationError> {
+        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s: 0.0 });
+        Ok(())
+    }
+}
+
+/// The twin's output, as a gyro data stream (no link errors in-process).
+pub struct SimGyro {
+    twin: SharedTwin,
+    counter: u64,
+}
+
+impl SimGyro {
+    /// The output stream of `twin`.
+    pub fn new(twin: SharedTwin) -> Self {
+        Self { twin, counter: 0 }
+    }
+}
+
+impl GyroSource for SimGyro {
+    fn identity(&mut self) -> Result<String, StationError> {
+        Ok("rfog,digital twin,in-process".into())
+    }
+
+    fn sample_rate_hz(&self) -> f64 {
+        lock(&self.twin).output_rate_hz()
+    }
+
+    fn read(&mut self, out: &mut Vec<GyroSample>, n: usize) -> Result<(), StationError> {
+        let mut twin = lock(&self.twin);
+        for _ in 0..n {
+            out.push(GyroSample {
+                counter: self.counter,
+                output: twin.next_output(),
+            });
+            self.counter += 1;
+        }
+        Ok(())
+    }
+
+    fn link_stats(&self) -> LinkStats {
+        LinkStats {
+            frames: self.counter,
+            ..LinkStats::default()
+        }
+    }
+}

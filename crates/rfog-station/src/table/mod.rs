@@ -1,0 +1,192 @@
+//! Rate tables: the `RateTable` role and its drivers (Acutronic ACL, Ideal Aerosmith 3-letter
+//! ASCII, and a command-template driver for anything else).
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::StationError;
+use crate::sg::dialect_number as number;
+use crate::transport::LineClient;
+
+/// The role of the rate table in a test.
+pub trait RateTable: Send {
+    /// The table controller's identity string.
+    fn identity(&mut self) -> Result<String, StationError>;
+    /// Commands a constant rate, °/s (the table accelerates to it at its own limit).
+    fn command_rate(&mut self, rate_deg_s: f64) -> Result<(), StationError>;
+    /// The measured table rate, °/s.
+    fn read_rate(&mut self) -> Result<f64, StationError>;
+    /// Brings the table to rest and releases the axis. Called on every exit path.
+    fn stop(&mut self) -> Result<(), StationError>;
+}
+
+/// Table limits, checked before any command is sent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableLimits {
+    /// Largest rate magnitude, °/s.
+    pub max_rate_deg_s: f64,
+}
+
+/// Checks a rate against the limits.
+pub fn check_rate_limit(rate_deg_s: f64, limits: &TableLimits) -> Result<(), StationError> {
+    if rate_deg_s.is_finite() && rate_deg_s.abs() <= limits.max_rate_deg_s {
+        Ok(())
+    } else {
+        Err(StationError::Limit(format!(
+            "table rate {rate_deg_s} °/s is beyond the limit of ±{} °/s",
+            limits.max_rate_deg_s
+        )))
+    }
+}
+
+/// Command templates for a table the built-in drivers do not know; `{rate_deg_s}` is replaced
+/// by the rate. The first number in the answer to `read_rate` is the rate.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandTemplate {
+    /// Identity query.
+    pub identity: String,
+    /// Commands, in order, that start rate mode at `{rate_deg_s}`.
+    pub set_rate: Vec<String>,
+    /// Query whose answer holds the measured rate.
+    pub read_rate: String,
+    /// Commands that stop the table.
+    pub stop: Vec<String>,
+}
+
+/// Table protocol.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TableProtocol {
+    /// Acutronic ACL: `:mode:rate 1`, `:demand:rate 1,X`, `:read:rate? 1`, `:mode:off 1`.
+    Acutronic,
+    /// Ideal Aerosmith style 3-letter ASCII: `JOG X`, `PVE` (position, velocity), `STO`, `VER`.
+    Aerosmith,
+    /// Commands from the plan.
+    Template(CommandTemplate),
+}
+
+impl TableProtocol {
+    fn template(&self) -> CommandTemplate {
+        let v = |items: &[&str]| items.iter().map(|s| s.to_string()).collect();
+        match self {
+            Self::Acutronic => CommandTemplate {
+                identity: "*IDN?".into(),
+                set_rate: v(&[":mode:rate 1", ":demand:rate 1,{rate_deg_s}"]),
+                read_rate: ":read:rate? 1".into(),
+                stop: v(&[":demand:rate 1,0", ":mode:off 1"]),
+            },
+            Self::Aerosmith => CommandTemplate {
+                identity: "VER".into(),
+                set_rate: v(&["JOG {rate_deg_s}"]),
+                read_rate: "PVE".into(),
+                stop: v(&["STO"]),
+            },
+            Self::Template(t) => t.clone(),
+        }
+    }
+}
+
+/// A rate table over TCP speaking one of the protocols.
+#[derive(Debug)]
+pub struct LineTable {
+    client: LineClient,
+    protocol: TableProtocol,
+    commands: CommandTemplate,
+    limits: TableLimits,
+}
+
+impl LineTable {
+    /// Connects; nothing is sent until a call.
+    pub fn connect(
+        address: &str,
+        protocol: TableProtocol,
+        limits: TableLimits,
+        timeout: Duration,
+    ) -> Result<Self, StationError> {
+        Ok(Self {
+            client: LineClient::connect(address, timeout)?,
+            commands: protocol.template(),
+            protocol,
+            limits,
+        })
+    }
+}
+
+/// The rate in a table's answer: for Aerosmith `P=..,V=..` the V field, else the first number.
+fn parse_rate(protocol: &TableProtocol, answer: &str) -> Option<f64> {
+    if *protocol == TableProtocol::Aerosmith {
+        if let Some(v) = answer.split(',').find_map(|p| p.trim().strip_prefix("V=")) {
+            return number(v);
+        }
+    }
+    answer
+        .split(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
+        .find_map(number)
+}
+
+impl RateTable for LineTable {
+    fn identity(&mut self) -> Result<String, StationError> {
+        self.client.query(&self.commands.identity)
+    }
+
+    fn command_rate(&mut self, rate_deg_s: f64) -> Result<(), StationError> {
+        check_rate_limit(rate_deg_s, &self.limits)?;
+        for c in &self.commands.set_rate {
+            self.client
+                .send(&c.replace("{rate_deg_s}", &rate_deg_s.to_string()))?;
+        }
+        Ok(())
+    }
+
+    fn read_rate(&mut self) -> Result<f64, StationError> {
+        let q = self.commands.read_rate.clone();
+        let answer = self.client.query(&q)?;
+        parse_rate(&self.protocol, &answer).ok_or_else(|| StationError::Protocol {
+            address: self.client.address().to_owned(),
+            command: q,
+            answer,
+        })
+    }
+
+    fn stop(&mut self) -> Result<(), StationError> {
+        for c in self.commands.stop.clone() {
+            self.client.send(&c)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_parse_from_each_protocol() {
+        assert_eq!(
+            parse_rate(&TableProtocol::Acutronic, "-29.9991"),
+            Some(-29.9991)
+        );
+        assert_eq!(
+            parse_rate(&TableProtocol::Aerosmith, "P=123.4,V=10.002"),
+            Some(10.002)
+        );
+        let t = TableProtocol::Template(TableProtocol::Acutronic.template());
+        assert_eq!(parse_rate(&t, "RATE 1.5E+01 DEG/S"), Some(15.0));
+        assert_eq!(parse_rate(&t, "BUSY"), None);
+    }
+
+    #[test]
+    fn limits() {
+        let l = TableLimits {
+            max_rate_deg_s: 100.0,
+        };
+        assert!(check_rate_limit(-100.0, &l).is_ok());
+        assert!(check_rate_limit(100.5, &l)
+            .unwrap_err()
+            .to_string()
+            .contains("±100"));
+        assert!(check_rate_limit(f64::NAN, &l).is_err());
+    }
+}
