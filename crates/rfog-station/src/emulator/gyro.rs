@@ -34,7 +34,7 @@ pub fn stream_frames<W: Write>(
     let counter_name = spec.counter_field.as_deref().unwrap_or("counter");
     let start = Instant::now();
     let mut n = 0u64;
-    let every = |k: Option<u64>, n: u64| k.is_some_and(|k| k > 0 && (n + 1) % k == 0);
+    let every = |k: Option<u64>, n: u64| k.is_some_and(|k| k > 0 && (n + 1).is_multiple_of(k));
     while keep_going() {
         if faults.stop_after.is_some_and(|s| n >= s) {
             break;
