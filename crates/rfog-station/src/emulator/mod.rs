@@ -1,6 +1,7 @@
 //! Protocol emulators on loopback: the same wire protocols as the real instruments, driven by the
 //! digital twin, with injectable faults, so the real drivers are tested end to end.
 
+pub mod bench;
 mod faults;
 pub mod gyro;
 mod line_server;

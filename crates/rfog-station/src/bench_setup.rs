@@ -1,0 +1,135 @@
+//! Builds the bench a plan names: the in-process twin, or instruments (real or emulated) at
+//! their addresses.
+
+use std::net::{TcpStream, ToSocketAddrs, UdpSocket};
+use std::time::Duration;
+
+use crate::error::StationError;
+use crate::frame::FrameSpec;
+use crate::gyro::{FramedGyro, GyroSource, UdpStream};
+use crate::plan::{BenchKind, GyroTransport, LoadedPlan, Method};
+use crate::sequencer::Bench;
+use crate::sg::{Dialect, ScpiGenerator};
+use crate::sim_bench::{SimGenerator, SimGyro, SimTable};
+use crate::table::{LineTable, TableLimits};
+use crate::twin::SharedTwin;
+
+/// The table limits of a configuration.
+pub fn table_limits(plan: &LoadedPlan) -> TableLimits {
+    TableLimits {
+        max_rate_deg_s: plan.config.turntable.max_rate_deg_s,
+    }
+}
+
+/// The in-process simulated bench around `twin`.
+pub fn simulated_bench(plan: &LoadedPlan, twin: SharedTwin) -> Bench {
+    let methods = &plan.plan.methods;
+    Bench {
+        generator: methods
+            .contains(&Method::Equivalent)
+            .then(|| Box::new(SimGenerator::new(twin.clone(), plan.config.ramp_limits())) as _),
+        table: methods
+            .contains(&Method::Turntable)
+            .then(|| Box::new(SimTable::new(twin.clone(), table_limits(plan))) as _),
+        gyro: Box::new(SimGyro::new(twin)),
+    }
+}
+
+/// Connects to the instruments of an `instruments` bench.
+pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
+    let spec = &plan.plan.bench;
+    debug_assert_eq!(spec.kind, BenchKind::Instruments);
+    let timeout = Duration::from_secs_f64(spec.timeout_s);
+    let methods = &plan.plan.methods;
+    let generator = match (
+        &spec.signal_generator,
+        methods.contains(&Method::Equivalent),
+    ) {
+        (Some(sg), true) => {
+            let dialect = sg
+                .dialect
+                .or_else(|| Dialect::for_model(plan.config.signal_generator.model))
+                .ok_or_else(|| {
+                    StationError::Limit(
+                        "plan.bench.signal_generator.dialect is needed for a custom signal generator".into(),
+                    )
+                })?;
+            Some(Box::new(ScpiGenerator::connect(
+                &sg.address,
+                dialect,
+                plan.config.ramp_limits(),
+                timeout,
+            )?) as _)
+        }
+        _ => None,
+    };
+    let table = match (&spec.turntable, methods.contains(&Method::Turntable)) {
+        (Some(t), true) => Some(Box::new(LineTable::connect(
+            &t.address,
+            t.protocol.clone(),
+            table_limits(plan),
+            timeout,
+        )?) as _),
+        _ => None,
+    };
+    let link = spec
+        .gyro
+        .as_ref()
+        .expect("validated: instruments bench has a gyro link");
+    let frame = link.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
+    let rate_hz = plan.config.output.rate_hz;
+    let connect_err = |source| StationError::Connect {
+        address: link.address.clone(),
+        source,
+    };
+    // Reads poll in short slices so a stalled link is noticed within `timeout`.
+    let poll = Duration::from_millis(50).min(timeout);
+    let gyro: Box<dyn GyroSource> = match link.transport {
+        GyroTransport::Tcp => {
+            let addr = link
+                .address
+                .to_socket_addrs()
+                .map_err(connect_err)?
+                .next()
+                .ok_or_else(|| connect_err(std::io::Error::other("no address")))?;
+            let stream = TcpStream::connect_timeout(&addr, timeout).map_err(connect_err)?;
+            stream.set_read_timeout(Some(poll)).map_err(connect_err)?;
+            Box::new(FramedGyro::new(
+                &link.address,
+                stream,
+                frame,
+                rate_hz,
+                timeout,
+            )?)
+        }
+        GyroTransport::Udp => {
+            let socket = UdpSocket::bind(&link.address).map_err(connect_err)?;
+            socket.set_read_timeout(Some(poll)).map_err(connect_err)?;
+            Box::new(FramedGyro::new(
+                &link.address,
+                UdpStream(socket),
+                frame,
+                rate_hz,
+                timeout,
+            )?)
+        }
+        GyroTransport::Serial => {
+            let port = serialport::new(&link.address, link.baud_rate)
+                .timeout(poll)
+                .open_native()
+                .map_err(|e| connect_err(std::io::Error::other(e.to_string())))?;
+            Box::new(FramedGyro::new(
+                &link.address,
+                port,
+                frame,
+                rate_hz,
+                timeout,
+            )?)
+        }
+    };
+    Ok(Bench {
+        generator,
+        table,
+        gyro,
+    })
+}

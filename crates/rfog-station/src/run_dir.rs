@@ -1,0 +1,383 @@
+//! The run directory: the effective plan and its hash, the run record with instrument
+//! identities, an append-only sample file and a journal of step events flushed at every step.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::LinkStats;
+use crate::gyro::GyroSample;
+use crate::plan::{sha256_hex, Method};
+
+/// Files inside a run directory.
+pub const PLAN_FILE: &str = "plan.toml";
+/// SHA-256 of `plan.toml`.
+pub const PLAN_HASH_FILE: &str = "plan.sha256";
+/// The run record.
+pub const RUN_FILE: &str = "run.json";
+/// Every gyro sample, append-only CSV.
+pub const SAMPLES_FILE: &str = "samples.csv";
+/// Step events, JSON lines.
+pub const JOURNAL_FILE: &str = "journal.jsonl";
+/// Analysis results.
+pub const RESULTS_FILE: &str = "results.json";
+
+/// Errors of the run directory.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// A file could not be written or read.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// A file's content is not what rfog writes.
+    #[error("{path}:{line}: {message}")]
+    Corrupt {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    /// The stored plan does not match its hash.
+    #[error("{path}: the plan's SHA-256 is {found}, but the run recorded {expected}: the plan was edited; refusing to resume")]
+    PlanChanged {
+        path: PathBuf,
+        expected: String,
+        found: String,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
+    move |source| RunDirError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// Identities of the instruments a run used.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Identities {
+    /// Signal generator `*IDN?`.
+    pub signal_generator: Option<String>,
+    /// Rate table identity.
+    pub turntable: Option<String>,
+    /// Gyro data source.
+    pub gyro: String,
+}
+
+/// The run record, written at the start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// Run identifier (the directory name).
+    pub run_id: String,
+    /// Gyro serial number.
+    pub serial: String,
+    /// rfog version.
+    pub rfog_version: String,
+    /// Start time, UTC, RFC 3339.
+    pub started_utc: String,
+    /// SHA-256 of the effective plan.
+    pub plan_sha256: String,
+    /// Simulation seed.
+    pub seed: u64,
+    /// `simulated` or `instruments`.
+    pub bench: String,
+    /// Output sample rate, Hz.
+    pub sample_rate_hz: f64,
+    /// Instrument identities.
+    pub instruments: Identities,
+}
+
+/// What a step is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepKind {
+    /// No input, before a group.
+    StaticBefore,
+    /// A commanded rate.
+    Rate,
+    /// No input, after a group.
+    StaticAfter,
+}
+
+/// The sampling phase within a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Waiting for the table to reach the rate.
+    Transition,
+    /// Settling (dropped from the plateau).
+    Settle,
+    /// Recorded for the plateau.
+    Dwell,
+}
+
+impl Phase {
+    fn name(self) -> &'static str {
+        match self {
+            Phase::Transition => "transition",
+            Phase::Settle => "settle",
+            Phase::Dwell => "dwell",
+        }
+    }
+}
+
+/// Statistics of a step's dwell samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepStats {
+    /// Mean output.
+    pub mean: f64,
+    /// Sample standard deviation.
+    pub std: f64,
+    /// Number of samples.
+    pub n: usize,
+    /// First and last gyro counter of the dwell window.
+    pub first_counter: u64,
+    /// Last gyro counter of the dwell window.
+    pub last_counter: u64,
+}
+
+/// One journal event.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum JournalEvent {
+    /// The run (or a resumed attempt) started.
+    RunStarted { attempt: u32, utc: String },
+    /// A step started.
+    StepStarted {
+        step: usize,
+        method: Method,
+        group: u32,
+        kind: StepKind,
+        rate_deg_s: f64,
+        attempt: u32,
+        utc: String,
+    },
+    /// A step's dwell completed.
+    StepDone {
+        step: usize,
+        method: Method,
+        group: u32,
+        kind: StepKind,
+        rate_deg_s: f64,
+        attempt: u32,
+        stats: StepStats,
+        /// Gyro link statistics at the end of the step (cumulative for the connection).
+        link: LinkStats,
+        utc: String,
+    },
+    /// The run stopped on a fault or an interrupt; outputs were switched off.
+    Aborted {
+        step: Option<usize>,
+        reason: String,
+        outputs_off: bool,
+        utc: String,
+    },
+    /// Every step is done.
+    Completed { utc: String },
+}
+
+/// Current time, UTC, RFC 3339.
+pub fn utc_now() -> String {
+    chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true)
+}
+
+/// An open run directory.
+pub struct RunDir {
+    path: PathBuf,
+    samples: BufWriter<File>,
+    journal: File,
+}
+
+/// One recorded sample's context.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleTag {
+    /// Step index.
+    pub step: usize,
+    /// Method.
+    pub method: Method,
+    /// Group (1-based).
+    pub group: u32,
+    /// Commanded rate, °/s.
+    pub rate_deg_s: f64,
+    /// Phase.
+    pub phase: Phase,
+    /// Attempt (1 for the first run, +1 per resume).
+    pub attempt: u32,
+}
+
+impl RunDir {
+    /// Creates a new run directory with the plan and its hash and the run record.
+    pub fn create(path: &Path, plan_toml: &str, record: &RunRecord) -> Result<Self, RunDirError> {
+        std::fs::create_dir_all(path).map_err(io(path))?;
+        write_file(&path.join(PLAN_FILE), plan_toml)?;
+        write_file(
+            &path.join(PLAN_HASH_FILE),
+            &format!("{}\n", record.plan_sha256),
+        )?;
+        write_file(
+            &path.join(RUN_FILE),
+            &serde_json::to_string_pretty(record).expect("record serializes"),
+        )?;
+        let samples_path = path.join(SAMPLES_FILE);
+        write_file(
+            &samples_path,
+            "step,method,group,rate_deg_s,phase,attempt,counter,time_s,output\n",
+        )?;
+        Self::open_files(path)
+    }
+
+    /// Opens an existing run directory to append (resume), checking the plan's hash.
+    pub fn reopen(path: &Path) -> Result<(Self, RunRecord, String), RunDirError> {
+        let plan_path = path.join(PLAN_FILE);
+        let plan = std::fs::read_to_string(&plan_path).map_err(io(&plan_path))?;
+        let record = read_record(path)?;
+        let found = sha256_hex(&plan);
+        if found != record.plan_sha256 {
+            return Err(RunDirError::PlanChanged {
+                path: plan_path,
+                expected: record.plan_sha256,
+                found,
+            });
+        }
+        repair_torn_tail(&path.join(JOURNAL_FILE))?;
+        repair_torn_tail(&path.join(SAMPLES_FILE))?;
+        Ok((Self::open_files(path)?, record, plan))
+    }
+
+    fn open_files(path: &Path) -> Result<Self, RunDirError> {
+        let samples_path = path.join(SAMPLES_FILE);
+        let samples = OpenOptions::new()
+            .append(true)
+            .open(&samples_path)
+            .map_err(io(&samples_path))?;
+        let journal_path = path.join(JOURNAL_FILE);
+        let journal = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&journal_path)
+            .map_err(io(&journal_path))?;
+        Ok(Self {
+            path: path.to_owned(),
+            samples: BufWriter::with_capacity(1 << 16, samples),
+            journal,
+        })
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends samples (buffered; `flush` makes them durable).
+    pub fn record(
+        &mut self,
+        tag: &SampleTag,
+        samples: &[GyroSample],
+        sample_rate_hz: f64,
+    ) -> Result<(), RunDirError> {
+        let path = self.path.join(SAMPLES_FILE);
+        for s in samples {
+            writeln!(
+                self.samples,
+                "{},{},{},{},{},{},{},{},{}",
+                tag.step,
+                tag.method.name(),
+                tag.group,
+                tag.rate_deg_s,
+                tag.phase.name(),
+                tag.attempt,
+                s.counter,
+                s.counter as f64 / sample_rate_hz,
+                s.output
+            )
+            .map_err(io(&path))?;
+        }
+        Ok(())
+    }
+
+    /// Writes buffered samples to the file.
+    pub fn flush(&mut self) -> Result<(), RunDirError> {
+        let path = self.path.join(SAMPLES_FILE);
+        self.samples.flush().map_err(io(&path))
+    }
+
+    /// Appends a journal event, after flushing the samples, and syncs both to disk.
+    pub fn journal(&mut self, event: &JournalEvent) -> Result<(), RunDirError> {
+        self.flush()?;
+        let samples_path = self.path.join(SAMPLES_FILE);
+        self.samples
+            .get_ref()
+            .sync_data()
+            .map_err(io(&samples_path))?;
+        let path = self.path.join(JOURNAL_FILE);
+        let line = serde_json::to_string(event).expect("event serializes") + "\n";
+        self.journal.write_all(line.as_bytes()).map_err(io(&path))?;
+        self.journal.sync_data().map_err(io(&path))
+    }
+}
+
+/// Cuts a line torn by a crash mid-write, so appended lines start on a line of their own.
+fn repair_torn_tail(path: &Path) -> Result<(), RunDirError> {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io(path)(e)),
+    };
+    if bytes.is_empty() || bytes.ends_with(b"\n") {
+        return Ok(());
+    }
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let file = OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(io(path))?;
+    file.set_len(keep as u64).map_err(io(path))
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), RunDirError> {
+    std::fs::write(path, text).map_err(io(path))
+}
+
+/// Reads the run record.
+pub fn read_record(dir: &Path) -> Result<RunRecord, RunDirError> {
+    let path = dir.join(RUN_FILE);
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text).map_err(|e| RunDirError::Corrupt {
+        path,
+        line: e.line(),
+        message: e.to_string(),
+    })
+}
+
+/// Reads the journal. A torn last line (a crash mid-write) is ignored; any other bad line is
+/// an error naming it.
+pub fn read_journal(dir: &Path) -> Result<Vec<JournalEvent>, RunDirError> {
+    let path = dir.join(JOURNAL_FILE);
+    let file = match File::open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(&path)(e)),
+    };
+    let lines: Vec<String> = BufReader::new(file)
+        .lines()
+        .collect::<Result<_, _>>()
+        .map_err(io(&path))?;
+    let mut events = Vec::with_capacity(lines.len());
+    for (i, line) in lines.iter().enumerate() {
+        match serde_json::from_str(line) {
+            Ok(e) => events.push(e),
+            Err(_) if i + 1 == lines.len() => {} // torn tail
+            Err(e) => {
+                return Err(RunDirError::Corrupt {
+                    path,
+                    line: i + 1,
+                    message: e.to_string(),
+                })
+            }
+        }
+    }
+    Ok(events)
+}

@@ -1,0 +1,236 @@
+//! A whole run: create (or reopen) the run directory, identify the instruments, run the steps,
+//! and read the recorded steps back for analysis.
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use crate::error::StationError;
+use crate::plan::{load_plan, sha256_hex, LoadedPlan, Method, PlanError};
+use crate::run_dir::{
+    read_journal, utc_now, JournalEvent, RunDir, RunDirError, RunRecord, StepKind, PLAN_FILE,
+    SAMPLES_FILE,
+};
+use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
+
+/// Why a run could not start, or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The plan is bad.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// An instrument failed before the steps began.
+    #[error(transparent)]
+    Station(#[from] StationError),
+    /// The run directory failed.
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// The run stopped; its directory holds everything recorded so far.
+    #[error("{source}; the run directory {dir} holds every sample so far: finish it with `rfog test --resume {dir}`")]
+    Stopped { dir: PathBuf, source: SequenceError },
+    /// Resume refused.
+    #[error("{dir}: {message}")]
+    Resume { dir: PathBuf, message: String },
+}
+
+/// Starts a new run of `plan` on `bench` in a fresh directory under `runs_dir`.
+pub fn new_run(
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    runs_dir: &Path,
+    progress: &mut dyn Progress,
+    interrupt: &AtomicBool,
+) -> Result<PathBuf, RunError> {
+    let instruments = bench.identify(plan)?;
+    let plan_toml = plan.effective_toml();
+    let serial = plan.config.gyro.serial.clone();
+    let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S").to_string();
+    let safe_serial: String = serial
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let mut dir = runs_dir.join(format!("{safe_serial}-{stamp}"));
+    for n in 2.. {
+        if !dir.exists() {
+            break;
+        }
+        dir = runs_dir.join(format!("{safe_serial}-{stamp}-{n}"));
+    }
+    let record = RunRecord {
+        run_id: dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        serial,
+        rfog_version: env!("CARGO_PKG_VERSION").to_owned(),
+        started_utc: utc_now(),
+        plan_sha256: sha256_hex(&plan_toml),
+        seed: plan.config.simulation.seed,
+        bench: format!("{:?}", plan.plan.bench.kind).to_lowercase(),
+        sample_rate_hz: bench.gyro.sample_rate_hz(),
+        instruments,
+    };
+    let mut run = RunDir::create(&dir, &plan_toml, &record)?;
+    run.journal(&JournalEvent::RunStarted {
+        attempt: 1,
+        utc: utc_now(),
+    })?;
+    run_steps(plan, bench, &mut run, 1, &[], progress, interrupt).map_err(|source| {
+        RunError::Stopped {
+            dir: dir.clone(),
+            source,
+        }
+    })?;
+    Ok(dir)
+}
+
+/// The plan stored in a run directory, after checking it against the recorded hash.
+pub fn stored_plan(dir: &Path) -> Result<(LoadedPlan, RunRecord), RunError> {
+    let (_, record, _) = RunDir::reopen(dir)?;
+    Ok((load_plan(&dir.join(PLAN_FILE), &[])?, record))
+}
+
+/// Finishes an interrupted run: same plan (hash checked), same instruments (identities
+/// checked), only the steps not yet done.
+pub fn resume_run(
+    dir: &Path,
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    progress: &mut dyn Progress,
+    interrupt: &AtomicBool,
+) -> Result<(), RunError> {
+    let (mut run, record, _) = RunDir::reopen(dir)?;
+    let events = read_journal(dir)?;
+    if events
+        .iter()
+        .any(|e| matches!(e, JournalEvent::Completed { .. }))
+    {
+        return Err(RunError::Resume {
+            dir: dir.to_owned(),
+            message: "the run is already complete".into(),
+        });
+    }
+    let found = bench.identify(plan)?;
+    if found != record.instruments {
+        return Err(RunError::Resume {
+            dir: dir.to_owned(),
+            message: format!(
+                "the instruments differ from the run's: recorded {:?}, found {:?}",
+                record.instruments, found
+            ),
+        });
+    }
+    let attempt = 1 + events
+        .iter()
+        .filter(|e| matches!(e, JournalEvent::RunStarted { .. }))
+        .count() as u32;
+    let done: Vec<usize> = events
+        .iter()
+        .filter_map(|e| match e {
+            JournalEvent::StepDone { step, .. } => Some(*step),
+            _ => None,
+        })
+        .collect();
+    run.journal(&JournalEvent::RunStarted {
+        attempt,
+        utc: utc_now(),
+    })?;
+    run_steps(plan, bench, &mut run, attempt, &done, progress, interrupt).map_err(|source| {
+        RunError::Stopped {
+            dir: dir.to_owned(),
+            source,
+        }
+    })
+}
+
+/// A completed step's dwell samples, read back from the run directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedStep {
+    /// Step index.
+    pub step: usize,
+    /// Method.
+    pub method: Method,
+    /// Group (1-based).
+    pub group: u32,
+    /// Static or rate.
+    pub kind: StepKind,
+    /// Commanded rate, °/s.
+    pub rate_deg_s: f64,
+    /// Gyro time of each dwell sample, s.
+    pub time_s: Vec<f64>,
+    /// Dwell outputs.
+    pub output: Vec<f64>,
+}
+
+/// Every completed step's dwell samples (from the attempt that completed it), in step order.
+pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
+    let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
+    for e in read_journal(dir)? {
+        if let JournalEvent::StepDone {
+            step,
+            method,
+            group,
+            kind,
+            rate_deg_s,
+            attempt,
+            ..
+        } = e
+        {
+            let s = RecordedStep {
+                step,
+                method,
+                group,
+                kind,
+                rate_deg_s,
+                time_s: Vec::new(),
+                output: Vec::new(),
+            };
+            steps.insert(step, (attempt, s));
+        }
+    }
+    let path = dir.join(SAMPLES_FILE);
+    let file = std::fs::File::open(&path).map_err(|source| RunDirError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    for (i, line) in BufReader::new(file).lines().enumerate().skip(1) {
+        let line = line.map_err(|source| RunDirError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let corrupt = |message: &str| RunDirError::Corrupt {
+            path: path.clone(),
+            line: i + 1,
+            message: message.to_owned(),
+        };
+        // step,method,group,rate_deg_s,phase,attempt,counter,time_s,output
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 9 {
+            // A line torn by a crash can only be the last; resume cuts it.
+            return Err(corrupt("expected 9 fields"));
+        }
+        if f[4] != "dwell" {
+            continue;
+        }
+        let step: usize = f[0].parse().map_err(|_| corrupt("bad step"))?;
+        let attempt: u32 = f[5].parse().map_err(|_| corrupt("bad attempt"))?;
+        if let Some((want, s)) = steps.get_mut(&step) {
+            if *want == attempt {
+                s.time_s
+                    .push(f[7].parse().map_err(|_| corrupt("bad time_s"))?);
+                s.output
+                    .push(f[8].parse().map_err(|_| corrupt("bad output"))?);
+            }
+        }
+    }
+    let mut out: Vec<RecordedStep> = steps.into_values().map(|(_, s)| s).collect();
+    out.sort_by_key(|s| s.step);
+    Ok(out)
+}

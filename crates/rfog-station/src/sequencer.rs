@@ -1,0 +1,416 @@
+//! The sequencer: for each method, group and step it sets the input, waits (in gyro samples),
+//! records the dwell, and journals the step; outputs are switched off on every exit path.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use crate::error::StationError;
+use crate::gyro::{GyroSample, GyroSource};
+use crate::plan::{LoadedPlan, Method};
+use crate::run_dir::{
+    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepKind, StepStats,
+};
+use crate::sg::RampSource;
+use crate::table::RateTable;
+
+/// The instruments a run drives.
+pub struct Bench {
+    /// Signal generator (equivalent method).
+    pub generator: Option<Box<dyn RampSource>>,
+    /// Rate table (turntable method).
+    pub table: Option<Box<dyn RateTable>>,
+    /// Gyro data.
+    pub gyro: Box<dyn GyroSource>,
+}
+
+impl Bench {
+    /// Switches the generator off and stops the table; true if both answered.
+    pub fn safe_off(&mut self) -> bool {
+        let generator_off = self
+            .generator
+            .as_mut()
+            .is_none_or(|g| g.output_off().is_ok());
+        let table_stopped = self.table.as_mut().is_none_or(|t| t.stop().is_ok());
+        generator_off && table_stopped
+    }
+
+    /// Reads every instrument's identity and checks it against the plan's expectations.
+    pub fn identify(&mut self, plan: &LoadedPlan) -> Result<Identities, StationError> {
+        let bench = &plan.plan.bench;
+        let check = |found: String, expect: Option<&String>, address: Option<&String>| match expect
+        {
+            Some(e) if !found.contains(e.as_str()) => Err(StationError::Identity {
+                address: address.cloned().unwrap_or_default(),
+                expected: e.clone(),
+                found,
+            }),
+            _ => Ok(found),
+        };
+        let sg_spec = bench.signal_generator.as_ref();
+        let table_spec = bench.turntable.as_ref();
+        let signal_generator = match self.generator.as_mut() {
+            Some(g) => Some(check(
+                g.identity()?,
+                sg_spec.and_then(|s| s.expect_idn.as_ref()),
+                sg_spec.map(|s| &s.address),
+            )?),
+            None => None,
+        };
+        let turntable = match self.table.as_mut() {
+            Some(t) => Some(check(
+                t.identity()?,
+                table_spec.and_then(|s| s.expect_idn.as_ref()),
+                table_spec.map(|s| &s.address),
+            )?),
+            None => None,
+        };
+        Ok(Identities {
+            signal_generator,
+            turntable,
+            gyro: self.gyro.identity()?,
+        })
+    }
+}
+
+impl Drop for Bench {
+    /// A backstop for panics and early returns: nothing is left driving the gyro.
+    fn drop(&mut self) {
+        self.safe_off();
+    }
+}
+
+/// One planned step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepPlan {
+    /// Index in the run (0-based).
+    pub index: usize,
+    /// Method.
+    pub method: Method,
+    /// Group (1-based).
+    pub group: u32,
+    /// Static or rate.
+    pub kind: StepKind,
+    /// Commanded rate, °/s (0 for static steps).
+    pub rate_deg_s: f64,
+    /// Settle, s of gyro time.
+    pub settle_s: f64,
+    /// Dwell, s of gyro time.
+    pub dwell_s: f64,
+}
+
+/// Every step of a plan, in the order they run.
+pub fn step_list(plan: &LoadedPlan) -> Vec<StepPlan> {
+    let p = &plan.plan;
+    let mut steps = Vec::new();
+    for &method in &p.methods {
+        for group in 1..=p.groups {
+            let mut push = |kind, rate_deg_s, settle_s, dwell_s| {
+                steps.push(StepPlan {
+                    index: steps.len(),
+                    method,
+                    group,
+                    kind,
+                    rate_deg_s,
+                    settle_s,
+                    dwell_s,
+                })
+            };
+            if p.static_before_s > 0.0 {
+                push(StepKind::StaticBefore, 0.0, p.settle_s, p.static_before_s);
+            }
+            for rate in plan.group_rates(group) {
+                push(StepKind::Rate, rate, p.settle_s, p.dwell_s);
+            }
+            if p.static_after_s > 0.0 {
+                push(StepKind::StaticAfter, 0.0, p.settle_s, p.static_after_s);
+            }
+        }
+    }
+    steps
+}
+
+/// What the progress display is told.
+#[derive(Debug, Clone, Copy)]
+pub struct StepProgress<'a> {
+    /// The step.
+    pub step: &'a StepPlan,
+    /// Steps in the run.
+    pub total_steps: usize,
+    /// Phase under way.
+    pub phase: Phase,
+    /// Samples of this phase so far.
+    pub samples_done: usize,
+    /// Samples this phase needs (for the transition: the timeout).
+    pub samples_total: usize,
+    /// Dwell statistics so far (n = 0 outside the dwell).
+    pub stats: StepStats,
+    /// Wall time since the run started.
+    pub elapsed: Duration,
+    /// The step is finished.
+    pub done: bool,
+}
+
+/// Receives progress; the CLI draws it.
+pub trait Progress {
+    /// Called after every chunk of samples and at the end of every step.
+    fn update(&mut self, progress: &StepProgress<'_>);
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SequenceError {
+    /// An instrument failed.
+    #[error("step {step}: {source}")]
+    Station { step: usize, source: StationError },
+    /// The run directory could not be written.
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// Ctrl-C (SIGINT) or an interrupt request.
+    #[error("step {step}: interrupted")]
+    Interrupted { step: usize },
+}
+
+/// Runs the steps not yet done (`done` holds completed step indices), journaling each.
+/// Whatever happens, the generator is switched off and the table stopped before returning.
+pub fn run_steps(
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    run: &mut RunDir,
+    attempt: u32,
+    done: &[usize],
+    progress: &mut dyn Progress,
+    interrupt: &AtomicBool,
+) -> Result<(), SequenceError> {
+    let steps = step_list(plan);
+    let started = Instant::now();
+    let mut current = None;
+    let mut result: Result<(), SequenceError> = Ok(());
+    for step in steps.iter().filter(|s| !done.contains(&s.index)) {
+        current = Some(step.index);
+        result = run_step(
+            plan,
+            bench,
+            run,
+            attempt,
+            step,
+            steps.len(),
+            started,
+            progress,
+            interrupt,
+        );
+        if result.is_err() {
+            break;
+        }
+    }
+    let outputs_off = bench.safe_off();
+    match &result {
+        Ok(()) => run.journal(&JournalEvent::Completed { utc: utc_now() })?,
+        Err(e) => run.journal(&JournalEvent::Aborted {
+            step: current,
+            reason: e.to_string(),
+            outputs_off,
+            utc: utc_now(),
+        })?,
+    }
+    result
+}
+
+/// Welford running statistics of the dwell.
+#[derive(Debug, Clone, Copy, Default)]
+struct Running {
+    n: usize,
+    mean: f64,
+    m2: f64,
+    first: Option<u64>,
+    last: u64,
+}
+
+impl Running {
+    fn push(&mut self, s: &GyroSample) {
+        self.n += 1;
+        let d = s.output - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (s.output - self.mean);
+        self.first.get_or_insert(s.counter);
+        self.last = s.counter;
+    }
+
+    fn stats(&self) -> StepStats {
+        StepStats {
+            mean: self.mean,
+            std: if self.n > 1 {
+                (self.m2 / (self.n - 1) as f64).sqrt()
+            } else {
+                0.0
+            },
+            n: self.n,
+            first_counter: self.first.unwrap_or(0),
+            last_counter: self.last,
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_step(
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    run: &mut RunDir,
+    attempt: u32,
+    step: &StepPlan,
+    total_steps: usize,
+    started: Instant,
+    progress: &mut dyn Progress,
+    interrupt: &AtomicBool,
+) -> Result<(), SequenceError> {
+    let station = |source| SequenceError::Station {
+        step: step.index,
+        source,
+    };
+    run.journal(&JournalEvent::StepStarted {
+        step: step.index,
+        method: step.method,
+        group: step.group,
+        kind: step.kind,
+        rate_deg_s: step.rate_deg_s,
+        attempt,
+        utc: utc_now(),
+    })?;
+    set_input(plan, bench, step).map_err(station)?;
+
+    let rate_hz = bench.gyro.sample_rate_hz();
+    let chunk = plan.samples_in(0.1).max(1);
+    let mut buffer = Vec::with_capacity(chunk);
+    let mut tag = SampleTag {
+        step: step.index,
+        method: step.method,
+        group: step.group,
+        rate_deg_s: step.rate_deg_s,
+        phase: Phase::Transition,
+        attempt,
+    };
+    let mut running = Running::default();
+    let report = |phase, done_n, total_n, stats, done: bool, progress: &mut dyn Progress| {
+        progress.update(&StepProgress {
+            step,
+            total_steps,
+            phase,
+            samples_done: done_n,
+            samples_total: total_n,
+            stats,
+            elapsed: started.elapsed(),
+            done,
+        })
+    };
+
+    // Turntable: read (and keep) samples until the table is at rate.
+    if step.method == Method::Turntable {
+        let target = step.rate_deg_s;
+        let limit = plan.samples_in(plan.plan.table_timeout_s);
+        let mut waited = 0;
+        loop {
+            check_interrupt(interrupt, step)?;
+            let table = bench
+                .table
+                .as_mut()
+                .expect("validated: turntable method has a table");
+            let at_rate = (table.read_rate().map_err(station)? - target).abs()
+                <= plan.plan.table_tolerance_deg_s;
+            if at_rate {
+                break;
+            }
+            if waited >= limit {
+                return Err(station(StationError::Timeout {
+                    address: "turntable".into(),
+                    command: format!(
+                        "reach {target} °/s within ±{} °/s",
+                        plan.plan.table_tolerance_deg_s
+                    ),
+                    timeout: Duration::from_secs_f64(plan.plan.table_timeout_s),
+                }));
+            }
+            buffer.clear();
+            bench.gyro.read(&mut buffer, chunk).map_err(station)?;
+            run.record(&tag, &buffer, rate_hz)?;
+            waited += chunk;
+            report(
+                Phase::Transition,
+                waited,
+                limit,
+                running.stats(),
+                false,
+                progress,
+            );
+        }
+    }
+
+    for (phase, seconds) in [(Phase::Settle, step.settle_s), (Phase::Dwell, step.dwell_s)] {
+        tag.phase = phase;
+        let total = plan.samples_in(seconds);
+        let mut got = 0;
+        while got < total {
+            check_interrupt(interrupt, step)?;
+            let n = chunk.min(total - got);
+            buffer.clear();
+            bench.gyro.read(&mut buffer, n).map_err(station)?;
+            run.record(&tag, &buffer, rate_hz)?;
+            if phase == Phase::Dwell {
+                buffer.iter().for_each(|s| running.push(s));
+            }
+            got += n;
+            report(phase, got, total, running.stats(), false, progress);
+        }
+    }
+    run.journal(&JournalEvent::StepDone {
+        step: step.index,
+        method: step.method,
+        group: step.group,
+        kind: step.kind,
+        rate_deg_s: step.rate_deg_s,
+        attempt,
+        stats: running.stats(),
+        link: bench.gyro.link_stats(),
+        utc: utc_now(),
+    })?;
+    let total = plan.samples_in(step.dwell_s);
+    report(Phase::Dwell, total, total, running.stats(), true, progress);
+    Ok(())
+}
+
+fn check_interrupt(interrupt: &AtomicBool, step: &StepPlan) -> Result<(), SequenceError> {
+    if interrupt.load(Ordering::SeqCst) {
+        Err(SequenceError::Interrupted { step: step.index })
+    } else {
+        Ok(())
+    }
+}
+
+/// Applies a step's input with the other method's instrument at rest.
+fn set_input(plan: &LoadedPlan, bench: &mut Bench, step: &StepPlan) -> Result<(), StationError> {
+    let rate = if step.kind == StepKind::Rate {
+        step.rate_deg_s
+    } else {
+        0.0
+    };
+    match step.method {
+        Method::Equivalent => {
+            if let Some(t) = bench.table.as_mut() {
+                t.stop()?;
+            }
+            let g = bench
+                .generator
+                .as_mut()
+                .expect("validated: equivalent method has a generator");
+            g.apply(&plan.sawtooth_for(rate))
+        }
+        Method::Turntable => {
+            if let Some(g) = bench.generator.as_mut() {
+                g.output_off()?;
+            }
+            let t = bench
+                .table
+                .as_mut()
+                .expect("validated: turntable method has a table");
+            t.command_rate(rate)
+        }
+    }
+}
