@@ -28,7 +28,10 @@ pub enum RunError {
     RunDir(#[from] RunDirError),
     /// The run stopped; its directory holds everything recorded so far.
     #[error("{source}; the run directory {dir} holds every sample so far: finish it with `rfog test --resume {dir}`")]
-    Stopped { dir: PathBuf, source: SequenceError },
+    Stopped {
+        dir: PathBuf,
+        source: Box<SequenceError>,
+    },
     /// Resume refused.
     #[error("{dir}: {message}")]
     Resume { dir: PathBuf, message: String },
@@ -85,7 +88,7 @@ pub fn new_run(
     run_steps(plan, bench, &mut run, 1, &[], progress, interrupt).map_err(|source| {
         RunError::Stopped {
             dir: dir.clone(),
-            source,
+            source: Box::new(source),
         }
     })?;
     Ok(dir)
@@ -145,7 +148,7 @@ pub fn resume_run(
     run_steps(plan, bench, &mut run, attempt, &done, progress, interrupt).map_err(|source| {
         RunError::Stopped {
             dir: dir.to_owned(),
-            source,
+            source: Box::new(source),
         }
     })
 }
