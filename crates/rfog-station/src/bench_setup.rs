@@ -93,29 +93,28 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
                 .next()
                 .ok_or_else(|| connect_err(std::io::Error::other("no address")))?;
             let stream = TcpStream::connect_timeout(&addr, timeout).map_err(connect_err)?;
-            stream.set_read_timeout(Some(poll)).map_err(connect_err)?;
             Box::new(FramedGyro::new(
                 &link.address,
                 stream,
                 frame,
                 rate_hz,
+                poll,
                 timeout,
             )?)
         }
         GyroTransport::Udp => {
             let socket = UdpSocket::bind(&link.address).map_err(connect_err)?;
-            socket.set_read_timeout(Some(poll)).map_err(connect_err)?;
             Box::new(FramedGyro::new(
                 &link.address,
                 UdpStream(socket),
                 frame,
                 rate_hz,
+                poll,
                 timeout,
             )?)
         }
         GyroTransport::Serial => {
             let port = serialport::new(&link.address, link.baud_rate)
-                .timeout(poll)
                 .open_native()
                 .map_err(|e| connect_err(std::io::Error::other(e.to_string())))?;
             Box::new(FramedGyro::new(
@@ -123,6 +122,7 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
                 port,
                 frame,
                 rate_hz,
+                poll,
                 timeout,
             )?)
         }

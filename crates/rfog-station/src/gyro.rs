@@ -1,7 +1,7 @@
 //! Gyro data: the `GyroSource` role, read from framed byte streams (serial, TCP, UDP).
 
 use std::io::{ErrorKind, Read};
-use std::net::UdpSocket;
+use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use crate::error::StationError;
@@ -24,8 +24,32 @@ pub trait GyroSource: Send {
     fn sample_rate_hz(&self) -> f64;
     /// Appends the next `n` samples to `out`.
     fn read(&mut self, out: &mut Vec<GyroSample>, n: usize) -> Result<(), StationError>;
+    /// Appends every sample already received but not yet read (a streaming gyro keeps sending
+    /// while instruments are set; those samples predate the new input).
+    fn drain(&mut self, out: &mut Vec<GyroSample>) -> Result<(), StationError>;
     /// Link statistics (checksum errors, sequence gaps).
     fn link_stats(&self) -> LinkStats;
+}
+
+/// A byte stream that can wait for data (with a timeout) or not wait at all (to drain what
+/// is already buffered).
+pub trait TimedRead: Read + Send {
+    /// `Some(timeout)`: reads wait up to `timeout`; `None`: reads return at once.
+    fn set_wait(&mut self, wait: Option<Duration>) -> std::io::Result<()>;
+}
+
+impl TimedRead for TcpStream {
+    fn set_wait(&mut self, wait: Option<Duration>) -> std::io::Result<()> {
+        self.set_nonblocking(wait.is_none())?;
+        self.set_read_timeout(wait)
+    }
+}
+
+impl TimedRead for serialport::TTYPort {
+    fn set_wait(&mut self, wait: Option<Duration>) -> std::io::Result<()> {
+        serialport::SerialPort::set_timeout(self, wait.unwrap_or(Duration::ZERO))
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    }
 }
 
 /// A UDP socket read as a byte stream (each datagram holds whole frames).
@@ -38,27 +62,44 @@ impl Read for UdpStream {
     }
 }
 
+impl TimedRead for UdpStream {
+    fn set_wait(&mut self, wait: Option<Duration>) -> std::io::Result<()> {
+        self.0.set_nonblocking(wait.is_none())?;
+        self.0.set_read_timeout(wait)
+    }
+}
+
 /// A gyro whose frames arrive on a byte stream with a read timeout.
-pub struct FramedGyro<R: Read + Send> {
+pub struct FramedGyro<R: TimedRead> {
     address: String,
     stream: R,
     decoder: FrameDecoder,
     sample_rate_hz: f64,
     timeout: Duration,
+    poll: Duration,
     received: u64,
     buffer: Vec<u8>,
 }
 
-impl<R: Read + Send> FramedGyro<R> {
-    /// Reads frames of `spec` from `stream` (which must have a read timeout set, or block).
+impl<R: TimedRead> FramedGyro<R> {
+    /// Reads frames of `spec` from `stream`, polling every `poll` and giving up after
+    /// `timeout` without a frame.
     pub fn new(
         address: &str,
-        stream: R,
+        mut stream: R,
         spec: FrameSpec,
         sample_rate_hz: f64,
+        poll: Duration,
         timeout: Duration,
     ) -> Result<Self, StationError> {
+        stream
+            .set_wait(Some(poll))
+            .map_err(|source| StationError::Connect {
+                address: address.to_owned(),
+                source,
+            })?;
         Ok(Self {
+            poll,
             address: address.to_owned(),
             stream,
             decoder: FrameDecoder::new(spec)?,
@@ -70,7 +111,7 @@ impl<R: Read + Send> FramedGyro<R> {
     }
 }
 
-impl<R: Read + Send> GyroSource for FramedGyro<R> {
+impl<R: TimedRead> GyroSource for FramedGyro<R> {
     fn identity(&mut self) -> Result<String, StationError> {
         Ok(format!("framed gyro at {}", self.address))
     }
@@ -123,6 +164,48 @@ impl<R: Read + Send> GyroSource for FramedGyro<R> {
             if last_frame.elapsed() >= self.timeout {
                 return Err(timed_out());
             }
+        }
+        Ok(())
+    }
+
+    fn drain(&mut self, out: &mut Vec<GyroSample>) -> Result<(), StationError> {
+        let io_err = |source| StationError::Io {
+            address: self.address.clone(),
+            command: "drain gyro frames".into(),
+            source,
+        };
+        self.stream.set_wait(None).map_err(io_err)?;
+        // Until nothing is waiting; bounded in time, so a stream that arrives faster than it
+        // is read cannot hold us here.
+        let started = Instant::now();
+        let result = loop {
+            match self.stream.read(&mut self.buffer) {
+                Ok(0) => break Ok(()),
+                Ok(k) => {
+                    self.decoder.push(&self.buffer[..k]);
+                    if started.elapsed() > self.timeout {
+                        break Ok(());
+                    }
+                }
+                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                    break Ok(())
+                }
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(e) => break Err(e),
+            }
+        };
+        let restored = self.stream.set_wait(Some(self.poll));
+        result.and(restored).map_err(|e| StationError::Io {
+            address: self.address.clone(),
+            command: "drain gyro frames".into(),
+            source: e,
+        })?;
+        while let Some(frame) = self.decoder.next_frame() {
+            self.received += 1;
+            out.push(GyroSample {
+                counter: frame.counter.unwrap_or(self.received),
+                output: frame.output,
+            });
         }
         Ok(())
     }

@@ -302,6 +302,12 @@ fn run_step(
         })
     };
 
+    // Samples that arrived while the instruments were being set predate the input: keep them,
+    // as transition, out of the settle count.
+    buffer.clear();
+    bench.gyro.drain(&mut buffer).map_err(station)?;
+    run.record(&tag, &buffer, rate_hz)?;
+
     // Turntable: read (and keep) samples until the table is at rate.
     if step.method == Method::Turntable {
         let target = step.rate_deg_s;

@@ -112,6 +112,10 @@ impl GyroSource for SimGyro {
         Ok(())
     }
 
+    fn drain(&mut self, _out: &mut Vec<GyroSample>) -> Result<(), StationError> {
+        Ok(()) // the twin computes samples on demand: nothing is ever waiting
+    }
+
     fn link_stats(&self) -> LinkStats {
         LinkStats {
             frames: self.counter,

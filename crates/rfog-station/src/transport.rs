@@ -44,6 +44,12 @@ impl LineClient {
         })
     }
 
+    /// Drops the connection and connects again (after a disconnect or a stall).
+    pub fn reconnect(&mut self) -> Result<(), StationError> {
+        *self = Self::connect(&self.address.clone(), self.timeout)?;
+        Ok(())
+    }
+
     /// The address connected to.
     pub fn address(&self) -> &str {
         &self.address

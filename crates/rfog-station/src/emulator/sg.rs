@@ -85,9 +85,11 @@ impl EmulatedGenerator {
         }
     }
 
+    /// The frequency as read back; an injected wrong readback hits the next read with the
+    /// output on (where a wrong frequency matters).
     fn read_frequency(&mut self) -> f64 {
         let f = self.state.frequency_hz;
-        if std::mem::take(&mut self.wrong_readback) {
+        if self.state.output_on && std::mem::take(&mut self.wrong_readback) {
             f * 1.01
         } else {
             f

@@ -188,13 +188,28 @@ impl RampSource for ScpiGenerator {
         self.verify(&state)
     }
 
+    /// Switches off; after a lost or stalled connection it reconnects once and tries again,
+    /// so a fault never leaves the sawtooth running.
     fn output_off(&mut self) -> Result<(), StationError> {
-        let commands = self.dialect.off_commands();
-        self.send_checked(&commands)?;
-        let off = RampState {
-            output_on: false,
-            ..RampState::default()
+        let off = |g: &mut Self| {
+            let commands = g.dialect.off_commands();
+            g.send_checked(&commands)?;
+            let off = RampState {
+                output_on: false,
+                ..RampState::default()
+            };
+            g.verify(&off)
         };
-        self.verify(&off)
+        match off(self) {
+            Err(
+                StationError::Disconnected { .. }
+                | StationError::Timeout { .. }
+                | StationError::Io { .. },
+            ) => {
+                self.client.reconnect()?;
+                off(self)
+            }
+            other => other,
+        }
     }
 }

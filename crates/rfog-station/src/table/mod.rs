@@ -150,11 +150,26 @@ impl RateTable for LineTable {
         })
     }
 
+    /// Stops; after a lost connection it reconnects once and tries again.
     fn stop(&mut self) -> Result<(), StationError> {
-        for c in self.commands.stop.clone() {
-            self.client.send(&c)?;
+        let stop = |t: &mut Self| -> Result<(), StationError> {
+            for c in t.commands.stop.clone() {
+                t.client.send(&c)?;
+            }
+            // A query proves the controller took the commands.
+            t.read_rate().map(|_| ())
+        };
+        match stop(self) {
+            Err(
+                StationError::Disconnected { .. }
+                | StationError::Timeout { .. }
+                | StationError::Io { .. },
+            ) => {
+                self.client.reconnect()?;
+                stop(self)
+            }
+            other => other,
         }
-        Ok(())
     }
 }
 

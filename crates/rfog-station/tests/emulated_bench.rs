@@ -1,0 +1,360 @@
+//! The sequencer driving the emulators over real loopback sockets (and a pty), with faults.
+
+mod common;
+
+use std::sync::atomic::AtomicBool;
+
+use common::{short_plan, tempdir, LineTwin, Recorder};
+use rfog_physics::signal_generator::RampLimits;
+use rfog_station::bench_setup::{instrument_bench, simulated_bench};
+use rfog_station::emulator::bench::{
+    start_bench, BenchEmulator, GyroEmulator, GyroLink, RunningBench,
+};
+use rfog_station::emulator::gyro::StreamFaults;
+use rfog_station::emulator::table::TableDialect;
+use rfog_station::emulator::Faults;
+use rfog_station::frame::FrameSpec;
+use rfog_station::plan::LoadedPlan;
+use rfog_station::run_dir::{read_journal, JournalEvent};
+use rfog_station::runner::{new_run, recorded_steps, resume_run, stored_plan, RunError};
+use rfog_station::sg::Dialect;
+use rfog_station::twin::{lock, SharedTwin};
+
+const LIMITS: RampLimits = RampLimits {
+    max_amplitude_vpp: 20.0,
+    max_frequency_hz: 200e3,
+    min_frequency_hz: 1e-6,
+};
+
+struct Setup {
+    dialect: Dialect,
+    link: &'static str,
+    sg_faults: Faults,
+    gyro_faults: StreamFaults,
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Self {
+            dialect: Dialect::Keysight,
+            link: "tcp",
+            sg_faults: Faults::default(),
+            gyro_faults: StreamFaults::default(),
+        }
+    }
+}
+
+fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
+    let udp_port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap();
+    let link = match s.link {
+        "tcp" => GyroLink::Tcp("127.0.0.1:0".into()),
+        "udp" => GyroLink::Udp(udp_port.to_string()),
+        _ => GyroLink::Pty,
+    };
+    let spec = BenchEmulator {
+        signal_generator: Some(("127.0.0.1:0".into(), s.dialect, s.sg_faults)),
+        turntable: Some((
+            "127.0.0.1:0".into(),
+            TableDialect::Acutronic,
+            Faults::default(),
+        )),
+        gyro: Some(GyroEmulator {
+            link,
+            frame: FrameSpec::rfog_default(),
+            speed: 50.0,
+            faults: s.gyro_faults,
+        }),
+    };
+    let running = start_bench(twin, LIMITS, &spec).unwrap();
+    let transport = if s.link == "pty" { "serial" } else { s.link };
+    let plan = short_plan(&[
+        "plan.bench.kind=\"instruments\"",
+        "plan.bench.timeout_s=1.0",
+        &format!(
+            "plan.bench.signal_generator.address=\"{}\"",
+            running.signal_generator.as_ref().unwrap().address()
+        ),
+        &format!(
+            "plan.bench.signal_generator.dialect=\"{}\"",
+            s.dialect.name()
+        ),
+        &format!(
+            "plan.bench.turntable.address=\"{}\"",
+            running.turntable.as_ref().unwrap().address()
+        ),
+        "plan.bench.turntable.protocol=\"acutronic\"",
+        &format!("plan.bench.gyro.transport=\"{transport}\""),
+        &format!(
+            "plan.bench.gyro.address=\"{}\"",
+            running.gyro_address.as_ref().unwrap()
+        ),
+    ]);
+    (running, plan)
+}
+
+fn means(dir: &std::path::Path) -> Vec<(f64, f64)> {
+    recorded_steps(dir)
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s.rate_deg_s,
+                s.output.iter().sum::<f64>() / s.output.len() as f64,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn every_dialect_and_link_gives_the_in_process_results() {
+    let reference = {
+        let plan = short_plan(&[]);
+        let dir = new_run(
+            &plan,
+            &mut simulated_bench(&plan, LineTwin::shared()),
+            &tempdir("e2e-ref"),
+            &mut Recorder::default(),
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        means(&dir)
+    };
+    for (dialect, link) in [
+        (Dialect::Keysight, "tcp"),
+        (Dialect::Rigol, "udp"),
+        (Dialect::Siglent, "pty"),
+    ] {
+        let twin = LineTwin::shared();
+        let (_running, plan) = emulate(
+            twin,
+            &Setup {
+                dialect,
+                link,
+                ..Setup::default()
+            },
+        );
+        let mut bench = instrument_bench(&plan).unwrap();
+        let dir = new_run(
+            &plan,
+            &mut bench,
+            &tempdir("e2e"),
+            &mut Recorder::default(),
+            &AtomicBool::new(false),
+        )
+        .unwrap_or_else(|e| panic!("{dialect:?} over {link}: {e}"));
+        let got = means(&dir);
+        assert_eq!(got.len(), reference.len());
+        for ((rate, m), (_, want)) in got.iter().zip(&reference) {
+            // The analytic twin is deterministic up to its 7-sample ripple (±150 counts).
+            assert!(
+                (m - want).abs() < 200.0,
+                "{dialect:?}/{link} at {rate}: {m} vs {want}"
+            );
+        }
+        let record: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+        assert!(record["instruments"]["signal_generator"]
+            .as_str()
+            .unwrap()
+            .to_lowercase()
+            .contains(dialect.name()));
+    }
+}
+
+/// Runs until the fault stops it, checks the journal and that the generator ended off, then
+/// resumes to completion.
+fn fault_then_resume(setup: Setup, expect: &str) {
+    let twin = LineTwin::shared();
+    let (running, plan) = emulate(twin.clone(), &setup);
+    let mut bench = instrument_bench(&plan).unwrap();
+    let err = new_run(
+        &plan,
+        &mut bench,
+        &tempdir("fault"),
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap_err();
+    let RunError::Stopped { dir, .. } = &err else {
+        panic!("{err}")
+    };
+    assert!(err.to_string().contains(expect), "{err}");
+    let journal = read_journal(dir).unwrap();
+    let Some(JournalEvent::Aborted {
+        reason,
+        outputs_off,
+        ..
+    }) = journal.last()
+    else {
+        panic!("{journal:?}")
+    };
+    assert!(reason.contains(expect), "{reason}");
+    assert!(*outputs_off, "outputs must be off after: {reason}");
+    // The emulated generator really is off: the twin sees no sawtooth.
+    let received = running.signal_generator.as_ref().unwrap().received();
+    let last_output = received
+        .iter()
+        .rev()
+        .find(|l| l.contains("OUTP") && (l.contains("ON") || l.contains("OFF")))
+        .unwrap();
+    assert!(last_output.contains("OFF"), "{last_output}");
+    let done_before = recorded_steps(dir).unwrap().len();
+    drop(bench);
+
+    let (stored, _) = stored_plan(dir).unwrap();
+    let mut bench = instrument_bench(&stored).unwrap();
+    resume_run(
+        dir,
+        &stored,
+        &mut bench,
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let steps = recorded_steps(dir).unwrap();
+    assert_eq!(steps.len(), 8);
+    assert!(done_before < 8);
+    drop(twin);
+}
+
+#[test]
+fn generator_disconnect_mid_run() {
+    fault_then_resume(
+        Setup {
+            sg_faults: Faults {
+                disconnect_after: Some(40),
+                ..Faults::default()
+            },
+            ..Setup::default()
+        },
+        "connection closed",
+    );
+}
+
+#[test]
+fn generator_stall_past_the_timeout() {
+    fault_then_resume(
+        Setup {
+            sg_faults: Faults {
+                stall_after: Some(40),
+                ..Faults::default()
+            },
+            ..Setup::default()
+        },
+        "no answer",
+    );
+}
+
+#[test]
+fn scpi_error_in_the_queue() {
+    fault_then_resume(
+        Setup {
+            dialect: Dialect::Rigol,
+            sg_faults: Faults {
+                error_at: Some(30),
+                ..Faults::default()
+            },
+            ..Setup::default()
+        },
+        "instrument error",
+    );
+}
+
+#[test]
+fn setting_reads_back_wrong() {
+    fault_then_resume(
+        Setup {
+            dialect: Dialect::Siglent,
+            sg_faults: Faults {
+                wrong_readback_after: Some(8),
+                ..Faults::default()
+            },
+            ..Setup::default()
+        },
+        "reads back",
+    );
+}
+
+#[test]
+fn corrupt_and_missing_gyro_frames_are_counted_and_survived() {
+    let twin = LineTwin::shared();
+    let setup = Setup {
+        gyro_faults: StreamFaults {
+            corrupt_every: Some(97),
+            drop_every: Some(151),
+            stop_after: None,
+        },
+        ..Setup::default()
+    };
+    let (_running, plan) = emulate(twin, &setup);
+    let mut bench = instrument_bench(&plan).unwrap();
+    let dir = new_run(
+        &plan,
+        &mut bench,
+        &tempdir("frames"),
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let journal = read_journal(&dir).unwrap();
+    let link = journal
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            JournalEvent::StepDone { link, .. } => Some(*link),
+            _ => None,
+        })
+        .unwrap();
+    assert!(
+        link.checksum_errors > 0 && link.sequence_gaps > 0,
+        "{link:?}"
+    );
+    // A corrupt frame is dropped, so it shows as a gap too (two in a row make one longer gap).
+    assert!(link.missing_samples >= link.sequence_gaps, "{link:?}");
+    assert!(link.sequence_gaps > link.checksum_errors, "{link:?}");
+    for (rate, m) in means(&dir) {
+        let want = 141_500.0 * rate + 1_000.0;
+        assert!((m - want).abs() < 2_000.0, "{rate}: {m}");
+    }
+}
+
+#[test]
+fn gyro_link_lost_mid_run_then_resumed() {
+    let twin = LineTwin::shared();
+    let setup = Setup {
+        gyro_faults: StreamFaults {
+            stop_after: Some(300),
+            ..StreamFaults::default()
+        },
+        ..Setup::default()
+    };
+    let (_running, plan) = emulate(twin.clone(), &setup);
+    let mut bench = instrument_bench(&plan).unwrap();
+    let err = new_run(
+        &plan,
+        &mut bench,
+        &tempdir("gyro-lost"),
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap_err();
+    let RunError::Stopped { dir, .. } = &err else {
+        panic!("{err}")
+    };
+    assert!(err.to_string().contains("gyro frame"), "{err}");
+    assert!(lock(&twin).output_rate_hz() > 0.0);
+    let journal = read_journal(dir).unwrap();
+    assert!(
+        matches!(
+            journal.last(),
+            Some(JournalEvent::Aborted {
+                outputs_off: true,
+                ..
+            })
+        ),
+        "{journal:?}"
+    );
+}
