@@ -1,0 +1,247 @@
+//! The estimators (NIST SP 1065 §5.2) on the phase x, in input units times samples, at an
+//! averaging factor m (τ = m/f_s). Hot loops allocate nothing and keep several independent
+//! accumulators so the compiler can vectorize them.
+
+use serde::Serialize;
+
+use crate::stats::CompensatedSum;
+
+/// The members of the Allan family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// Overlapping Allan deviation (SP 1065 eq. 11).
+    Adev,
+    /// Modified Allan deviation (eq. 14).
+    Mdev,
+    /// Overlapping Hadamard deviation (eq. 20).
+    Hdev,
+    /// Time deviation τ·Mod σ/√3 (eq. 15): input units times seconds (an angle for a rate).
+    Tdev,
+    /// Total deviation (eq. 25): the Allan deviation of the phase reflected at both ends.
+    Totdev,
+}
+
+impl Kind {
+    /// Lower-case name, as in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Adev => "adev",
+            Kind::Mdev => "mdev",
+            Kind::Hdev => "hdev",
+            Kind::Tdev => "tdev",
+            Kind::Totdev => "totdev",
+        }
+    }
+
+    /// Order of the phase difference (2 for the Allan kinds, 3 for Hadamard).
+    pub(crate) fn difference_order(self) -> u32 {
+        match self {
+            Kind::Hdev => 3,
+            _ => 2,
+        }
+    }
+
+    /// Number of terms summed at averaging factor m for `len` phase values (may be ≤ 0).
+    pub(crate) fn terms(self, len: usize, m: usize) -> i64 {
+        let (l, m) = (len as i64, m as i64);
+        match self {
+            Kind::Adev => l - 2 * m,
+            Kind::Hdev => l - 3 * m,
+            Kind::Mdev | Kind::Tdev => l - 3 * m + 1,
+            Kind::Totdev => l - 2,
+        }
+    }
+
+    /// Largest averaging factor for `len` phase values: at least two terms, and for the total
+    /// deviation τ ≤ T/2.
+    pub(crate) fn max_m(self, len: usize) -> usize {
+        match self {
+            Kind::Adev => len.saturating_sub(2) / 2,
+            Kind::Hdev => len.saturating_sub(2) / 3,
+            Kind::Mdev | Kind::Tdev => len.saturating_sub(1) / 3,
+            Kind::Totdev => len.saturating_sub(1) / 2,
+        }
+    }
+}
+
+/// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`.
+#[inline]
+fn second_difference_sum(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+    let a = &x[from..to];
+    let b = &x[from + m..to + m];
+    let c = &x[from + 2 * m..to + 2 * m];
+    const W: usize = 8;
+    let mut acc = [0.0f64; W];
+    let (ac, bc, cc) = (a.chunks_exact(W), b.chunks_exact(W), c.chunks_exact(W));
+    let tail = ac.remainder().len();
+    for ((a, b), c) in ac.zip(bc).zip(cc) {
+        for k in 0..W {
+            let d = c[k] - 2.0 * b[k] + a[k];
+            acc[k] += d * d;
+        }
+    }
+    let n = a.len();
+    let mut s: f64 = acc.iter().sum();
+    for i in n - tail..n {
+        let d = c[i] - 2.0 * b[i] + a[i];
+        s += d * d;
+    }
+    s
+}
+
+/// Sum over i of (x[i+3m] - 3x[i+2m] + 3x[i+m] - x[i])² for i in 0..n.
+fn third_difference_sum(x: &[f64], m: usize, n: usize) -> f64 {
+    const W: usize = 4;
+    let term = |j: usize| {
+        let v = x[j + 3 * m] - 3.0 * x[j + 2 * m] + 3.0 * x[j + m] - x[j];
+        v * v
+    };
+    let mut acc = [0.0f64; W];
+    let full = n - n % W;
+    for i in (0..full).step_by(W) {
+        for (k, a) in acc.iter_mut().enumerate() {
+            *a += term(i + k);
+        }
+    }
+    acc.iter().sum::<f64>() + (full..n).map(term).sum::<f64>()
+}
+
+/// Modified Allan: Σ_j (Σ_{i=j}^{j+m-1} x[i+2m] - 2x[i+m] + x[i])² over j in 0..n, the inner
+/// window sum updated by its third difference with compensated summation.
+fn modified_sum(x: &[f64], m: usize, n: usize) -> f64 {
+    let mut window = CompensatedSum::default();
+    for i in 0..m {
+        window.add(x[i + 2 * m] - 2.0 * x[i + m] + x[i]);
+    }
+    let mut v = window.value();
+    let mut s = v * v;
+    for j in 0..n - 1 {
+        window.add(x[j + 3 * m] - 3.0 * x[j + 2 * m] + 3.0 * x[j + m] - x[j]);
+        v = window.value();
+        s += v * v;
+    }
+    s
+}
+
+/// The phase reflected at both ends (SP 1065 eq. 25), without building it:
+/// x*(k) = 2x[0] - x[-k] for k < 0, 2x[L-1] - x[2(L-1) - k] for k > L-1.
+#[inline]
+fn reflected(x: &[f64], k: i64) -> f64 {
+    let last = x.len() as i64 - 1;
+    if k < 0 {
+        2.0 * x[0] - x[(-k) as usize]
+    } else if k > last {
+        2.0 * x[last as usize] - x[(2 * last - k) as usize]
+    } else {
+        x[k as usize]
+    }
+}
+
+/// Total: Σ_{i=1}^{L-2} (x*[i-m] - 2x*[i] + x*[i+m])².
+fn total_sum(x: &[f64], m: usize) -> f64 {
+    let len = x.len();
+    let edge = |i: usize| {
+        let (i, mi) = (i as i64, m as i64);
+        let d = reflected(x, i - mi) - 2.0 * x[i as usize] + reflected(x, i + mi);
+        d * d
+    };
+    // Inside [m, L-1-m] no reflection is needed: the plain second difference.
+    let (inner_from, inner_to) = (m.max(1), (len - m).min(len - 1));
+    let mut s = 0.0;
+    if inner_from < inner_to {
+        s += second_difference_sum(x, m, inner_from - m, inner_to - m);
+        s += (1..inner_from).map(edge).sum::<f64>();
+        s += (inner_to..len - 1).map(edge).sum::<f64>();
+    } else {
+        s += (1..len - 1).map(edge).sum::<f64>();
+    }
+    s
+}
+
+/// One deviation and the number of terms behind it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Deviation {
+    /// The deviation: input units (rate) for all kinds but Tdev, input units times seconds
+    /// for Tdev.
+    pub value: f64,
+    /// Number of squared terms averaged.
+    pub n_terms: usize,
+}
+
+/// The deviation of `kind` at averaging factor `m` (1 ≤ m ≤ `kind.max_m(x.len())`, checked by
+/// the caller) of phase `x` sampled at `sample_rate_hz`.
+pub(crate) fn deviation(kind: Kind, x: &[f64], m: usize, sample_rate_hz: f64) -> Deviation {
+    let len = x.len();
+    let n = kind.terms(len, m) as usize;
+    let mf = m as f64;
+    let value = match kind {
+        Kind::Adev => (second_difference_sum(x, m, 0, n) / (2.0 * n as f64)).sqrt() / mf,
+        Kind::Hdev => (third_difference_sum(x, m, n) / (6.0 * n as f64)).sqrt() / mf,
+        Kind::Mdev => (modified_sum(x, m, n) / (2.0 * n as f64)).sqrt() / (mf * mf),
+        Kind::Tdev => {
+            let mdev = (modified_sum(x, m, n) / (2.0 * n as f64)).sqrt() / (mf * mf);
+            mf / sample_rate_hz * mdev / 3f64.sqrt()
+        }
+        Kind::Totdev => (total_sum(x, m) / (2.0 * n as f64)).sqrt() / mf,
+    };
+    Deviation { value, n_terms: n }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn phase(y: &[f64]) -> Vec<f64> {
+        crate::allan::Phase::from_rate(y, 1.0)
+            .unwrap()
+            .values()
+            .to_vec()
+    }
+
+    /// Hand-computed: an alternating rate 0, 1, 0, 1, ... has Allan deviation 1/√2 at m = 1
+    /// (successive differences ±1) and 0 at m = 2 (every pair averages 1/2).
+    #[test]
+    fn alternating_rate_by_hand() {
+        let y: Vec<f64> = (0..20).map(|i| (i % 2) as f64).collect();
+        let x = phase(&y);
+        let d1 = deviation(Kind::Adev, &x, 1, 1.0);
+        assert!((d1.value - 0.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!(d1.n_terms, 19);
+        assert!(deviation(Kind::Adev, &x, 2, 1.0).value < 1e-15);
+        // Hadamard at m = 1: third differences of 0,1,0,1 are ±2 -> sqrt(4/6).
+        let h = deviation(Kind::Hdev, &x, 1, 1.0);
+        assert!((h.value - (4.0f64 / 6.0).sqrt()).abs() < 1e-15);
+    }
+
+    /// Hand-computed: a rate ramp y = k has Allan deviation m/√2 (successive m-averages differ
+    /// by m) and Hadamard deviation 0 (the Hadamard variance rejects linear drift).
+    #[test]
+    fn ramp_by_hand() {
+        let y: Vec<f64> = (0..64).map(|k| k as f64).collect();
+        let x = phase(&y);
+        for m in [1, 2, 4, 8] {
+            let a = deviation(Kind::Adev, &x, m, 1.0).value;
+            assert!((a - m as f64 / 2f64.sqrt()).abs() < 1e-12, "m={m} {a}");
+            assert!(deviation(Kind::Hdev, &x, m, 1.0).value < 1e-12);
+            // Mod σ of a ramp equals σ (the m-averages of a ramp differ by m as well).
+            let md = deviation(Kind::Mdev, &x, m, 1.0).value;
+            assert!((md - m as f64 / 2f64.sqrt()).abs() < 1e-12, "m={m} {md}");
+        }
+        // Time deviation at 2 Hz: τ·Mod σ/√3 with τ = m/2.
+        let t = deviation(Kind::Tdev, &x, 4, 2.0).value;
+        assert!((t - 2.0 * (4.0 / 2f64.sqrt()) / 3f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reflection_and_limits() {
+        let x = [0.0, 1.0, 3.0, 4.0];
+        assert_eq!(reflected(&x, -1), -1.0);
+        assert_eq!(reflected(&x, 5), 2.0 * 4.0 - 1.0);
+        assert_eq!(Kind::Adev.max_m(5), 1);
+        assert_eq!(Kind::Adev.max_m(6), 2);
+        assert_eq!(Kind::Mdev.max_m(7), 2);
+        assert_eq!(Kind::Hdev.terms(8, 2), 2);
+        assert_eq!(Kind::Totdev.max_m(9), 4);
+    }
+}

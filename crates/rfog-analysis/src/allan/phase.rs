@@ -1,0 +1,184 @@
+//! The integrated, mean-removed rate ("phase") that every Allan-family estimator works on, and
+//! its streaming construction.
+//!
+//! Numerics: the mean is summed with compensation and removed before integrating, so a large
+//! offset (a gyro bias of 1e4·σ) costs no digits. Each stored phase value carries only the
+//! rounding of its own addition; the differences the estimators take cancel all earlier
+//! roundings, so the error of a second difference stays near ε·|x|max ≈ ε·σ·√N.
+
+use crate::error::{AnalysisError, Result};
+use crate::stats::CompensatedSum;
+
+/// Streaming mean of rate samples, checking that each is finite.
+#[derive(Debug, Clone, Default)]
+pub struct MeanAccumulator {
+    sum: CompensatedSum,
+    n: usize,
+}
+
+impl MeanAccumulator {
+    /// Adds a chunk of samples; a NaN or infinite sample is an error naming its index in the
+    /// whole stream.
+    pub fn push(&mut self, chunk: &[f64]) -> Result<()> {
+        for (i, &v) in chunk.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(AnalysisError::NotFinite {
+                    what: "sample",
+                    index: self.n + i,
+                    value: v,
+                });
+            }
+            self.sum.add(v);
+        }
+        self.n += chunk.len();
+        Ok(())
+    }
+
+    /// Number of samples so far.
+    pub fn count(&self) -> usize {
+        self.n
+    }
+
+    /// The mean (NaN before any sample).
+    pub fn mean(&self) -> f64 {
+        self.sum.value() / self.n as f64
+    }
+}
+
+/// Builds the phase from chunks of rate samples, given their mean (the second pass of a
+/// two-pass read; [`Phase::from_rate`] does both passes for data in memory).
+#[derive(Debug, Clone)]
+pub struct PhaseBuilder {
+    x: Vec<f64>,
+    mean: f64,
+    sample_rate_hz: f64,
+}
+
+impl PhaseBuilder {
+    /// Starts a phase for samples of mean `mean` at `sample_rate_hz`; `capacity` is the
+    /// expected number of samples (the buffer then never reallocates).
+    pub fn new(mean: f64, sample_rate_hz: f64, capacity: usize) -> Result<Self> {
+        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+            return Err(AnalysisError::BadParameter {
+                name: "sample_rate_hz",
+                value: sample_rate_hz,
+                reason: "must be a positive number",
+            });
+        }
+        if !mean.is_finite() {
+            return Err(AnalysisError::BadParameter {
+                name: "mean",
+                value: mean,
+                reason: "must be finite",
+            });
+        }
+        let mut x = Vec::with_capacity(capacity + 1);
+        x.push(0.0);
+        Ok(Self {
+            x,
+            mean,
+            sample_rate_hz,
+        })
+    }
+
+    /// Integrates a chunk of samples.
+    pub fn push(&mut self, chunk: &[f64]) -> Result<()> {
+        let mut acc = *self.x.last().expect("phase starts with 0");
+        for (i, &v) in chunk.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(AnalysisError::NotFinite {
+                    what: "sample",
+                    index: self.x.len() - 1 + i,
+                    value: v,
+                });
+            }
+        }
+        self.x.extend(chunk.iter().map(|&v| {
+            acc += v - self.mean;
+            acc
+        }));
+        Ok(())
+    }
+
+    /// The finished phase.
+    pub fn finish(self) -> Phase {
+        Phase {
+            x: self.x,
+            mean: self.mean,
+            sample_rate_hz: self.sample_rate_hz,
+        }
+    }
+}
+
+/// x[i] = Σ_{k<i} (y[k] - ȳ), in input units times samples; x[0] = 0, length N + 1.
+#[derive(Debug, Clone)]
+pub struct Phase {
+    x: Vec<f64>,
+    mean: f64,
+    sample_rate_hz: f64,
+}
+
+impl Phase {
+    /// From rate samples in memory (two passes: mean, then integration).
+    pub fn from_rate(data: &[f64], sample_rate_hz: f64) -> Result<Self> {
+        let mut mean = MeanAccumulator::default();
+        mean.push(data)?;
+        let mut b = PhaseBuilder::new(mean.mean(), sample_rate_hz, data.len())?;
+        b.push(data)?;
+        Ok(b.finish())
+    }
+
+    /// The phase values.
+    pub fn values(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Number of rate samples N (one less than the phase values).
+    pub fn n_samples(&self) -> usize {
+        self.x.len() - 1
+    }
+
+    /// Mean of the rate samples, input units.
+    pub fn mean(&self) -> f64 {
+        self.mean
+    }
+
+    /// Sample rate, Hz.
+    pub fn sample_rate_hz(&self) -> f64 {
+        self.sample_rate_hz
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn phase_is_the_mean_removed_cumulative_sum() {
+        let p = Phase::from_rate(&[1.0, 2.0, 3.0, 6.0], 2.0).unwrap();
+        assert_eq!(p.values(), &[0.0, -2.0, -3.0, -3.0, 0.0]);
+        assert_eq!((p.mean(), p.n_samples(), p.sample_rate_hz()), (3.0, 4, 2.0));
+    }
+
+    #[test]
+    fn streaming_equals_in_memory_and_names_bad_samples() {
+        let data: Vec<f64> = (0..100).map(|i| ((i * 37) % 11) as f64).collect();
+        let mut m = MeanAccumulator::default();
+        data.chunks(7).for_each(|c| m.push(c).unwrap());
+        let mut b = PhaseBuilder::new(m.mean(), 1.0, m.count()).unwrap();
+        data.chunks(13).for_each(|c| b.push(c).unwrap());
+        assert_eq!(
+            b.finish().values(),
+            Phase::from_rate(&data, 1.0).unwrap().values()
+        );
+        let mut m = MeanAccumulator::default();
+        m.push(&[1.0, 2.0]).unwrap();
+        let e = m.push(&[3.0, f64::INFINITY]).unwrap_err();
+        assert_eq!(e.to_string(), "sample #3 is not finite (inf)");
+        let e = Phase::from_rate(&[1.0], 0.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "sample_rate_hz = 0: must be a positive number"
+        );
+    }
+}
