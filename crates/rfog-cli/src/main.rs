@@ -4,8 +4,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod allan;
+mod analyze;
 mod common;
 mod saw;
+mod table;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
 /// equivalent-rate method beside the rate table, on a digital twin or real instruments.
@@ -20,12 +23,18 @@ struct Cli {
 enum Command {
     /// Sawtooth calculator: equivalent rate <-> ramp frequency, amplitude and direction.
     Saw(saw::SawArgs),
+    /// Scale factor, nonlinearity (eq. 9/10), asymmetry and repeatability from stepped-rate logs.
+    Analyze(analyze::AnalyzeArgs),
+    /// Allan-family deviations of a rate record, with confidence intervals and noise terms.
+    Allan(allan::AllanArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Saw(args) => saw::run(&args),
+        Command::Analyze(args) => analyze::run(&args),
+        Command::Allan(args) => allan::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,400 @@
+//! `rfog analyze`: scale factor, nonlinearity, asymmetry and repeatability from stepped-rate
+//! logs (one file per group of steps).
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use rfog_analysis::plateau::runs;
+use rfog_analysis::{
+    plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
+    Repeatability, ScaleFactorResult,
+};
+use rfog_physics::units::earth_rate_vertical_deg_s;
+use serde::Serialize;
+
+use crate::common::{print_csv, print_table, Format};
+use crate::table::Table;
+
+/// Arguments of `rfog analyze`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    rfog analyze run.csv\n  \
+    rfog analyze run.csv --settle-s 5 --format json\n  \
+    rfog analyze turntable.txt --output-column counts --latitude-deg 40 --whole-revolutions\n  \
+    rfog analyze group1.csv group2.csv group3.csv        # repeatability over groups (Table 2)\n  \
+    rfog analyze log.npy --sample-rate-hz 100 --rate-column 1 --output-column 2\n\n\
+    Input: CSV or whitespace-separated text with a header row (or none: columns are then\n\
+    named 1, 2, ...), or a 2-D .npy array (columns 1, 2, ...). One row per gyro sample.\n\
+    Steps come from the step column if there is one, else from changes of the commanded rate.\n\
+    Rows with NaN or an empty cell in a used column are dropped and counted; time gaps (a\n\
+    step over 1.5 times the median) are counted and kept; time that does not increase is an\n\
+    error. Nonlinearity: `nonlinearity` is the paper's eq. (10), max|F̂-F|/|F_m| with F_m the\n\
+    larger |output| at the extreme rates; `nonlinearity_fit_full_scale_ppm` is max|residual|\n\
+    over |K|·max|Ω|; `nonlinearity_sf_ppm` is the largest per-point residual/(K·Ω).")]
+pub struct AnalyzeArgs {
+    /// Log files; each is one group of steps (several give the repeatability of K).
+    #[arg(required = true, value_name = "FILE")]
+    files: Vec<PathBuf>,
+    /// Column of time stamps, s.
+    #[arg(long, default_value = "time_s", value_name = "NAME")]
+    time_column: String,
+    /// Column of the commanded rate of each sample, °/s.
+    #[arg(long, default_value = "rate_deg_s", value_name = "NAME")]
+    rate_column: String,
+    /// Column of the gyro output (any unit: K is output per °/s).
+    #[arg(long, default_value = "output", value_name = "NAME")]
+    output_column: String,
+    /// Column of step numbers (used when present).
+    #[arg(long, default_value = "step", value_name = "NAME")]
+    step_column: String,
+    /// Sample rate, Hz, for files without a time column.
+    #[arg(long, value_name = "HZ")]
+    sample_rate_hz: Option<f64>,
+    /// Time dropped at the start of each step, s.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    settle_s: f64,
+    /// Keep a whole number of table revolutions of each step (turntable ripple averages out).
+    #[arg(long)]
+    whole_revolutions: bool,
+    /// Flag steps whose drift over the kept window exceeds this (output units); default: the
+    /// step's own standard deviation.
+    #[arg(long, value_name = "OUTPUT")]
+    max_drift: Option<f64>,
+    /// Latitude, degrees north, for removing Earth's rate from a vertical, upward input axis.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    latitude_deg: Option<f64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+/// What happened to the rows of one file.
+#[derive(Debug, Serialize)]
+struct DataReport {
+    rows: usize,
+    /// Rows dropped for a NaN or empty cell in a used column.
+    dropped_nan: usize,
+    /// Time steps longer than 1.5 times the median step.
+    gaps: usize,
+    /// Time lost in those gaps beyond the median step, s.
+    gap_time_s: f64,
+}
+
+/// The plateau behind each point, in the order of `points`.
+#[derive(Debug, Serialize)]
+struct PlateauOut {
+    /// First line (or row) of the step in the file.
+    first_line: usize,
+    #[serde(flatten)]
+    plateau: Plateau,
+}
+
+/// One group (file) of the JSON output.
+#[derive(Debug, Serialize)]
+struct GroupOut {
+    file: String,
+    data: DataReport,
+    #[serde(flatten)]
+    result: ScaleFactorResult,
+    plateaus: Vec<PlateauOut>,
+}
+
+#[derive(Debug, Serialize)]
+struct MultiOut {
+    groups: Vec<GroupOut>,
+    repeatability: Repeatability,
+}
+
+/// The rows kept after the NaN policy, with their columns.
+struct Clean {
+    lines: Vec<usize>,
+    time_s: Option<Vec<f64>>,
+    rate_deg_s: Vec<f64>,
+    output: Vec<f64>,
+    step: Option<Vec<f64>>,
+    dropped_nan: usize,
+}
+
+fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
+    let output = table.index(&args.output_column)?;
+    let rate = table.index(&args.rate_column)?;
+    let time = match (table.index(&args.time_column), args.sample_rate_hz) {
+        (Ok(i), _) => Some(i),
+        (Err(_), Some(_)) => None,
+        (Err(e), None) => return Err(e.context("give the time column or --sample-rate-hz")),
+    };
+    let step = table
+        .has(&args.step_column)
+        .then(|| table.index(&args.step_column))
+        .transpose()?;
+    let used: Vec<usize> = [Some(output), Some(rate), time, step]
+        .into_iter()
+        .flatten()
+        .collect();
+    let keep: Vec<usize> = (0..table.rows())
+        .filter(|&i| used.iter().all(|&c| !table.column(c)[i].is_nan()))
+        .collect();
+    for &i in &keep {
+        for &c in &used {
+            let v = table.column(c)[i];
+            if !v.is_finite() {
+                bail!(
+                    "{}: column `{}`: {v} is not finite",
+                    table.at(i),
+                    table.name(c)
+                );
+            }
+        }
+    }
+    let pick = |c: usize| {
+        keep.iter()
+            .map(|&i| table.column(c)[i])
+            .collect::<Vec<f64>>()
+    };
+    Ok(Clean {
+        lines: keep.iter().map(|&i| table.lines[i]).collect(),
+        time_s: time.map(pick),
+        rate_deg_s: pick(rate),
+        output: pick(output),
+        step: step.map(pick),
+        dropped_nan: table.rows() - keep.len(),
+    })
+}
+
+/// Checks that time increases and counts gaps.
+fn check_time(
+    table: &Table,
+    time_column: &str,
+    lines: &[usize],
+    t: &[f64],
+) -> Result<(usize, f64)> {
+    if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+        bail!(
+            "{}:{}: column `{time_column}`: time {} s is not after {} s of line {}",
+            table.path.display(),
+            lines[i + 1],
+            t[i + 1],
+            t[i],
+            lines[i]
+        );
+    }
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if dt.is_empty() {
+        return Ok((0, 0.0));
+    }
+    let steps = dt.clone();
+    dt.sort_by(f64::total_cmp);
+    let median = dt[dt.len() / 2];
+    let gaps: Vec<f64> = steps.into_iter().filter(|&d| d > 1.5 * median).collect();
+    Ok((
+        gaps.len(),
+        gaps.iter().fold(0.0, |acc, d| acc + (d - median)),
+    ))
+}
+
+/// The steps of the cleaned rows with their commanded rates.
+fn steps(table: &Table, c: &Clean, rate_column: &str) -> Result<Vec<(Range<usize>, f64)>> {
+    let keys = c.step.as_ref().unwrap_or(&c.rate_deg_s);
+    runs(keys)
+        .into_iter()
+        .map(|r| {
+            let rate = c.rate_deg_s[r.start];
+            if let Some(k) = r.clone().find(|&k| c.rate_deg_s[k] != rate) {
+                bail!(
+                    "{}:{}: column `{rate_column}`: commanded rate changes within a step ({} then {})",
+                    table.path.display(),
+                    c.lines[k],
+                    rate,
+                    c.rate_deg_s[k]
+                );
+            }
+            Ok((r, rate))
+        })
+        .collect()
+}
+
+fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
+    let table = Table::read(path)?;
+    let c = clean(&table, args)?;
+    let (gaps, gap_time_s) = match &c.time_s {
+        Some(t) => check_time(&table, &args.time_column, &c.lines, t)?,
+        None => (0, 0.0),
+    };
+    let options = PlateauOptions {
+        settle_s: args.settle_s,
+        whole_revolutions: args.whole_revolutions,
+        max_drift: args.max_drift,
+    };
+    let mut plateaus: Vec<(usize, Plateau)> = Vec::new();
+    for (range, rate) in steps(&table, &c, &args.rate_column)? {
+        let clock = match (&c.time_s, args.sample_rate_hz) {
+            (Some(t), _) => Clock::Stamped(&t[range.clone()]),
+            (None, Some(sample_rate_hz)) => Clock::Uniform { sample_rate_hz },
+            (None, None) => unreachable!("clean() requires one of them"),
+        };
+        let first_line = c.lines[range.start];
+        let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
+            format!("{}:{first_line}: step at {rate} °/s", table.path.display())
+        })?;
+        plateaus.push((first_line, p));
+    }
+    let points: Vec<Point> = plateaus.iter().map(|(_, p)| Point::from(p)).collect();
+    let fit = FitOptions {
+        earth_rate_deg_s: args.latitude_deg.map_or(0.0, earth_rate_vertical_deg_s),
+    };
+    let result =
+        scale_factor(&points, &fit).with_context(|| format!("{}", table.path.display()))?;
+    Ok(GroupOut {
+        file: path.display().to_string(),
+        data: DataReport {
+            rows: table.rows(),
+            dropped_nan: c.dropped_nan,
+            gaps,
+            gap_time_s,
+        },
+        result,
+        plateaus: plateaus
+            .into_iter()
+            .map(|(first_line, plateau)| PlateauOut {
+                first_line,
+                plateau,
+            })
+            .collect(),
+    })
+}
+
+fn num(v: f64) -> String {
+    format!("{v:.6}")
+}
+
+fn opt(v: Option<f64>, scale: f64) -> String {
+    v.map_or("-".into(), |v| format!("{:.6}", v * scale))
+}
+
+fn print_group(g: &GroupOut) {
+    let r = &g.result;
+    println!("{}", g.file);
+    println!(
+        "  rows {}, dropped (NaN) {}, time gaps {} ({:.3} s)",
+        g.data.rows, g.data.dropped_nan, g.data.gaps, g.data.gap_time_s
+    );
+    println!(
+        "  scale factor K   {} ± {} per °/s",
+        num(r.scale_factor),
+        opt(r.scale_factor_std, 1.0)
+    );
+    println!(
+        "  bias F0          {}  ({} °/s; Earth rate {} °/s removed)",
+        num(r.bias),
+        num(r.bias_rate_deg_s),
+        num(r.earth_rate_deg_s)
+    );
+    println!(
+        "  nonlinearity     {:.4} % (eq. 10, {:.1} ppm of |F_m| = {})",
+        r.nonlinearity * 100.0,
+        r.nonlinearity_ppm,
+        num(r.full_scale_output)
+    );
+    println!(
+        "                   {:.1} ppm of fitted full scale, {:.1} ppm of K at worst point",
+        r.nonlinearity_fit_full_scale_ppm, r.nonlinearity_sf_ppm
+    );
+    println!(
+        "  K+ {}  K- {}  asymmetry {} ppm",
+        opt(r.k_plus, 1.0),
+        opt(r.k_minus, 1.0),
+        r.asymmetry_ppm.map_or("-".into(), |a| format!("{a:.1}"))
+    );
+    print_table(&POINT_HEADER[1..], &point_rows(g, false));
+}
+
+const POINT_HEADER: [&str; 10] = [
+    "file",
+    "rate_deg_s",
+    "mean",
+    "std",
+    "n",
+    "residual",
+    "alpha_ppm",
+    "ppm_of_sf",
+    "drift",
+    "flag",
+];
+
+/// One row per point; with the file name first for CSV.
+fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
+    g.result
+        .points
+        .iter()
+        .zip(&g.plateaus)
+        .map(|(p, pl)| {
+            let mut row = vec![
+                format!("{}", p.rate_deg_s),
+                num(p.mean),
+                num(p.std),
+                p.n.to_string(),
+                num(p.residual),
+                format!("{:.1}", p.alpha * 1e6),
+                p.residual_ppm_of_sf
+                    .map_or("-".into(), |v| format!("{v:.1}")),
+                format!("{:.3e}", pl.plateau.drift),
+                if pl.plateau.excess_drift { "DRIFT" } else { "" }.into(),
+            ];
+            if with_file {
+                row.insert(0, g.file.clone());
+            }
+            row
+        })
+        .collect()
+}
+
+/// Runs `rfog analyze`.
+pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    let groups = args
+        .files
+        .iter()
+        .map(|f| analyze_file(f, args))
+        .collect::<Result<Vec<_>>>()?;
+    let rep = if groups.len() > 1 {
+        let results: Vec<ScaleFactorResult> = groups.iter().map(|g| g.result.clone()).collect();
+        Some(repeatability(&results)?)
+    } else {
+        None
+    };
+    match args.format {
+        Format::Json => {
+            let text = match rep {
+                Some(repeatability) => serde_json::to_string_pretty(&MultiOut {
+                    groups,
+                    repeatability,
+                })?,
+                None => serde_json::to_string_pretty(&groups[0])?,
+            };
+            println!("{text}");
+        }
+        Format::Csv => {
+            let rows: Vec<Vec<String>> = groups.iter().flat_map(|g| point_rows(g, true)).collect();
+            print_csv(&POINT_HEADER, &rows);
+        }
+        Format::Table => {
+            for g in &groups {
+                print_group(g);
+            }
+            if let Some(r) = rep {
+                println!(
+                    "repeatability over {} groups: K̄ {}, std {} ({:.1} ppm), spread {} ({:.1} ppm), mean nonlinearity {:.4} %",
+                    r.groups,
+                    num(r.scale_factor_mean),
+                    num(r.scale_factor_std),
+                    r.repeatability_ppm,
+                    num(r.scale_factor_spread),
+                    r.spread_ppm,
+                    r.nonlinearity_mean * 100.0
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,372 @@
+//! Reading gyro logs: CSV or whitespace-separated text with an optional header row, and NumPy
+//! `.npy` arrays. The analysis library never sees a file; this module turns files into named
+//! columns of f64 and names file, line and column in every complaint.
+//!
+//! Text policy: lines starting with `#` and blank lines are skipped. If the first remaining line
+//! is all numbers there is no header and the columns are named `1`, `2`, ...; otherwise it is
+//! the header. A cell that is empty, `nan` or `NaN` is NaN (the command decides what NaN means);
+//! any other cell that does not parse as a number is an error.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+/// Columns of f64 read from a file, with the line each row came from.
+#[derive(Debug)]
+pub struct Table {
+    /// The file, for messages.
+    pub path: PathBuf,
+    names: Vec<String>,
+    columns: Vec<Vec<f64>>,
+    /// 1-based line of each row (text), or 1-based row number (npy).
+    pub lines: Vec<usize>,
+    /// What `lines` count: "line" (text) or "row" (npy).
+    unit: &'static str,
+}
+
+impl Table {
+    /// Reads `path`: `.npy` by extension, anything else as text.
+    pub fn read(path: &Path) -> Result<Self> {
+        if is_npy(path) {
+            read_npy_table(path)
+        } else {
+            read_text(path)
+        }
+    }
+
+    /// Index of column `name`, or an error listing the columns there are.
+    pub fn index(&self, name: &str) -> Result<usize> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| self.missing(name))
+    }
+
+    /// The error for a missing column, listing the columns there are.
+    pub fn missing(&self, name: &str) -> anyhow::Error {
+        anyhow::anyhow!(
+            "{}: no column `{name}` (columns: {})",
+            self.path.display(),
+            self.names.join(", ")
+        )
+    }
+
+    /// Whether a column of that name exists.
+    pub fn has(&self, name: &str) -> bool {
+        self.names.iter().any(|n| n == name)
+    }
+
+    /// The values of column `i`.
+    pub fn column(&self, i: usize) -> &[f64] {
+        &self.columns[i]
+    }
+
+    /// The name of column `i`.
+    pub fn name(&self, i: usize) -> &str {
+        &self.names[i]
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.lines.len()
+    }
+
+    /// Where row `i` is, for messages: `data.csv:7` or `data.npy row 7`.
+    pub fn at(&self, i: usize) -> String {
+        match self.unit {
+            "line" => format!("{}:{}", self.path.display(), self.lines[i]),
+            unit => format!("{} {unit} {}", self.path.display(), self.lines[i]),
+        }
+    }
+}
+
+/// Whether the file is a NumPy array (by extension).
+pub fn is_npy(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+}
+
+fn parse_cell(cell: &str) -> Option<f64> {
+    match cell {
+        "" | "nan" | "NaN" | "NAN" => Some(f64::NAN),
+        c => c.parse().ok(),
+    }
+}
+
+fn read_text(path: &Path) -> Result<Table> {
+    let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let shown = path.display();
+    let mut names: Option<Vec<String>> = None;
+    let mut columns: Vec<Vec<f64>> = Vec::new();
+    let mut lines = Vec::new();
+    let mut comma = false;
+    for (i, line) in BufReader::new(file).lines().enumerate() {
+        let line_no = i + 1;
+        let line = line.with_context(|| format!("{shown}:{line_no}: cannot read"))?;
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        if names.is_none() {
+            comma = trimmed.contains(',');
+        }
+        let cells: Vec<&str> = if comma {
+            trimmed.split(',').map(str::trim).collect()
+        } else {
+            trimmed.split_whitespace().collect()
+        };
+        let header = match &names {
+            Some(h) => h,
+            None => {
+                let numeric = cells.iter().all(|c| c.parse::<f64>().is_ok());
+                let h: Vec<String> = if numeric {
+                    (1..=cells.len()).map(|k| k.to_string()).collect()
+                } else {
+                    cells.iter().map(|c| c.to_string()).collect()
+                };
+                columns = vec![Vec::new(); h.len()];
+                names = Some(h);
+                if !numeric {
+                    continue;
+                }
+                names.as_ref().expect("just set")
+            }
+        };
+        if cells.len() != header.len() {
+            bail!(
+                "{shown}:{line_no}: {} fields, but the header has {} ({})",
+                cells.len(),
+                header.len(),
+                header.join(", ")
+            );
+        }
+        for (k, cell) in cells.iter().enumerate() {
+            let v = parse_cell(cell).with_context(|| {
+                format!(
+                    "{shown}:{line_no}: column {} (`{}`): `{cell}` is not a number",
+                    k + 1,
+                    header[k]
+                )
+            })?;
+            columns[k].push(v);
+        }
+        lines.push(line_no);
+    }
+    let Some(names) = names else {
+        bail!("{shown}: no data");
+    };
+    Ok(Table {
+        path: path.to_path_buf(),
+        names,
+        columns,
+        lines,
+        unit: "line",
+    })
+}
+
+/// Element types of `.npy` files that hold gyro data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Dtype {
+    F8,
+    F4,
+    I8,
+    I4,
+    I2,
+}
+
+impl Dtype {
+    fn size(self) -> usize {
+        match self {
+            Dtype::F8 | Dtype::I8 => 8,
+            Dtype::F4 | Dtype::I4 => 4,
+            Dtype::I2 => 2,
+        }
+    }
+
+    fn decode(self, b: &[u8], little: bool) -> f64 {
+        macro_rules! num {
+            ($t:ty) => {{
+                let a = b.try_into().expect("element size");
+                if little {
+                    <$t>::from_le_bytes(a) as f64
+                } else {
+                    <$t>::from_be_bytes(a) as f64
+                }
+            }};
+        }
+        match self {
+            Dtype::F8 => num!(f64),
+            Dtype::F4 => num!(f32),
+            Dtype::I8 => num!(i64),
+            Dtype::I4 => num!(i32),
+            Dtype::I2 => num!(i16),
+        }
+    }
+}
+
+/// An opened `.npy` file positioned at its data.
+pub struct Npy {
+    reader: BufReader<File>,
+    path: PathBuf,
+    dtype: Dtype,
+    little: bool,
+    /// Number of rows.
+    pub rows: usize,
+    /// Number of columns (1 for a 1-D array).
+    pub cols: usize,
+}
+
+/// The value of `'key':` in a NumPy header dict, up to the next top-level comma or brace.
+fn header_field<'a>(header: &'a str, key: &str) -> Option<&'a str> {
+    let start = header.find(&format!("'{key}'"))? + key.len() + 2;
+    let rest = header[start..].trim_start().strip_prefix(':')?.trim_start();
+    let end = if rest.starts_with('(') {
+        rest.find(')')? + 1
+    } else {
+        rest.find([',', '}'])?
+    };
+    Some(rest[..end].trim())
+}
+
+impl Npy {
+    /// Opens a C-ordered 1-D or 2-D array of f8, f4, i8, i4 or i2.
+    pub fn open(path: &Path) -> Result<Self> {
+        let shown = path.display().to_string();
+        let file = File::open(path).with_context(|| format!("{shown}: cannot open"))?;
+        let mut reader = BufReader::with_capacity(1 << 20, file);
+        let mut magic = [0u8; 8];
+        reader
+            .read_exact(&mut magic)
+            .with_context(|| format!("{shown}: not a .npy file (too short)"))?;
+        if &magic[..6] != b"\x93NUMPY" {
+            bail!("{shown}: not a .npy file (no \\x93NUMPY magic)");
+        }
+        let header_len = if magic[6] == 1 {
+            let mut b = [0u8; 2];
+            reader.read_exact(&mut b)?;
+            u16::from_le_bytes(b) as usize
+        } else {
+            let mut b = [0u8; 4];
+            reader.read_exact(&mut b)?;
+            u32::from_le_bytes(b) as usize
+        };
+        let mut header = vec![0u8; header_len];
+        reader
+            .read_exact(&mut header)
+            .with_context(|| format!("{shown}: truncated .npy header"))?;
+        let header = String::from_utf8_lossy(&header).to_string();
+        let field = |k: &str| {
+            header_field(&header, k)
+                .with_context(|| format!("{shown}: .npy header has no `{k}`: {header}"))
+        };
+        let descr = field("descr")?.trim_matches(|c| c == '\'' || c == '"');
+        let (little, code) = match descr.split_at(1) {
+            ("<" | "|", c) => (true, c),
+            (">", c) => (false, c),
+            _ => (true, descr),
+        };
+        let dtype = match code {
+            "f8" => Dtype::F8,
+            "f4" => Dtype::F4,
+            "i8" => Dtype::I8,
+            "i4" => Dtype::I4,
+            "i2" => Dtype::I2,
+            _ => {
+                bail!("{shown}: .npy element type `{descr}` is not supported (f8, f4, i8, i4, i2)")
+            }
+        };
+        let shape: Vec<usize> = field("shape")?
+            .trim_matches(|c| c == '(' || c == ')')
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<usize>())
+            .collect::<std::result::Result<_, _>>()
+            .with_context(|| format!("{shown}: bad .npy shape in {header}"))?;
+        let (rows, cols) = match shape[..] {
+            [n] => (n, 1),
+            [n, k] => (n, k),
+            _ => bail!("{shown}: .npy arrays of shape {shape:?} are not supported (1-D or 2-D)"),
+        };
+        if field("fortran_order")? != "False" && cols > 1 {
+            bail!("{shown}: Fortran-ordered 2-D .npy arrays are not supported");
+        }
+        Ok(Self {
+            reader,
+            path: path.to_path_buf(),
+            dtype,
+            little,
+            rows,
+            cols,
+        })
+    }
+
+    /// Streams column `col` (0-based) in chunks of at most `chunk` values to `f`.
+    pub fn for_each_chunk(
+        mut self,
+        col: usize,
+        chunk: usize,
+        mut f: impl FnMut(&[f64]) -> Result<()>,
+    ) -> Result<()> {
+        let size = self.dtype.size();
+        let row_bytes = size * self.cols;
+        let mut raw = vec![0u8; row_bytes * chunk];
+        let mut values = Vec::with_capacity(chunk);
+        let mut left = self.rows;
+        while left > 0 {
+            let take = left.min(chunk);
+            let buf = &mut raw[..take * row_bytes];
+            self.reader.read_exact(buf).with_context(|| {
+                format!(
+                    "{}: truncated .npy data ({} of {} rows)",
+                    self.path.display(),
+                    self.rows - left,
+                    self.rows
+                )
+            })?;
+            values.clear();
+            values.extend(buf.chunks_exact(row_bytes).map(|row| {
+                self.dtype
+                    .decode(&row[col * size..(col + 1) * size], self.little)
+            }));
+            f(&values)?;
+            left -= take;
+        }
+        Ok(())
+    }
+}
+
+fn read_npy_table(path: &Path) -> Result<Table> {
+    let npy = Npy::open(path)?;
+    let (rows, cols) = (npy.rows, npy.cols);
+    let mut columns = vec![Vec::with_capacity(rows); cols];
+    for (c, column) in columns.iter_mut().enumerate() {
+        Npy::open(path)?.for_each_chunk(c, 1 << 16, |v| {
+            column.extend_from_slice(v);
+            Ok(())
+        })?;
+    }
+    Ok(Table {
+        path: path.to_path_buf(),
+        names: (1..=cols).map(|k| k.to_string()).collect(),
+        columns,
+        lines: (1..=rows).collect(),
+        unit: "row",
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_header_fields() {
+        let h = "{'descr': '<f8', 'fortran_order': False, 'shape': (10, 3), }";
+        assert_eq!(header_field(h, "descr"), Some("'<f8'"));
+        assert_eq!(header_field(h, "fortran_order"), Some("False"));
+        assert_eq!(header_field(h, "shape"), Some("(10, 3)"));
+        assert_eq!(header_field(h, "nope"), None);
+    }
+}
