@@ -1,0 +1,416 @@
+//! The test history: an embedded SQLite database of runs, their plateaus (points) and results,
+//! per gyro serial number.
+//!
+//! Safe for several runs on one machine at once: WAL journal, a busy timeout, and every write in
+//! an immediate transaction. A run that fails still records what it has: [`History::begin_run`]
+//! commits the run as `running`, [`History::add_points`] commits each batch of plateaus as they
+//! complete, and [`History::finish_run`] commits the final status with the results. A writer
+//! killed at any moment leaves every committed row intact (the WAL is replayed on next open).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rusqlite::{params, Connection, OptionalExtension, TransactionBehavior};
+
+mod records;
+mod schema;
+mod trend;
+
+pub use records::{MethodResult, NewRun, Point, RunId, RunRecord, RunStatus};
+pub use schema::SCHEMA_VERSION;
+pub use trend::{Trend, TrendPoint};
+
+/// How long a writer waits for another to release the database before giving up.
+pub const BUSY_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// What went wrong with the history database.
+#[derive(Debug, thiserror::Error)]
+pub enum HistoryError {
+    /// The database's directory could not be created.
+    #[error("{path}: cannot create the history directory: {source}")]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// SQLite refused an operation.
+    #[error("{path}: {action}: {source}")]
+    Sqlite {
+        /// The database file.
+        path: PathBuf,
+        /// What was being done.
+        action: String,
+        /// The cause.
+        source: rusqlite::Error,
+    },
+    /// The database holds a schema this build does not know.
+    #[error("{path}: schema version {found} is not one this rfog knows (it writes {SCHEMA_VERSION}); use a newer rfog")]
+    UnknownSchema {
+        /// The database file.
+        path: PathBuf,
+        /// The version found.
+        found: i64,
+    },
+    /// A run id that is not in the database.
+    #[error("{path}: no run with id {run}")]
+    UnknownRun {
+        /// The database file.
+        path: PathBuf,
+        /// The id asked for.
+        run: RunId,
+    },
+    /// A stored value that this build cannot read.
+    #[error("{path}: run {run}: {message}")]
+    Corrupt {
+        /// The database file.
+        path: PathBuf,
+        /// The run.
+        run: RunId,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Result of history operations.
+pub type Result<T> = std::result::Result<T, HistoryError>;
+
+/// An open history database.
+pub struct History {
+    path: PathBuf,
+    conn: Connection,
+}
+
+impl History {
+    /// Opens (creating it, and its directory, if missing) the database at `path` and brings its
+    /// schema up to date.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| HistoryError::CreateDir {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        }
+        let err = |action: &str| {
+            let path = path.clone();
+            let action = action.to_owned();
+            move |source| HistoryError::Sqlite {
+                path,
+                action,
+                source,
+            }
+        };
+        let mut conn = Connection::open(&path).map_err(err("cannot open"))?;
+        conn.busy_timeout(BUSY_TIMEOUT)
+            .map_err(err("cannot set the busy timeout"))?;
+        // WAL: readers never block the writer, and a killed writer's committed transactions are
+        // replayed on the next open. NORMAL sync is durable against a killed process.
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(err("cannot switch to WAL"))?;
+        conn.execute_batch("PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;")
+            .map_err(err("cannot set the pragmas"))?;
+        match schema::migrate(&mut conn).map_err(err("cannot migrate the schema"))? {
+            schema::Migration::Current => Ok(History { path, conn }),
+            schema::Migration::Unknown(found) => Err(HistoryError::UnknownSchema { path, found }),
+        }
+    }
+
+    /// The database file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn sqlite(&self, action: impl Into<String>) -> impl FnOnce(rusqlite::Error) -> HistoryError {
+        let path = self.path.clone();
+        let action = action.into();
+        move |source| HistoryError::Sqlite {
+            path,
+            action,
+            source,
+        }
+    }
+
+    /// Records the start of a run, committed at once with status `running`.
+    pub fn begin_run(&mut self, run: &NewRun) -> Result<RunId> {
+        let action = format!("cannot record the start of run {:?}", run.run_uid);
+        let seed = run.seed.map(|s| s as i64); // stored as the same 64 bits
+        self.conn
+            .execute(
+                "INSERT INTO runs (run_uid, gyro_serial, status, plan_hash, config_hash,
+                    rfog_version, seed, bench, run_dir)
+                 VALUES (?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8)",
+                params![
+                    run.run_uid,
+                    run.gyro_serial,
+                    run.plan_hash,
+                    run.config_hash,
+                    run.rfog_version,
+                    seed,
+                    run.bench,
+                    run.run_dir
+                ],
+            )
+            .map_err(self.sqlite(action))?;
+        Ok(RunId(self.conn.last_insert_rowid()))
+    }
+
+    /// Records completed plateaus of a run, in one transaction.
+    pub fn add_points(&mut self, run: RunId, points: &[Point]) -> Result<()> {
+        self.require_run(run)?;
+        let err = self.sqlite(format!("cannot record the points of run {run}"));
+        let write = |conn: &mut Connection| -> rusqlite::Result<()> {
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            {
+                let mut insert = tx.prepare(
+                    "INSERT OR REPLACE INTO points (run_id, method, group_index, step_index,
+                        rate_deg_s, sample_count, mean_output, std_output)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                )?;
+                for p in points {
+                    insert.execute(params![
+                        run.0,
+                        p.method,
+                        p.group_index,
+                        p.step_index,
+                        p.rate_deg_s,
+                        p.sample_count as i64,
+                        p.mean_output,
+                        p.std_output
+                    ])?;
+                }
+            }
+            tx.commit()
+        };
+        write(&mut self.conn).map_err(err)
+    }
+
+    /// Records the end of a run: its final status, an optional message (why it failed) and its
+    /// results (replacing any recorded before), in one transaction.
+    pub fn finish_run(
+        &mut self,
+        run: RunId,
+        status: RunStatus,
+        message: Option<&str>,
+        results: &[MethodResult],
+    ) -> Result<()> {
+        self.require_run(run)?;
+        let err = self.sqlite(format!("cannot record the end of run {run}"));
+        let write = |conn: &mut Connection| -> rusqlite::Result<()> {
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            tx.execute("DELETE FROM results WHERE run_id = ?1", [run.0])?;
+            {
+                let mut insert = tx.prepare(
+                    "INSERT INTO results (run_id, method, group_index, scale_factor_per_deg_s,
+                        scale_factor_uncertainty_per_deg_s, bias_output, bias_deg_h,
+                        nonlinearity_fraction, nonlinearity_full_scale_ppm, asymmetry_fraction,
+                        repeatability_ppm)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                )?;
+                for r in results {
+                    insert.execute(params![
+                        run.0,
+                        r.method,
+                        r.group_index,
+                        r.scale_factor_per_deg_s,
+                        r.scale_factor_uncertainty_per_deg_s,
+                        r.bias_output,
+                        r.bias_deg_h,
+                        r.nonlinearity_fraction,
+                        r.nonlinearity_full_scale_ppm,
+                        r.asymmetry_fraction,
+                        r.repeatability_ppm
+                    ])?;
+                }
+            }
+            tx.execute(
+                "UPDATE runs SET status = ?2, message = ?3,
+                    finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')
+                 WHERE id = ?1",
+                params![run.0, status.name(), message],
+            )?;
+            tx.commit()
+        };
+        write(&mut self.conn).map_err(err)
+    }
+
+    fn require_run(&self, run: RunId) -> Result<()> {
+        let found = self
+            .conn
+            .query_row("SELECT 1 FROM runs WHERE id = ?1", [run.0], |_| Ok(()))
+            .optional()
+            .map_err(self.sqlite(format!("cannot look up run {run}")))?;
+        found.ok_or_else(|| HistoryError::UnknownRun {
+            path: self.path.clone(),
+            run,
+        })
+    }
+
+    /// The runs, oldest first, of one gyro or (`None`) of all, with their results.
+    pub fn runs(&self, gyro_serial: Option<&str>) -> Result<Vec<RunRecord>> {
+        let rows = self
+            .query_runs(gyro_serial)
+            .map_err(self.sqlite("cannot list the runs"))?;
+        rows.into_iter()
+            .map(|(record, status)| {
+                let status =
+                    RunStatus::from_name(&status).ok_or_else(|| HistoryError::Corrupt {
+                        path: self.path.clone(),
+                        run: record.id,
+                        message: format!("unknown status {status:?}"),
+                    })?;
+                let results = self.results(record.id)?;
+                Ok(RunRecord {
+                    status,
+                    results,
+                    ..record
+                })
+            })
+            .collect()
+    }
+
+    /// Rows of `runs` with the status still as text.
+    fn query_runs(&self, gyro_serial: Option<&str>) -> rusqlite::Result<Vec<(RunRecord, String)>> {
+        let mut stmt = self.conn.prepare(
+            "SELECT id, run_uid, gyro_serial, plan_hash, config_hash, rfog_version, seed, bench,
+                run_dir, status, started_at, finished_at, message,
+                (SELECT count(*) FROM points WHERE run_id = runs.id)
+             FROM runs WHERE ?1 IS NULL OR gyro_serial = ?1 ORDER BY id",
+        )?;
+        let rows = stmt.query_map([gyro_serial], |r| {
+            let record = RunRecord {
+                id: RunId(r.get(0)?),
+                run: NewRun {
+                    run_uid: r.get(1)?,
+                    gyro_serial: r.get(2)?,
+                    plan_hash: r.get(3)?,
+                    config_hash: r.get(4)?,
+                    rfog_version: r.get(5)?,
+                    seed: r.get::<_, Option<i64>>(6)?.map(|s| s as u64),
+                    bench: r.get(7)?,
+                    run_dir: r.get(8)?,
+                },
+                status: RunStatus::Running,
+                started_at: r.get(10)?,
+                finished_at: r.get(11)?,
+                message: r.get(12)?,
+                point_count: r.get::<_, i64>(13)? as u64,
+                results: Vec::new(),
+            };
+            Ok((record, r.get(9)?))
+        })?;
+        rows.collect()
+    }
+
+    /// The results of a run: per method, the average first, then the groups.
+    pub fn results(&self, run: RunId) -> Result<Vec<MethodResult>> {
+        let query = || -> rusqlite::Result<Vec<MethodResult>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT method, group_index, scale_factor_per_deg_s,
+                    scale_factor_uncertainty_per_deg_s, bias_output, bias_deg_h,
+                    nonlinearity_fraction, nonlinearity_full_scale_ppm, asymmetry_fraction,
+                    repeatability_ppm
+                 FROM results WHERE run_id = ?1 ORDER BY method, ifnull(group_index, -1)",
+            )?;
+            let rows = stmt.query_map([run.0], |r| {
+                Ok(MethodResult {
+                    method: r.get(0)?,
+                    group_index: r.get(1)?,
+                    scale_factor_per_deg_s: r.get(2)?,
+                    scale_factor_uncertainty_per_deg_s: r.get(3)?,
+                    bias_output: r.get(4)?,
+                    bias_deg_h: r.get(5)?,
+                    nonlinearity_fraction: r.get(6)?,
+                    nonlinearity_full_scale_ppm: r.get(7)?,
+                    asymmetry_fraction: r.get(8)?,
+                    repeatability_ppm: r.get(9)?,
+                })
+            })?;
+            rows.collect()
+        };
+        query().map_err(self.sqlite(format!("cannot read the results of run {run}")))
+    }
+
+    /// The plateaus of a run, in method, group and step order.
+    pub fn points(&self, run: RunId) -> Result<Vec<Point>> {
+        let query = || -> rusqlite::Result<Vec<Point>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT method, group_index, step_index, rate_deg_s, sample_count, mean_output,
+                    std_output
+                 FROM points WHERE run_id = ?1 ORDER BY method, group_index, step_index",
+            )?;
+            let rows = stmt.query_map([run.0], |r| {
+                Ok(Point {
+                    method: r.get(0)?,
+                    group_index: r.get(1)?,
+                    step_index: r.get(2)?,
+                    rate_deg_s: r.get(3)?,
+                    sample_count: r.get::<_, i64>(4)? as u64,
+                    mean_output: r.get(5)?,
+                    std_output: r.get(6)?,
+                })
+            })?;
+            rows.collect()
+        };
+        query().map_err(self.sqlite(format!("cannot read the points of run {run}")))
+    }
+
+    /// The trend of K, nonlinearity and bias over the completed runs, per gyro and method, from
+    /// each run's averaged result (group `None`).
+    pub fn trend(&self, gyro_serial: Option<&str>) -> Result<Vec<Trend>> {
+        let query = || -> rusqlite::Result<Vec<(String, String, TrendPoint)>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT runs.gyro_serial, results.method, runs.id, runs.run_uid, runs.started_at,
+                    results.scale_factor_per_deg_s, results.nonlinearity_fraction,
+                    results.bias_deg_h
+                 FROM runs JOIN results ON results.run_id = runs.id
+                 WHERE runs.status = 'completed' AND results.group_index IS NULL
+                    AND (?1 IS NULL OR runs.gyro_serial = ?1)
+                 ORDER BY runs.gyro_serial, results.method, runs.id",
+            )?;
+            let rows = stmt.query_map([gyro_serial], |r| {
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    TrendPoint {
+                        run_id: RunId(r.get(2)?),
+                        run_uid: r.get(3)?,
+                        started_at: r.get(4)?,
+                        scale_factor_per_deg_s: r.get(5)?,
+                        nonlinearity_fraction: r.get(6)?,
+                        bias_deg_h: r.get(7)?,
+                    },
+                ))
+            })?;
+            rows.collect()
+        };
+        let rows = query().map_err(self.sqlite("cannot read the trend"))?;
+        let mut trends = Vec::new();
+        let mut rest = rows.as_slice();
+        while let Some((serial, method, _)) = rest.first() {
+            let len = rest
+                .iter()
+                .take_while(|(s, m, _)| s == serial && m == method)
+                .count();
+            let points = rest[..len].iter().map(|(_, _, p)| p.clone()).collect();
+            trends.extend(Trend::from_points(serial, method, points));
+            rest = &rest[len..];
+        }
+        Ok(trends)
+    }
+
+    /// Runs SQLite's `PRAGMA integrity_check`; `Ok(())` when it answers `ok`, else its findings.
+    pub fn integrity_check(&self) -> Result<std::result::Result<(), Vec<String>>> {
+        let query = || -> rusqlite::Result<Vec<String>> {
+            let mut stmt = self.conn.prepare("PRAGMA integrity_check")?;
+            let rows = stmt.query_map([], |r| r.get(0))?;
+            rows.collect()
+        };
+        let findings = query().map_err(self.sqlite("cannot check integrity"))?;
+        Ok(if findings == ["ok"] {
+            Ok(())
+        } else {
+            Err(findings)
+        })
+    }
+}

@@ -1,0 +1,148 @@
+//! The history on real SQLite files.
+
+mod common;
+
+use common::{average, new_run, point};
+use rfog_history::{History, HistoryError, MethodResult, RunId, RunStatus, SCHEMA_VERSION};
+
+#[test]
+fn a_run_round_trips_and_reopens() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("nested/dirs/history.sqlite");
+    let mut db = History::open(&path).unwrap();
+    let id = db.begin_run(&new_run("r1", "SN-7")).unwrap();
+    let points: Vec<_> = (0..11).map(|s| point("equivalent", s, 141_005.0)).collect();
+    db.add_points(id, &points[..5]).unwrap();
+    db.add_points(id, &points[5..]).unwrap();
+    let group = MethodResult {
+        group_index: Some(1),
+        ..average("equivalent", 141_005.0, 0.0027, 1.5)
+    };
+    let results = vec![average("equivalent", 141_526.0, 0.0026, 1.2), group];
+    db.finish_run(id, RunStatus::Completed, None, &results)
+        .unwrap();
+    drop(db);
+
+    let db = History::open(&path).unwrap();
+    let runs = db.runs(Some("SN-7")).unwrap();
+    assert_eq!(runs.len(), 1);
+    let run = &runs[0];
+    assert_eq!(run.id, id);
+    assert_eq!(run.run, new_run("r1", "SN-7"));
+    assert_eq!(run.status, RunStatus::Completed);
+    assert_eq!(run.point_count, 11);
+    assert!(run.finished_at.as_deref().unwrap() >= run.started_at.as_str());
+    assert_eq!(run.results, results);
+    assert_eq!(db.points(id).unwrap(), points);
+    assert!(db.runs(Some("SN-8")).unwrap().is_empty());
+    assert_eq!(db.integrity_check().unwrap(), Ok(()));
+
+    let conn = rusqlite::Connection::open(&path).unwrap();
+    let mode: String = conn
+        .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(mode, "wal");
+    let version: i64 = conn
+        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(version, SCHEMA_VERSION);
+}
+
+#[test]
+fn a_failed_run_keeps_what_it_has() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut db = History::open(dir.path().join("h.sqlite")).unwrap();
+    let failed = db.begin_run(&new_run("failed", "SN-1")).unwrap();
+    db.add_points(failed, &[point("turntable", 0, 1.0)])
+        .unwrap();
+    db.finish_run(failed, RunStatus::Failed, Some("table stalled"), &[])
+        .unwrap();
+    let running = db.begin_run(&new_run("running", "SN-1")).unwrap();
+    db.add_points(
+        running,
+        &[point("turntable", 0, 1.0), point("turntable", 1, 1.0)],
+    )
+    .unwrap();
+
+    let runs = db.runs(None).unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_eq!(runs[0].status, RunStatus::Failed);
+    assert_eq!(runs[0].message.as_deref(), Some("table stalled"));
+    assert_eq!(runs[0].point_count, 1);
+    assert_eq!(runs[1].status, RunStatus::Running);
+    assert_eq!(runs[1].finished_at, None);
+    assert_eq!(runs[1].point_count, 2);
+}
+
+#[test]
+fn errors_name_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("h.sqlite");
+    let mut db = History::open(&path).unwrap();
+    let err = db.add_points(RunId(42), &[]).unwrap_err();
+    assert!(matches!(
+        err,
+        HistoryError::UnknownRun { run: RunId(42), .. }
+    ));
+    assert!(err.to_string().contains("no run with id 42"), "{err}");
+
+    let id = db.begin_run(&new_run("dup", "SN")).unwrap();
+    let err = db.begin_run(&new_run("dup", "SN")).unwrap_err();
+    assert!(err.to_string().contains("\"dup\""), "{err}");
+    let twice = [point("equivalent", 3, 1.0), point("equivalent", 3, 2.0)];
+    db.add_points(id, &twice).unwrap();
+    assert_eq!(
+        db.points(id).unwrap(),
+        [twice[1].clone()],
+        "a re-sent step replaces"
+    );
+    drop(db);
+
+    rusqlite::Connection::open(&path)
+        .unwrap()
+        .execute("UPDATE schema_version SET version = 99", [])
+        .unwrap();
+    let err = History::open(&path).err().unwrap();
+    assert!(
+        matches!(err, HistoryError::UnknownSchema { found: 99, .. }),
+        "{err}"
+    );
+
+    let file = dir.path().join("file");
+    std::fs::write(&file, "").unwrap();
+    let err = History::open(file.join("h.sqlite")).err().unwrap();
+    assert!(matches!(err, HistoryError::CreateDir { .. }), "{err}");
+}
+
+#[test]
+fn trend_per_gyro_and_method_over_completed_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut db = History::open(dir.path().join("h.sqlite")).unwrap();
+    let runs = [
+        ("a", "SN-1", RunStatus::Completed, 141_000.0),
+        ("b", "SN-2", RunStatus::Completed, 90_000.0),
+        ("c", "SN-1", RunStatus::Failed, 1.0),
+        ("d", "SN-1", RunStatus::Completed, 141_141.0),
+    ];
+    for (uid, serial, status, k) in runs {
+        let id = db.begin_run(&new_run(uid, serial)).unwrap();
+        let results = [
+            average("equivalent", k, 0.0026, 1.0),
+            average("turntable", k * 1.0077, 0.0042, 2.0),
+        ];
+        db.finish_run(id, status, None, &results).unwrap();
+    }
+    let trends = db.trend(Some("SN-1")).unwrap();
+    assert_eq!(trends.len(), 2);
+    let eq = &trends[0];
+    assert_eq!(
+        (eq.gyro_serial.as_str(), eq.method.as_str()),
+        ("SN-1", "equivalent")
+    );
+    let uids: Vec<_> = eq.points.iter().map(|p| p.run_uid.as_str()).collect();
+    assert_eq!(uids, ["a", "d"], "the failed run is not in the trend");
+    assert!((eq.scale_factor_change_ppm - 1000.0).abs() < 1e-6);
+    assert_eq!(trends[1].method, "turntable");
+    assert_eq!(trends[1].nonlinearity_max_fraction, 0.0042);
+    assert_eq!(db.trend(None).unwrap().len(), 4);
+}
