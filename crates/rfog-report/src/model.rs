@@ -1,0 +1,310 @@
+//! The plain data a report is made from. The caller (the station, from a run directory) fills
+//! it; nothing here is computed from samples except what the plots draw.
+//!
+//! Output values are in the gyro's output unit ([`Conditions::output_unit`]); rates in °/s;
+//! noise in °/h and its IEEE 952 units.
+
+use serde::{Deserialize, Serialize};
+
+/// Everything a report shows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportModel {
+    /// Title of the report, e.g. `Scale-factor test of RFOG SN-0001`.
+    pub title: String,
+    /// Conditions of the test.
+    pub conditions: Conditions,
+    /// The steps, in the order they ran.
+    #[serde(default)]
+    pub sequence: Vec<SequenceStep>,
+    /// Results of each input method (`equivalent`, `turntable`).
+    pub methods: Vec<MethodReport>,
+    /// Deviation of the scale factor between methods (Table 2's last line).
+    #[serde(default)]
+    pub comparison: Vec<MethodDeviation>,
+    /// Static readings (zero input) before and after, with their noise analysis.
+    #[serde(default)]
+    pub static_readings: Vec<StaticReading>,
+    /// Pass/fail limits (from the plan); an absent limit is not checked.
+    #[serde(default)]
+    pub limits: Limits,
+}
+
+/// Conditions of the test: what was tested, with what, and how to reproduce it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conditions {
+    /// Serial number of the gyro under test.
+    pub gyro_serial: String,
+    /// Hash of the gyro configuration.
+    pub config_hash: String,
+    /// Hash of the test plan.
+    #[serde(default)]
+    pub plan_hash: Option<String>,
+    /// Version of rfog that ran the test.
+    pub rfog_version: String,
+    /// Seed of the random sources (simulated bench).
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// The bench: `simulated`, or a description of the real one.
+    pub bench: String,
+    /// Instrument identities (`*IDN?` answers and the like).
+    #[serde(default)]
+    pub instruments: Vec<Instrument>,
+    /// Latitude of the bench, degrees north (sets the Earth rate on the input axis).
+    #[serde(default)]
+    pub latitude_deg: Option<f64>,
+    /// When the run started, as the caller writes it (ISO 8601 recommended).
+    #[serde(default)]
+    pub started_at: Option<String>,
+    /// Unit of the gyro output, e.g. `LSB`.
+    pub output_unit: String,
+}
+
+/// One instrument of the bench.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Instrument {
+    /// Its role: `signal generator`, `rate table`, `gyro`.
+    pub role: String,
+    /// Its identity, e.g. the `*IDN?` answer.
+    pub identity: String,
+}
+
+/// One step of the sequence as planned and run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceStep {
+    /// Input method.
+    pub method: String,
+    /// Repeat group, from 1.
+    pub group: u32,
+    /// Index within the group, from 0.
+    pub step: u32,
+    /// Input rate, °/s.
+    pub rate_deg_s: f64,
+    /// What was set, e.g. `ramp 8160.0 Hz rising, 13.68 Vpp` or `table 10 °/s`.
+    pub setting: String,
+    /// Settling time dropped, s.
+    pub settle_s: f64,
+    /// Recorded (dwell) time, s.
+    pub dwell_s: f64,
+}
+
+/// The results of one input method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodReport {
+    /// `equivalent` (biased sawtooth) or `turntable`.
+    pub method: String,
+    /// Each repeat group.
+    pub groups: Vec<GroupReport>,
+    /// Over all groups.
+    pub summary: MethodSummary,
+    /// The output against time, for the Fig. 4b plot.
+    #[serde(default)]
+    pub trace: Option<Trace>,
+}
+
+/// One repeat group of a method: its plateaus and its fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupReport {
+    /// Group number, from 1.
+    pub group: u32,
+    /// The plateaus, in step order.
+    pub plateaus: Vec<Plateau>,
+    /// Line fit and the figures derived from it.
+    pub fit: FitResult,
+}
+
+/// The settled output of one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plateau {
+    /// Input rate, °/s.
+    pub rate_deg_s: f64,
+    /// Start of the averaging window (after settling), s from the start of the method.
+    pub window_start_s: f64,
+    /// End of the averaging window, s.
+    pub window_end_s: f64,
+    /// Samples averaged.
+    pub sample_count: u64,
+    /// Mean output, output units.
+    pub mean_output: f64,
+    /// Standard deviation of the output, output units.
+    pub std_output: f64,
+    /// Residual of the fit, output minus fitted output, output units.
+    pub residual_output: f64,
+    /// The residual relative to the fitted output at this rate, ppm (`None` at zero rate).
+    #[serde(default)]
+    pub residual_ppm: Option<f64>,
+}
+
+/// The least-squares line F = K·Ω + F0 of one group and what follows from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitResult {
+    /// Scale factor K, output units per °/s.
+    pub scale_factor_per_deg_s: f64,
+    /// Standard uncertainty of K, output units per °/s.
+    pub scale_factor_uncertainty_per_deg_s: f64,
+    /// Bias F0, output units.
+    pub bias_output: f64,
+    /// Nonlinearity in its conventions.
+    pub nonlinearity: Nonlinearity,
+    /// Scale factor over the positive rates, output units per °/s.
+    #[serde(default)]
+    pub k_positive_per_deg_s: Option<f64>,
+    /// Scale factor over the negative rates, output units per °/s.
+    #[serde(default)]
+    pub k_negative_per_deg_s: Option<f64>,
+    /// Asymmetry |K+ - K-| / K̄, a fraction.
+    #[serde(default)]
+    pub asymmetry_fraction: Option<f64>,
+}
+
+/// Nonlinearity of one fit, in each convention.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Nonlinearity {
+    /// Paper eq. (9)/(10): max_j |F̂_j - F_j| / |F_m|, F_m the larger output at the extreme
+    /// rates; a fraction.
+    pub paper_fraction: f64,
+    /// Largest fit residual relative to the full-scale output (IEEE/GJB), ppm.
+    #[serde(default)]
+    pub full_scale_ppm: Option<f64>,
+    /// Largest per-point residual relative to the fitted output at that rate, ppm.
+    #[serde(default)]
+    pub max_point_ppm: Option<f64>,
+}
+
+/// A method over all its groups (Table 2's average line, and repeatability).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodSummary {
+    /// Mean scale factor over the groups, output units per °/s.
+    pub scale_factor_per_deg_s: f64,
+    /// Mean bias F0 over the groups, output units.
+    pub bias_output: f64,
+    /// Mean nonlinearity (paper eq. 10) over the groups, a fraction.
+    pub nonlinearity_fraction: f64,
+    /// Sample standard deviation of K over the groups relative to the mean, ppm.
+    #[serde(default)]
+    pub repeatability_ppm: Option<f64>,
+}
+
+/// The output against time of one method (all its groups).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trace {
+    /// Samples as `[time_s, output]`, time from the start of the method, in time order.
+    /// Long traces are drawn as their envelope: pass them whole or decimated.
+    pub samples: Vec<[f64; 2]>,
+    /// The steps, for the markers.
+    pub steps: Vec<TraceStep>,
+}
+
+/// A step on the time axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TraceStep {
+    /// Start (input applied), s.
+    pub start_s: f64,
+    /// End, s.
+    pub end_s: f64,
+    /// Input rate, °/s.
+    pub rate_deg_s: f64,
+}
+
+/// Deviation of one method's mean scale factor from a reference method's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodDeviation {
+    /// The method compared, e.g. `equivalent`.
+    pub method: String,
+    /// The reference, e.g. `turntable`.
+    pub reference_method: String,
+    /// (K_reference - K_method) / K_reference, % (the paper's 0.77 %), signed.
+    pub deviation_percent: f64,
+}
+
+/// A static reading (zero input rate).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StaticReading {
+    /// Which: `before`, `after`.
+    pub label: String,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Mean output, output units.
+    pub bias_output: f64,
+    /// Mean output as a rate, °/h.
+    pub bias_deg_h: f64,
+    /// Bias stability (standard deviation of the averaged output), °/h.
+    pub bias_stability_deg_h: f64,
+    /// Averaging time of the bias stability, s.
+    pub bias_stability_averaging_s: f64,
+    /// Overlapping Allan deviation with confidence intervals.
+    #[serde(default)]
+    pub allan: Vec<AllanPoint>,
+    /// IEEE 952 noise terms from the Allan deviation.
+    #[serde(default)]
+    pub noise: NoiseTerms,
+}
+
+/// One point of an Allan deviation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AllanPoint {
+    /// Averaging time τ, s.
+    pub tau_s: f64,
+    /// Deviation, °/h.
+    pub adev_deg_h: f64,
+    /// Lower end of the confidence interval, °/h.
+    pub ci_low_deg_h: f64,
+    /// Upper end of the confidence interval, °/h.
+    pub ci_high_deg_h: f64,
+}
+
+/// IEEE 952 noise terms; an absent one was not identified.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseTerms {
+    /// Angle random walk N, °/√h (slope -1/2: σ = N/√τ).
+    #[serde(default)]
+    pub arw_deg_sqrt_h: Option<f64>,
+    /// Bias instability B, °/h (flat: σ ≈ 0.664·B).
+    #[serde(default)]
+    pub bias_instability_deg_h: Option<f64>,
+    /// Rate random walk K, °/h/√h (slope +1/2: σ = K·√(τ/3)).
+    #[serde(default)]
+    pub rrw_deg_h_sqrt_h: Option<f64>,
+}
+
+/// Pass/fail limits; each absent one is not checked.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Largest nonlinearity (paper eq. 10) of any group, a fraction.
+    #[serde(default)]
+    pub max_nonlinearity_fraction: Option<f64>,
+    /// Largest asymmetry of any group, a fraction.
+    #[serde(default)]
+    pub max_asymmetry_fraction: Option<f64>,
+    /// Nominal scale factor, output units per °/s; checked with the tolerance.
+    #[serde(default)]
+    pub scale_factor_nominal_per_deg_s: Option<f64>,
+    /// Allowed relative deviation of each method's mean K from the nominal, a fraction.
+    #[serde(default)]
+    pub scale_factor_tolerance_fraction: Option<f64>,
+    /// Largest repeatability of K over the groups, ppm.
+    #[serde(default)]
+    pub max_repeatability_ppm: Option<f64>,
+    /// Largest |deviation| between methods, %.
+    #[serde(default)]
+    pub max_method_deviation_percent: Option<f64>,
+    /// Largest bias stability of any static reading, °/h.
+    #[serde(default)]
+    pub max_bias_stability_deg_h: Option<f64>,
+}

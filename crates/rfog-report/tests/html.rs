@@ -1,0 +1,116 @@
+//! The HTML report as text: self-contained, escaped, complete, with the verdict.
+
+mod common;
+
+use rfog_report::verdict::{checks, verdict, Verdict};
+use rfog_report::{render_html, ReportModel};
+
+#[test]
+fn the_report_is_self_contained_and_complete() {
+    let html = render_html(&common::paper_model());
+    for id in [
+        "verdict",
+        "conditions",
+        "results",
+        "comparison",
+        "table-2",
+        "plots",
+        "limits",
+        "checks",
+        "plateaus",
+        "sequence",
+        "definitions",
+        "plot-time",
+        "plot-fit",
+        "plot-residual",
+        "plot-allan-0",
+        "plot-allan-1",
+        "plateaus-turntable-3",
+    ] {
+        assert!(html.contains(&format!("id=\"{id}\"")), "no element {id}");
+    }
+    assert!(html.contains("PASS"));
+    assert!(html.contains("0.77 %"), "the deviation between methods");
+    assert!(
+        html.contains("141526"),
+        "Table 2's average K of the equivalent input"
+    );
+    // No network: the only URLs are the SVG namespace and data URIs.
+    let without_ns = html.replace("http://www.w3.org/2000/svg", "");
+    for needle in ["http:", "https:", "//cdn", "<script", "<link", "src=\""] {
+        assert!(!without_ns.contains(needle), "found {needle}");
+    }
+    assert_eq!(
+        html.matches("@font-face").count(),
+        1,
+        "the font once, in the page"
+    );
+}
+
+#[test]
+fn every_text_is_escaped() {
+    let mut model = common::paper_model();
+    model.title = "<script>alert(1)</script>".into();
+    model.conditions.gyro_serial = "SN\"><img src=x onerror=alert(2)>".into();
+    model.methods[0].method = "<b>eq</b>".into();
+    let html = render_html(&model);
+    assert!(!html.contains("<script>alert"));
+    assert!(!html.contains("<img"));
+    assert!(!html.contains("<b>eq"));
+    assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+}
+
+#[test]
+fn limits_decide_the_verdict() {
+    let mut model = common::paper_model();
+    assert_eq!(verdict(&checks(&model)), Verdict::Pass);
+    // The turntable's 0.44 % is beyond 0.30 %; the equivalent input's 0.29 % is not.
+    model.limits.max_nonlinearity_fraction = Some(0.003);
+    let c = checks(&model);
+    assert_eq!(verdict(&c), Verdict::Fail);
+    let failed: Vec<&str> = c
+        .iter()
+        .filter(|c| !c.pass)
+        .map(|c| c.item.as_str())
+        .collect();
+    assert_eq!(failed.len(), 3, "{failed:?}");
+    assert!(failed.iter().all(|f| f.starts_with("turntable group")));
+    assert!(render_html(&model).contains("FAIL"));
+    // A missing value fails its check rather than passing it.
+    model.methods[0].groups[0].fit.asymmetry_fraction = None;
+    assert!(checks(&model)
+        .iter()
+        .any(|c| c.item == "equivalent group 1: asymmetry, ppm" && !c.pass));
+    model.limits = Default::default();
+    assert_eq!(verdict(&checks(&model)), Verdict::NoLimits);
+}
+
+#[test]
+fn the_model_round_trips_through_json_and_rejects_unknown_fields() {
+    let model = common::paper_model();
+    let json = serde_json::to_string(&model).unwrap();
+    let back: ReportModel = serde_json::from_str(&json).unwrap();
+    // (serde_json parses floats to the nearest value only with its float_roundtrip feature:
+    // compare what the report shows instead.)
+    assert!(
+        render_html(&back) == render_html(&model),
+        "the report changed"
+    );
+    assert_eq!(back.methods[1].groups[2].plateaus.len(), 11);
+    let bad = json.replacen("\"title\"", "\"titel\"", 1);
+    let err = serde_json::from_str::<ReportModel>(&bad).unwrap_err();
+    assert!(err.to_string().contains("titel"), "{err}");
+}
+
+#[test]
+fn a_model_without_data_still_renders() {
+    let model: ReportModel = serde_json::from_str(
+        r#"{"title": "empty", "methods": [],
+            "conditions": {"gyro_serial": "X", "config_hash": "h", "rfog_version": "0",
+                           "bench": "simulated", "output_unit": "LSB"}}"#,
+    )
+    .unwrap();
+    let html = render_html(&model);
+    assert!(html.contains("No data to plot."));
+    assert!(html.contains("No limits given"));
+}
