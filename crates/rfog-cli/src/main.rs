@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod common;
+mod history;
 mod saw;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
@@ -20,12 +21,15 @@ struct Cli {
 enum Command {
     /// Sawtooth calculator: equivalent rate <-> ramp frequency, amplitude and direction.
     Saw(saw::SawArgs),
+    /// Test history: recorded runs with their results, and the trend of K, NL and bias.
+    History(history::HistoryArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Saw(args) => saw::run(&args),
+        Command::History(args) => history::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

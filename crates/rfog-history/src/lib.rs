@@ -23,6 +23,20 @@ pub use trend::{Trend, TrendPoint};
 /// How long a writer waits for another to release the database before giving up.
 pub const BUSY_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// The default database of this user: `$XDG_DATA_HOME/rfog/history.sqlite`, else
+/// `$HOME/.local/share/rfog/history.sqlite`; `None` when neither variable is set.
+pub fn default_path() -> Option<PathBuf> {
+    let data = std::env::var_os("XDG_DATA_HOME")
+        .filter(|d| !d.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .filter(|h| !h.is_empty())
+                .map(|h| PathBuf::from(h).join(".local/share"))
+        })?;
+    Some(data.join("rfog").join("history.sqlite"))
+}
+
 /// What went wrong with the history database.
 #[derive(Debug, thiserror::Error)]
 pub enum HistoryError {

@@ -32,16 +32,7 @@ fn the_report_renders_in_chromium() {
     let result = check(&session);
     let plots = result["plots"].as_array().unwrap();
     let ids: Vec<&str> = plots.iter().map(|p| p["id"].as_str().unwrap()).collect();
-    assert_eq!(
-        ids,
-        [
-            "plot-time",
-            "plot-fit",
-            "plot-residual",
-            "plot-allan-0",
-            "plot-allan-1"
-        ]
-    );
+    assert_eq!(ids, common::PLOT_IDS);
     for plot in plots {
         assert_eq!(plot["problems"], Value::Array(vec![]), "{plot}");
     }

@@ -50,16 +50,7 @@ fn plots_of_the_paper_model_match_their_snapshots() {
     let model = common::paper_model();
     let plots = all_plots(&model);
     let ids: Vec<&str> = plots.iter().map(|p| p.id.as_str()).collect();
-    assert_eq!(
-        ids,
-        [
-            "plot-time",
-            "plot-fit",
-            "plot-residual",
-            "plot-allan-0",
-            "plot-allan-1"
-        ]
-    );
+    assert_eq!(ids, common::PLOT_IDS);
     for plot in &plots {
         let svg = plot.to_svg(Size::default(), FontEmbedding::Embedded);
         assert!(

@@ -25,6 +25,15 @@ impl Noise {
     }
 }
 
+/// The plots of [`paper_model`], in report order.
+pub const PLOT_IDS: [&str; 5] = [
+    "plot-time",
+    "plot-fit",
+    "plot-residual",
+    "plot-allan-0",
+    "plot-allan-1",
+];
+
 pub const RATES_DEG_S: [f64; 11] = [
     0.0, 10.0, 20.0, 30.0, 40.0, 50.0, -10.0, -20.0, -30.0, -40.0, -50.0,
 ];
