@@ -86,6 +86,27 @@ pub enum HistoryError {
     },
 }
 
+/// Sets the WAL journal (persistent in the file). Switching takes an exclusive lock that SQLite
+/// does not wait for through the busy handler, so a writer that opens a fresh database while
+/// another does retries until [`BUSY_TIMEOUT`].
+fn switch_to_wal(conn: &Connection) -> rusqlite::Result<()> {
+    let deadline = std::time::Instant::now() + BUSY_TIMEOUT;
+    loop {
+        let mode: rusqlite::Result<String> =
+            conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0));
+        match mode {
+            Ok(_) => return Ok(()),
+            Err(rusqlite::Error::SqliteFailure(e, _))
+                if e.code == rusqlite::ErrorCode::DatabaseBusy
+                    && std::time::Instant::now() < deadline =>
+            {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// Result of history operations.
 pub type Result<T> = std::result::Result<T, HistoryError>;
 
@@ -120,8 +141,7 @@ impl History {
             .map_err(err("cannot set the busy timeout"))?;
         // WAL: readers never block the writer, and a killed writer's committed transactions are
         // replayed on the next open. NORMAL sync is durable against a killed process.
-        conn.pragma_update(None, "journal_mode", "WAL")
-            .map_err(err("cannot switch to WAL"))?;
+        switch_to_wal(&conn).map_err(err("cannot switch to WAL"))?;
         conn.execute_batch("PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;")
             .map_err(err("cannot set the pragmas"))?;
         match schema::migrate(&mut conn).map_err(err("cannot migrate the schema"))? {

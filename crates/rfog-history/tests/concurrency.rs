@@ -147,15 +147,16 @@ fn survives_a_killed_writer() {
         }
     }
     for tag in ["K1", "K2"] {
-        // The run a writer was killed in stays recorded as running.
+        // The run a writer was killed in stays recorded as running, unless it committed its end
+        // between its last report and the kill.
         let last = committed.iter().rev().find(|l| l.starts_with(tag)).unwrap();
         let words: Vec<&str> = last.split(' ').collect();
         let run = runs.iter().find(|r| r.run.run_uid == words[2]).unwrap();
-        let expected = if words[1] == "done" {
-            RunStatus::Completed
+        let allowed: &[RunStatus] = if words[1] == "done" {
+            &[RunStatus::Completed]
         } else {
-            RunStatus::Running
+            &[RunStatus::Running, RunStatus::Completed]
         };
-        assert_eq!(run.status, expected, "{last}");
+        assert!(allowed.contains(&run.status), "{last}: {:?}", run.status);
     }
 }
