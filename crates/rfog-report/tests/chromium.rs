@@ -23,8 +23,8 @@ fn the_report_renders_in_chromium() {
     let Some((chromium, driver)) = browser() else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
-    let page = dir.path().join("report.html");
+    // Left in the test's target directory, with the screenshot, for a look by eye.
+    let page = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("report.html");
     std::fs::write(&page, rfog_report::render_html(&common::paper_model())).unwrap();
 
     let session = Session::start(&chromium, &driver);
@@ -48,7 +48,7 @@ fn the_report_renders_in_chromium() {
     session.run("document.getElementById('plots').scrollIntoView()");
     let png = session.screenshot_png();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
-    let shot = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-plots.png");
+    let shot = page.with_file_name("report-plots.png");
     std::fs::write(&shot, png).unwrap();
     eprintln!("screenshot: {}", shot.display());
 
