@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 mod allan;
 mod analyze;
 mod common;
+mod history;
 mod saw;
 mod table;
 
@@ -27,6 +28,8 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Allan-family deviations of a rate record, with confidence intervals and noise terms.
     Allan(allan::AllanArgs),
+    /// Test history: recorded runs with their results, and the trend of K, NL and bias.
+    History(history::HistoryArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +38,7 @@ fn main() -> ExitCode {
         Command::Saw(args) => saw::run(&args),
         Command::Analyze(args) => analyze::run(&args),
         Command::Allan(args) => allan::run(&args),
+        Command::History(args) => history::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
