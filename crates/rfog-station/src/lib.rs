@@ -7,6 +7,7 @@ pub mod error;
 pub mod frame;
 pub mod gyro;
 pub mod plan;
+pub mod results;
 pub mod run_dir;
 pub mod runner;
 pub mod sequencer;

@@ -141,3 +141,47 @@ fn resume_refuses_an_edited_plan() {
         "{e}"
     );
 }
+
+#[test]
+fn results_of_a_run() {
+    let plan = short_plan(&["plan.groups=2", "plan.rates_deg_s=[-50, -10, 0, 10, 50]"]);
+    let runs = tempdir("seq-results");
+    let dir = new_run(
+        &plan,
+        &mut simulated_bench(&plan, LineTwin::shared()),
+        &runs,
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let r = rfog_station::results::write_results(&dir).unwrap();
+    assert_eq!(r.status, "completed");
+    assert_eq!(r.methods.len(), 2);
+    for m in &r.methods {
+        assert_eq!(m.groups.len(), 2);
+        for g in &m.groups {
+            // The analytic twin's slope, both for the sawtooth and the table.
+            assert!(
+                (g.scale_factor / 141_500.0 - 1.0).abs() < 1e-4,
+                "{}",
+                g.scale_factor
+            );
+            assert!(g.nonlinearity < 1e-4, "{}", g.nonlinearity);
+            assert_eq!(g.plateaus.len(), 5);
+        }
+        assert!(m.repeatability.is_some());
+        assert_eq!(m.static_readings.len(), 2);
+    }
+    let c = r.comparison.unwrap();
+    assert!(c.scale_factor_deviation_percent.abs() < 0.01, "{c:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    assert!(
+        json["methods"][0]["groups"][0]["scale_factor"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert!(json["comparison"]["scale_factor_deviation_percent"].is_number());
+    assert_eq!(json["pass"], true, "{}", json["checks"]);
+}

@@ -1,0 +1,336 @@
+//! Analysis of a run directory: per method and group the plateaus and the scale-factor fit, per
+//! method the averages and repeatability, the static readings' bias and noise, the deviation
+//! between methods, and pass/fail against the plan's limits.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use rfog_analysis::{
+    allan, noise_terms, plateau, relative_deviation, repeatability, scale_factor, AllanOptions,
+    AllanResult, Clock, FitOptions, Kind, NoiseTerms, Plateau, PlateauOptions, Point,
+    Repeatability, ScaleFactorResult,
+};
+use rfog_physics::units::earth_rate_vertical_deg_s;
+
+use crate::plan::{LoadedPlan, Method};
+use crate::run_dir::{read_journal, JournalEvent, RunRecord, StepKind};
+use crate::runner::{recorded_steps, RecordedStep};
+
+/// What went wrong analysing a run.
+#[derive(Debug, thiserror::Error)]
+pub enum ResultsError {
+    /// The run directory could not be read.
+    #[error(transparent)]
+    RunDir(#[from] crate::run_dir::RunDirError),
+    /// The data do not allow the analysis.
+    #[error("{method} group {group}: {source}")]
+    Analysis {
+        method: &'static str,
+        group: u32,
+        source: rfog_analysis::AnalysisError,
+    },
+}
+
+/// One group of one method.
+#[derive(Debug, Clone, Serialize)]
+pub struct GroupResults {
+    /// Group (1-based).
+    pub group: u32,
+    /// Scale factor K, output per °/s (copied from the fit for quick reading).
+    pub scale_factor: f64,
+    /// Nonlinearity, paper eq. (10), fraction.
+    pub nonlinearity: f64,
+    /// Asymmetry |K+ - K-|/K, fraction.
+    pub asymmetry: Option<f64>,
+    /// The plateaus, in step order.
+    pub plateaus: Vec<Plateau>,
+    /// The full fit.
+    pub fit: ScaleFactorResult,
+}
+
+/// A static reading (no input) with its bias and noise.
+#[derive(Debug, Clone, Serialize)]
+pub struct StaticReading {
+    /// Group (1-based).
+    pub group: u32,
+    /// Before or after the group.
+    pub kind: StepKind,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Mean output.
+    pub bias_output: f64,
+    /// Mean as a rate, °/h (output / K).
+    pub bias_deg_h: f64,
+    /// Overlapping Allan deviation of the rate, °/s.
+    pub allan: Option<AllanResult>,
+    /// IEEE 952 noise terms from it.
+    pub noise: Option<NoiseTerms>,
+}
+
+/// Averages of a method over its groups (Table 2's last row).
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodAverage {
+    /// Mean K.
+    pub scale_factor: f64,
+    /// Mean nonlinearity.
+    pub nonlinearity: f64,
+    /// Mean asymmetry.
+    pub asymmetry: Option<f64>,
+}
+
+/// One method's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodResults {
+    /// Method.
+    pub method: Method,
+    /// Per group.
+    pub groups: Vec<GroupResults>,
+    /// Averages.
+    pub average: MethodAverage,
+    /// Spread of K over the groups (two groups or more).
+    pub repeatability: Option<Repeatability>,
+    /// Static readings.
+    pub static_readings: Vec<StaticReading>,
+}
+
+/// The two methods side by side.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodComparison {
+    /// (K_equivalent - K_turntable)/K_turntable, percent (the paper's Table 2: -0.77 %).
+    pub scale_factor_deviation_percent: f64,
+    /// Mean nonlinearity, equivalent input.
+    pub nonlinearity_equivalent: f64,
+    /// Mean nonlinearity, turntable input.
+    pub nonlinearity_turntable: f64,
+}
+
+/// One pass/fail check.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct LimitCheck {
+    /// What was checked.
+    pub name: String,
+    /// Value found.
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+    /// Whether it passed.
+    pub pass: bool,
+}
+
+/// `results.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunResults {
+    /// The run record (identity, versions, seed, instruments).
+    pub run: RunRecord,
+    /// `completed` or `incomplete`.
+    pub status: String,
+    /// Earth rate on the input axis used in the fits, °/s.
+    pub earth_rate_deg_s: f64,
+    /// Per method.
+    pub methods: Vec<MethodResults>,
+    /// Both methods compared, when both ran.
+    pub comparison: Option<MethodComparison>,
+    /// Checks against the plan's limits.
+    pub checks: Vec<LimitCheck>,
+    /// Every check passed.
+    pub pass: bool,
+}
+
+/// Analyses the run in `dir` (complete or not: what was recorded is analysed).
+pub fn analyse_run(
+    dir: &Path,
+    plan: &LoadedPlan,
+    run: RunRecord,
+) -> Result<RunResults, ResultsError> {
+    let complete = read_journal(dir)?
+        .iter()
+        .any(|e| matches!(e, JournalEvent::Completed { .. }));
+    let steps = recorded_steps(dir)?;
+    let earth_rate_deg_s = earth_rate_vertical_deg_s(plan.config.turntable.latitude_deg);
+    let rate_hz = run.sample_rate_hz;
+    let mut methods = Vec::new();
+    for &method in &plan.plan.methods {
+        let of_method: Vec<&RecordedStep> = steps.iter().filter(|s| s.method == method).collect();
+        if of_method.is_empty() {
+            continue;
+        }
+        methods.push(analyse_method(
+            method,
+            &of_method,
+            earth_rate_deg_s,
+            rate_hz,
+        )?);
+    }
+    let find = |m: Method| methods.iter().find(|r| r.method == m);
+    let comparison = match (find(Method::Equivalent), find(Method::Turntable)) {
+        (Some(e), Some(t)) => Some(MethodComparison {
+            scale_factor_deviation_percent: 100.0
+                * relative_deviation(e.average.scale_factor, t.average.scale_factor),
+            nonlinearity_equivalent: e.average.nonlinearity,
+            nonlinearity_turntable: t.average.nonlinearity,
+        }),
+        _ => None,
+    };
+    let checks = limit_checks(plan, &methods, comparison.as_ref());
+    let pass = complete && checks.iter().all(|c| c.pass);
+    Ok(RunResults {
+        run,
+        status: if complete { "completed" } else { "incomplete" }.to_owned(),
+        earth_rate_deg_s,
+        methods,
+        comparison,
+        checks,
+        pass,
+    })
+}
+
+fn analyse_method(
+    method: Method,
+    steps: &[&RecordedStep],
+    earth_rate_deg_s: f64,
+    rate_hz: f64,
+) -> Result<MethodResults, ResultsError> {
+    let mut groups = Vec::new();
+    let mut statics = Vec::new();
+    // The recorded dwell already follows the step's settle: nothing more to drop.
+    let options = PlateauOptions::default();
+    let mut group_ids: Vec<u32> = steps.iter().map(|s| s.group).collect();
+    group_ids.dedup();
+    for group in group_ids {
+        let err = |source| ResultsError::Analysis {
+            method: method.name(),
+            group,
+            source,
+        };
+        let in_group: Vec<&&RecordedStep> = steps.iter().filter(|s| s.group == group).collect();
+        let plateaus: Vec<Plateau> = in_group
+            .iter()
+            .filter(|s| s.kind == StepKind::Rate)
+            .map(|s| plateau(&s.output, Clock::Stamped(&s.time_s), s.rate_deg_s, &options))
+            .collect::<Result<_, _>>()
+            .map_err(err)?;
+        if plateaus.len() < 3 {
+            continue; // an interrupted group without enough points for a fit
+        }
+        let points: Vec<Point> = plateaus.iter().map(Point::from).collect();
+        let fit = scale_factor(&points, &FitOptions { earth_rate_deg_s }).map_err(err)?;
+        for s in in_group.iter().filter(|s| s.kind != StepKind::Rate) {
+            statics.push(static_reading(s, fit.scale_factor, rate_hz));
+        }
+        groups.push(GroupResults {
+            group,
+            scale_factor: fit.scale_factor,
+            nonlinearity: fit.nonlinearity,
+            asymmetry: fit.asymmetry,
+            plateaus,
+            fit,
+        });
+    }
+    let n = groups.len().max(1) as f64;
+    let asymmetries: Vec<f64> = groups.iter().filter_map(|g| g.asymmetry).collect();
+    let average = MethodAverage {
+        scale_factor: groups.iter().map(|g| g.scale_factor).sum::<f64>() / n,
+        nonlinearity: groups.iter().map(|g| g.nonlinearity).sum::<f64>() / n,
+        asymmetry: (!asymmetries.is_empty())
+            .then(|| asymmetries.iter().sum::<f64>() / asymmetries.len() as f64),
+    };
+    let fits: Vec<ScaleFactorResult> = groups.iter().map(|g| g.fit.clone()).collect();
+    let repeatability = if fits.len() >= 2 {
+        repeatability(&fits).ok()
+    } else {
+        None
+    };
+    Ok(MethodResults {
+        method,
+        groups,
+        average,
+        repeatability,
+        static_readings: statics,
+    })
+}
+
+fn static_reading(step: &RecordedStep, scale_factor: f64, rate_hz: f64) -> StaticReading {
+    let bias_output = step.output.iter().sum::<f64>() / step.output.len().max(1) as f64;
+    let rate_deg_s: Vec<f64> = step
+        .output
+        .iter()
+        .map(|o| (o - bias_output) / scale_factor)
+        .collect();
+    let allan = allan(&rate_deg_s, rate_hz, &AllanOptions::new(Kind::Adev)).ok();
+    let noise = allan.as_ref().and_then(|a| noise_terms(a).ok());
+    StaticReading {
+        group: step.group,
+        kind: step.kind,
+        duration_s: step.output.len() as f64 / rate_hz,
+        bias_output,
+        bias_deg_h: bias_output / scale_factor * 3600.0,
+        allan,
+        noise,
+    }
+}
+
+fn limit_checks(
+    plan: &LoadedPlan,
+    methods: &[MethodResults],
+    comparison: Option<&MethodComparison>,
+) -> Vec<LimitCheck> {
+    let l = &plan.plan.limits;
+    let mut checks = Vec::new();
+    let mut check = |name: String, value: f64, limit: f64| {
+        checks.push(LimitCheck {
+            name,
+            value,
+            limit,
+            pass: value.is_finite() && value <= limit,
+        })
+    };
+    for m in methods {
+        for g in &m.groups {
+            let what = format!("{} group {}", m.method.name(), g.group);
+            if let Some(limit) = l.max_nonlinearity {
+                check(
+                    format!("{what}: nonlinearity (eq. 10)"),
+                    g.nonlinearity,
+                    limit,
+                );
+            }
+            if let Some(limit) = l.max_asymmetry {
+                check(
+                    format!("{what}: asymmetry"),
+                    g.asymmetry.unwrap_or(f64::NAN),
+                    limit,
+                );
+            }
+            if let (Some(nominal), Some(tol)) = (l.scale_factor_nominal, l.scale_factor_tolerance) {
+                check(
+                    format!("{what}: |K - K_nominal|/K_nominal"),
+                    relative_deviation(g.scale_factor, nominal).abs(),
+                    tol,
+                );
+            }
+        }
+    }
+    if let (Some(c), Some(limit)) = (comparison, l.max_method_deviation) {
+        check(
+            "|K_equivalent - K_turntable|/K_turntable".into(),
+            (c.scale_factor_deviation_percent / 100.0).abs(),
+            limit,
+        );
+    }
+    checks
+}
+
+/// Analyses the run in `dir` with its stored plan and writes `results.json`.
+pub fn write_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> {
+    let (plan, record) = crate::runner::stored_plan(dir)?;
+    let results = analyse_run(dir, &plan, record).map_err(|e| crate::runner::RunError::Resume {
+        dir: dir.to_owned(),
+        message: e.to_string(),
+    })?;
+    let path = dir.join(crate::run_dir::RESULTS_FILE);
+    let json = serde_json::to_string_pretty(&results).expect("results serialize");
+    std::fs::write(&path, json)
+        .map_err(|source| crate::run_dir::RunDirError::Io { path, source })?;
+    Ok(results)
+}
