@@ -66,3 +66,15 @@ pub enum StationError {
     #[error("refused before sending: {0}")]
     Limit(String),
 }
+
+impl StationError {
+    /// The connection was lost, stalled or broke: reconnecting may help.
+    pub fn is_link_failure(&self) -> bool {
+        matches!(
+            self,
+            StationError::Disconnected { .. }
+                | StationError::Timeout { .. }
+                | StationError::Io { .. }
+        )
+    }
+}

@@ -201,11 +201,7 @@ impl RampSource for ScpiGenerator {
             g.verify(&off)
         };
         match off(self) {
-            Err(
-                StationError::Disconnected { .. }
-                | StationError::Timeout { .. }
-                | StationError::Io { .. },
-            ) => {
+            Err(e) if e.is_link_failure() => {
                 self.client.reconnect()?;
                 off(self)
             }

@@ -160,11 +160,7 @@ impl RateTable for LineTable {
             t.read_rate().map(|_| ())
         };
         match stop(self) {
-            Err(
-                StationError::Disconnected { .. }
-                | StationError::Timeout { .. }
-                | StationError::Io { .. },
-            ) => {
+            Err(e) if e.is_link_failure() => {
                 self.client.reconnect()?;
                 stop(self)
             }
