@@ -4,12 +4,15 @@
 //! No I/O beyond reading a configuration file; everything is SI `f64` inside.
 
 pub mod config;
+pub mod lock_loop;
 pub mod resonator;
 pub mod sagnac;
 pub mod sawtooth;
+pub mod serrodyne;
 pub mod signal_generator;
 pub mod units;
 
 pub use config::{ConfigError, GyroConfig};
+pub use lock_loop::LockLoop;
 pub use sagnac::Coil;
-pub use sawtooth::{Drive, Ramp, SawtoothSetting};
+pub use sawtooth::{Direction, Drive, Ramp, SawtoothSetting};

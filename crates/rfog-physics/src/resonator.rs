@@ -3,6 +3,8 @@
 
 use std::f64::consts::PI;
 
+use num_complex::Complex64;
+
 /// A ring resonator with input coupler C1 and output coupler C2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Resonator {
@@ -68,6 +70,42 @@ impl Resonator {
             - self.transmission(detuning_hz - deviation_hz))
             / self.peak_transmission()
     }
+
+    /// The same demodulated error for the exact round-trip recursion sampled once per round
+    /// trip, in the periodic steady state of square-wave FM: `half_period_round_trips` round
+    /// trips at δ + d, then as many at δ - d, and so on. Normalized like [`Self::discriminant`],
+    /// to which it tends as the half period grows; the difference is the cavity's transient after
+    /// each frequency switch (closed form: within a half the field relaxes geometrically towards
+    /// its new steady state, and the two halves' end fields close the period).
+    pub fn square_fm_demod_periodic(
+        &self,
+        detuning_hz: f64,
+        deviation_hz: f64,
+        half_period_round_trips: u32,
+    ) -> f64 {
+        let r = self.round_trip_amplitude;
+        let n = half_period_round_trips as i32;
+        let multiplier = |d: f64| Complex64::from_polar(r, -2.0 * PI * d / self.fsr_hz);
+        let m_a = multiplier(detuning_hz + deviation_hz);
+        let m_b = multiplier(detuning_hz - deviation_hz);
+        let (ss_a, ss_b) = (1.0 / (1.0 - m_a), 1.0 / (1.0 - m_b));
+        let (ma_n, mb_n) = (m_a.powi(n), m_b.powi(n));
+        let end_a = (ss_a + ma_n * (ss_b - mb_n * ss_b - ss_a)) / (1.0 - ma_n * mb_n);
+        let end_b = ss_b + mb_n * (end_a - ss_b);
+        // Σ_{k=1..N} |ss + m^k·Δ|² for a half that starts from `start`.
+        let half_sum = |m: Complex64, m_n: Complex64, ss: Complex64, start: Complex64| {
+            let delta = start - ss;
+            let geometric = m * (1.0 - m_n) / (1.0 - m);
+            let r2 = r * r;
+            let power_geometric = r2 * (1.0 - r2.powi(n)) / (1.0 - r2);
+            f64::from(n) * ss.norm_sqr()
+                + 2.0 * (ss.conj() * delta * geometric).re
+                + delta.norm_sqr() * power_geometric
+        };
+        let s_a = half_sum(m_a, ma_n, ss_a, end_b);
+        let s_b = half_sum(m_b, mb_n, ss_b, end_a);
+        (s_a - s_b) * (1.0 - r).powi(2) / f64::from(n)
+    }
 }
 
 /// Square-wave FM deviation ±Φ·f_m/π of a triangle phase of peak-to-peak Φ (rad) at f_m.
@@ -131,6 +169,25 @@ mod tests {
         assert!(slope(best).abs() > slope(best * 1.1).abs());
         // Below resonance (δ < 0) the upper tone is nearer the peak: positive output.
         assert!(ring.discriminant(-0.1 * w, best) > 0.0);
+    }
+
+    #[test]
+    fn periodic_demod_tends_to_the_quasi_static_one() {
+        let ring = ring();
+        let w = ring.fwhm_hz();
+        for delta in [-0.3 * w, -0.05 * w, 0.2 * w] {
+            let qs = ring.discriminant(delta, 0.4 * w);
+            let slow = ring.square_fm_demod_periodic(delta, 0.4 * w, 100_000);
+            assert!((slow - qs).abs() < 1e-3 * qs.abs(), "{delta}: {slow} {qs}");
+            // A short half period departs from it: the transient is physics.
+            let fast = ring.square_fm_demod_periodic(delta, 0.4 * w, 20);
+            assert!((fast - qs).abs() > 1e-3 * qs.abs());
+        }
+        // Symmetric: zero on resonance, odd in the detuning.
+        assert!(ring.square_fm_demod_periodic(0.0, 0.4 * w, 103).abs() < 1e-12);
+        let p = ring.square_fm_demod_periodic(0.1 * w, 0.4 * w, 103);
+        let m = ring.square_fm_demod_periodic(-0.1 * w, 0.4 * w, 103);
+        assert!((p + m).abs() < 1e-12 && m > 0.0, "{p} {m}");
     }
 
     #[test]

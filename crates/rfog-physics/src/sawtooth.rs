@@ -41,6 +41,16 @@ impl Drive {
     }
 }
 
+/// A propagation direction in the ring. The laser is locked to `Cw`; `Ccw` is read open loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// Clockwise: the direction the laser is locked to.
+    Cw,
+    /// Counter-clockwise: the sensing, open-loop direction.
+    Ccw,
+}
+
 /// Direction of the ramp; the sign of the equivalent rate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

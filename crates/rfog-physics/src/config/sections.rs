@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::sawtooth::Drive;
+use crate::sawtooth::{Direction, Drive};
 use crate::signal_generator::SignalGeneratorModel;
 
 /// `[gyro]`: identity of the unit under test.
@@ -79,6 +79,11 @@ pub struct ModulatorSection {
     pub triangle_frequency_hz: f64,
     /// Square-wave FM deviation of the triangle, ±Hz (Φ·f_m/π).
     pub triangle_deviation_hz: f64,
+    /// With `drive = "single"`: the direction whose modulator carries the ramp. On `ccw` (the
+    /// open-loop, sensing direction) the ramp acts on the output at once; on `cw` it moves the
+    /// lock, and the output sees it through the laser.
+    #[serde(default = "default_single_ramp_direction")]
+    pub single_ramp_direction: Direction,
 }
 
 /// `[laser]`: the narrow-linewidth source.
@@ -94,6 +99,10 @@ pub struct LaserSection {
     pub rin_db_per_hz: f64,
     /// Current-to-frequency tuning coefficient K_i, Hz/A.
     pub current_tuning_hz_per_a: f64,
+    /// Free-running laser frequency minus the CW resonance at switch-on (the cold start the lock
+    /// must acquire from), Hz.
+    #[serde(default)]
+    pub initial_detuning_hz: f64,
 }
 
 /// `[detector]`: photodetectors, preamplifiers and ADC.
@@ -133,8 +142,10 @@ impl Default for DetectorSection {
 pub struct LoopSection {
     /// Accumulation filter time constant τ, s.
     pub accumulation_time_s: f64,
-    /// Proportional gain K_p, Hz of laser tuning per unit of normalized CW error.
-    pub proportional_gain_hz: f64,
+    /// Proportional gain K_p: laser drive current, A, per unit of normalized CW error (the
+    /// demodulated error over the resonance's peak signal). Times `laser.current_tuning_hz_per_a`
+    /// it is the loop's K3·Kp in Hz.
+    pub proportional_gain_a: f64,
     /// Integral time τ1, s.
     pub integral_time_s: f64,
 }
@@ -217,6 +228,10 @@ pub struct SimulationSection {
     pub seed: u64,
     /// Field sub-steps per round trip, M.
     pub substeps_per_round_trip: u32,
+    /// Simulated time the twin runs at switch-on for the laser to lock, before the first
+    /// sample, s.
+    #[serde(default = "default_warm_up_s")]
+    pub warm_up_s: f64,
 }
 
 impl Default for SimulationSection {
@@ -224,8 +239,17 @@ impl Default for SimulationSection {
         Self {
             seed: 1,
             substeps_per_round_trip: 1,
+            warm_up_s: default_warm_up_s(),
         }
     }
+}
+
+fn default_warm_up_s() -> f64 {
+    0.02
+}
+
+fn default_single_ramp_direction() -> Direction {
+    Direction::Ccw
 }
 
 fn one() -> f64 {

@@ -109,6 +109,16 @@ impl GyroConfig {
             "laser.current_tuning_hz_per_a",
             l.current_tuning_hz_per_a.abs(),
         )?;
+        if !(l.initial_detuning_hz.is_finite() && l.initial_detuning_hz.abs() < fsr_hz / 2.0) {
+            return fail(
+                "laser.initial_detuning_hz",
+                l.initial_detuning_hz,
+                &format!(
+                    "must be within half a free spectral range (±{:.0} Hz) of the resonance",
+                    fsr_hz / 2.0
+                ),
+            );
+        }
 
         let d = &self.detector;
         positive("detector.responsivity_a_per_w", d.responsivity_a_per_w)?;
@@ -122,7 +132,7 @@ impl GyroConfig {
 
         let lp = &self.lock;
         positive("loop.accumulation_time_s", lp.accumulation_time_s)?;
-        positive("loop.proportional_gain_hz", lp.proportional_gain_hz)?;
+        positive("loop.proportional_gain_a", lp.proportional_gain_a)?;
         positive("loop.integral_time_s", lp.integral_time_s)?;
 
         let o = &self.output;
@@ -204,6 +214,7 @@ impl GyroConfig {
             1.0,
             64.0,
         )?;
+        within("simulation.warm_up_s", s.warm_up_s, 0.0, 10.0)?;
         Ok(())
     }
 }

@@ -1,0 +1,459 @@
+//! The `field` engine: the exact round-trip field recursion of both directions, one modulation
+//! period at a time.
+//!
+//! Each direction's cavity field obeys `E[k] = κ1·E_in[k] + R·e^{iψ}·E[k-M]` on a grid of step
+//! τ/M, ψ = 2πτ·ν_res (the resonance frequency relative to the simulation frame). The M
+//! interleaved sub-grids (offsets τ/M, 2τ/M, … τ) do not talk to each other: each is a
+//! recursion of step τ, so the engine runs M of them, each through the whole period.
+//!
+//! Speed comes from a co-rotating frame: with E_in = e^{iΦ[k]} (all phases of the light:
+//! laser tuning, phase noise, triangle, sawtooth) the field G[k] = E[k]·e^{-iΦ[k]} obeys
+//! `G[k] = κ1 + R·e^{i(ψ - ΔΦ[k])}·G[k-1]` with ΔΦ[k] the light's phase advance over the
+//! round trip ending at step k, and |G| = |E|. All deterministic phases are piecewise linear,
+//! so ΔΦ is constant over runs of steps: the multiplier is one sin/cos per run, and a step is a
+//! complex multiply-add and a squared modulus, no trigonometry. A step whose round trip holds a
+//! breakpoint (triangle turn, sawtooth ramp end or flyback end, loop update) gets its exact
+//! increment from the phases at both ends. The laser's phase noise is drawn per step (a Wiener
+//! increment on the sub-step grid, shared by all sub-grids since it is one laser) and applied
+//! to the multiplier by a second-order rotation (1 - d²/2, -d): its modulus error d⁴/8 ≈ 1e-6 of
+//! the round-trip loss for a 5 kHz laser, its phase error d³/6 has zero mean.
+//!
+//! Field units: κ1 = 1 - R, so the on-resonance steady-state intensity |G|² is 1 and the
+//! half-period sums are in units of the resonance's peak signal times samples.
+
+use std::f64::consts::PI;
+
+use crate::noise::NoiseSource;
+use crate::timing::Timing;
+use crate::waveform::{triangle_phase, RampSignal};
+
+/// What the optics see during one modulation period.
+#[derive(Debug, Clone, Copy)]
+pub struct PeriodDrive<'a> {
+    /// Laser frequency relative to the simulation frame in the previous period, Hz.
+    pub laser_prev_hz: f64,
+    /// Laser frequency relative to the frame in this period (the lock updates at period
+    /// boundaries), Hz.
+    pub laser_hz: f64,
+    /// Resonance frequencies of [CW, CCW] relative to the frame (Sagnac split, jitter), Hz.
+    pub resonance_hz: [f64; 2],
+    /// The sawtooth and its position in its own period (0..1) at the start of this period.
+    pub ramp: Option<(&'a RampSignal, f64)>,
+}
+
+/// Detected intensity summed over each triangle half, per direction, in units of the
+/// on-resonance steady-state intensity: `sums[direction][half]`, direction 0 = CW, 1 = CCW;
+/// half 0 is the up-shifted (+deviation) half.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HalfSums {
+    /// Σ|G|² over the M·N/2 samples of each half.
+    pub sums: [[f64; 2]; 2],
+}
+
+/// How the laser's phase noise enters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PhaseNoise {
+    /// A noiseless laser.
+    Off,
+    /// One random realization per step (the twin in time).
+    Sampled,
+    /// The ensemble average: the recursion run on the field's mean E[G] and mean intensity
+    /// E[|G|²], which obey `E[G] ← m·(1 - σ²/2)·E[G] + κ1` and
+    /// `E|G|² ← R²·(1 + E[d⁴]/4)·E|G|² + 2κ1·Re(m·(1 - σ²/2)·E[G]) + κ1²` for the rotation
+    /// (1 - d²/2, -d) of an increment d of variance σ² independent of the past. This is how the
+    /// linewidth broadens the resonance (by about the linewidth), without the fluctuations;
+    /// the `fast` engine's table is computed this way.
+    Expected,
+}
+
+/// Field state of both directions on one sub-grid (and the mean intensity, for
+/// [`PhaseNoise::Expected`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct Cavity {
+    re: [f64; 2],
+    im: [f64; 2],
+    power: [f64; 2],
+}
+
+/// The round-trip-resolved optics of both directions.
+#[derive(Debug, Clone)]
+pub struct FieldOptics {
+    timing: Timing,
+    round_trip_amplitude: f64,
+    input_amplitude: f64,
+    deviation_hz: f64,
+    substep_sigma_rad: f64,
+    phase_noise: PhaseNoise,
+    cavities: Vec<Cavity>,
+    /// Laser phase-noise increments per sub-step, after the previous period's last M-1.
+    substep_noise: Vec<f64>,
+    /// Running sum of `substep_noise`, one longer.
+    cumulative_noise: Vec<f64>,
+    /// Round-trip noise increments of the sub-grid being advanced.
+    step_noise: Vec<f64>,
+    /// First steps of the runs of the sub-grid being advanced (each run shares one multiplier).
+    bounds: Vec<usize>,
+    rng: NoiseSource,
+    steps_done: u64,
+    /// Whether this CPU has fused multiply-add (checked once; see [`advance`]).
+    fused: bool,
+}
+
+impl FieldOptics {
+    /// Optics of round-trip amplitude R, triangle deviation, laser linewidth and how its phase
+    /// noise enters, seeded. `max_ramp_hz` sizes the scratch for the fastest sawtooth.
+    pub fn new(
+        timing: Timing,
+        round_trip_amplitude: f64,
+        deviation_hz: f64,
+        (linewidth_hz, phase_noise): (f64, PhaseNoise),
+        max_ramp_hz: f64,
+        seed: u64,
+    ) -> Self {
+        let phase_noise = if linewidth_hz > 0.0 {
+            phase_noise
+        } else {
+            PhaseNoise::Off
+        };
+        let m = timing.substeps;
+        let n = timing.steps_per_period;
+        let substep_s = timing.round_trip_s / m as f64;
+        // Wiener phase: variance 2π·Δν per second of elapsed time.
+        let substep_sigma_rad = (2.0 * PI * linewidth_hz * substep_s).sqrt();
+        let ramp_breakpoints = (2.0 * max_ramp_hz * timing.period_s()).ceil() as usize + 2;
+        Self {
+            timing,
+            round_trip_amplitude,
+            input_amplitude: 1.0 - round_trip_amplitude,
+            deviation_hz,
+            substep_sigma_rad,
+            phase_noise,
+            cavities: vec![Cavity::default(); m],
+            substep_noise: vec![0.0; m - 1 + n * m],
+            cumulative_noise: vec![0.0; m + n * m],
+            step_noise: vec![0.0; n],
+            bounds: Vec::with_capacity(8 + 2 * ramp_breakpoints),
+            rng: NoiseSource::new(seed, "laser phase noise"),
+            steps_done: 0,
+            fused: has_fma(),
+        }
+    }
+
+    /// Round-trip steps done so far, counting each direction and sub-grid.
+    pub fn steps_done(&self) -> u64 {
+        self.steps_done
+    }
+
+    /// Advances all sub-grids through one modulation period.
+    pub fn run_period(&mut self, drive: &PeriodDrive) -> HalfSums {
+        let noisy = self.phase_noise == PhaseNoise::Sampled;
+        if noisy {
+            self.draw_laser_noise();
+        }
+        let mut out = HalfSums::default();
+        for j in 0..self.timing.substeps {
+            if noisy && self.timing.substeps > 1 {
+                self.fill_step_noise(j);
+            }
+            self.run_subgrid(j, drive, noisy, &mut out);
+        }
+        let n = self.timing.steps_per_period as u64;
+        self.steps_done += 2 * n * self.timing.substeps as u64;
+        out
+    }
+
+    /// New sub-step phase increments for the period, keeping the previous period's last M-1.
+    /// Uniform increments of the right variance: the Wiener process is their sum, gaussian
+    /// well within the cavity's photon lifetime (~7 round trips) and the demodulator's half
+    /// period (~100).
+    fn draw_laser_noise(&mut self) {
+        let m = self.timing.substeps;
+        let scale = self.substep_sigma_rad * 12f64.sqrt();
+        if m == 1 {
+            // One sub-grid: the round-trip increments are the sub-step ones.
+            self.rng.fill_centred_uniform(&mut self.step_noise, scale);
+            return;
+        }
+        let len = self.substep_noise.len();
+        self.substep_noise.copy_within(len - (m - 1).., 0);
+        self.rng
+            .fill_centred_uniform(&mut self.substep_noise[m - 1..], scale);
+        let mut acc = 0.0;
+        self.cumulative_noise[0] = 0.0;
+        for (c, w) in self.cumulative_noise[1..]
+            .iter_mut()
+            .zip(&self.substep_noise)
+        {
+            acc += w;
+            *c = acc;
+        }
+    }
+
+    /// Round-trip noise increments of sub-grid j: the sub-steps of the round trip ending at
+    /// each of its samples.
+    fn fill_step_noise(&mut self, j: usize) {
+        let m = self.timing.substeps;
+        for (n, d) in self.step_noise.iter_mut().enumerate() {
+            let k = n * m + j;
+            *d = self.cumulative_noise[k + m] - self.cumulative_noise[k];
+        }
+    }
+
+    fn run_subgrid(&mut self, j: usize, drive: &PeriodDrive, noisy: bool, out: &mut HalfSums) {
+        let t = self.timing;
+        let tau = t.round_trip_s;
+        let n = t.steps_per_period;
+        let half = t.half_steps();
+        // Sample n of this sub-grid is at x = (n + o)·τ after the period start.
+        let o = (j + 1) as f64 / t.substeps as f64;
+        self.collect_bounds(o, drive);
+        let mut cavity = self.cavities[j];
+        for i in 0..self.bounds.len() {
+            let start = self.bounds[i];
+            let end = self.bounds.get(i + 1).copied().unwrap_or(n);
+            let x = (start as f64 + o) * tau;
+            let m = self.multipliers(x, drive);
+            let noise = &self.step_noise[start..end];
+            let sums = if self.phase_noise == PhaseNoise::Expected {
+                self.expected(&mut cavity, m, end - start)
+            } else {
+                advance(
+                    self.fused,
+                    noisy,
+                    &mut cavity,
+                    m,
+                    self.input_amplitude,
+                    noise,
+                )
+            };
+            let h = usize::from(start >= half);
+            out.sums[0][h] += sums[0];
+            out.sums[1][h] += sums[1];
+        }
+        self.cavities[j] = cavity;
+    }
+
+    /// Run boundaries of one sub-grid for this period: the loop update and triangle turns, the
+    /// half boundary, the sawtooth's breakpoints. A breakpoint inside a step's round trip makes
+    /// that step a single-step run (its multiplier, like every run's, comes from the exact
+    /// phase advance of the run's first step).
+    fn collect_bounds(&mut self, o: f64, drive: &PeriodDrive) {
+        let t = self.timing;
+        let tau = t.round_trip_s;
+        let n = t.steps_per_period;
+        let bounds = &mut self.bounds;
+        bounds.clear();
+        let mut add = |x: f64| {
+            // Step k's round trip is ((k + o - 1)τ, (k + o)τ]; it holds x when k = ceil(x/τ - o).
+            let q = x / tau - o;
+            let nearest = q.round();
+            if (q - nearest).abs() < 1e-9 {
+                bounds.push((nearest + 1.0).max(0.0) as usize);
+            } else {
+                let k = q.ceil().max(0.0) as usize;
+                bounds.push(k);
+                bounds.push(k + 1);
+            }
+        };
+        add(0.0);
+        add(t.period_s() / 2.0);
+        if let Some((ramp, u0)) = drive.ramp {
+            let f = ramp.frequency_hz;
+            let (x_lo, x_hi) = ((o - 1.0) * tau, (n as f64 - 1.0 + o) * tau);
+            let [ramp_end, flyback_end] = ramp.breakpoints();
+            let positions: &[f64] = if ramp.waveform.flyback_fraction > 0.0 {
+                &[ramp_end, flyback_end]
+            } else {
+                &[flyback_end]
+            };
+            for &beta in positions {
+                let mut k = (x_lo * f + u0 - beta).floor() + 1.0;
+                loop {
+                    let x = (k + beta - u0) / f;
+                    if x > x_hi {
+                        break;
+                    }
+                    add(x);
+                    k += 1.0;
+                }
+            }
+        }
+        bounds.push(0);
+        bounds.push(t.half_steps());
+        bounds.retain(|&b| b < n);
+        bounds.sort_unstable();
+        bounds.dedup();
+    }
+
+    /// The [`PhaseNoise::Expected`] recursion over `steps` steps of a run; returns Σ E|G|².
+    fn expected(
+        &self,
+        cavity: &mut Cavity,
+        (m_re, m_im): ([f64; 2], [f64; 2]),
+        steps: usize,
+    ) -> [f64; 2] {
+        let m = self.timing.substeps as f64;
+        // A round trip's increment is the sum of M uniform sub-step increments.
+        let variance = m * self.substep_sigma_rad.powi(2);
+        let fourth = variance * variance * (3.0 - 1.2 / m);
+        let shrink = 1.0 - 0.5 * variance;
+        let c = self.input_amplitude;
+        let mut acc = [0.0; 2];
+        for l in 0..2 {
+            let (mr, mi) = (m_re[l] * shrink, m_im[l] * shrink);
+            let power_gain = (m_re[l].powi(2) + m_im[l].powi(2)) * (1.0 + fourth / 4.0);
+            let (mut re, mut im, mut power) = (cavity.re[l], cavity.im[l], cavity.power[l]);
+            for _ in 0..steps {
+                let cross = mr * re - mi * im;
+                power = power_gain * power + 2.0 * c * cross + c * c;
+                (re, im) = (cross + c, mr * im + mi * re);
+                acc[l] += power;
+            }
+            (cavity.re[l], cavity.im[l], cavity.power[l]) = (re, im, power);
+        }
+        acc
+    }
+
+    /// Round-trip multipliers R·e^{i(ψ - ΔΦ)} of [CW, CCW] for the round trip ending at `x`.
+    fn multipliers(&self, x: f64, drive: &PeriodDrive) -> ([f64; 2], [f64; 2]) {
+        let tau = self.timing.round_trip_s;
+        let mut re = [0.0; 2];
+        let mut im = [0.0; 2];
+        for d in 0..2 {
+            let advance = self.light_phase(x, drive, d) - self.light_phase(x - tau, drive, d);
+            let theta = 2.0 * PI * tau * drive.resonance_hz[d] - advance;
+            let (s, c) = theta.sin_cos();
+            re[d] = self.round_trip_amplitude * c;
+            im[d] = self.round_trip_amplitude * s;
+        }
+        (re, im)
+    }
+
+    /// Phase of direction d's light at `x` into the period (x ≥ -τ), relative to its value at
+    /// the period start for the laser, absolute for the modulators.
+    fn light_phase(&self, x: f64, drive: &PeriodDrive, d: usize) -> f64 {
+        let laser_hz = if x < 0.0 {
+            drive.laser_prev_hz
+        } else {
+            drive.laser_hz
+        };
+        let mut phase =
+            2.0 * PI * laser_hz * x + triangle_phase(x, self.timing.period_s(), self.deviation_hz);
+        if let Some((ramp, u0)) = drive.ramp {
+            let gain = ramp.direction_gain[d];
+            if gain != 0.0 {
+                let u = (u0 + x * ramp.frequency_hz).rem_euclid(1.0);
+                phase += gain * ramp.phase_at(u);
+            }
+        }
+        phase
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn has_fma() -> bool {
+    std::arch::is_x86_feature_detected!("fma")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn has_fma() -> bool {
+    false
+}
+
+/// Runs the step loop, with fused multiply-add when the CPU has it: the recursion's latency
+/// chain is then one multiply and one fused multiply-add per step instead of a multiply and two
+/// adds. FMA rounds differently in the last bit, so results are bit-identical for a seed on one
+/// machine, and equal within rounding across machines.
+#[inline(always)]
+fn advance(
+    fused: bool,
+    noisy: bool,
+    cavity: &mut Cavity,
+    m: ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+) -> [f64; 2] {
+    #[cfg(target_arch = "x86_64")]
+    if fused {
+        // SAFETY: `fused` is true only when the CPU reported FMA (`has_fma`).
+        return unsafe { kernel_fma(noisy, cavity, m, input, noise) };
+    }
+    let _ = fused;
+    if noisy {
+        kernel::<true>(cavity, m, input, noise)
+    } else {
+        kernel::<false>(cavity, m, input, noise)
+    }
+}
+
+/// The kernel with explicit two-lane (CW, CCW) FMA vectors, so the compiler keeps the
+/// recursion's latency chain at one multiply and one fused multiply-add per step.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn kernel_fma(
+    noisy: bool,
+    cavity: &mut Cavity,
+    (m_re, m_im): ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+) -> [f64; 2] {
+    use std::arch::x86_64::*;
+    let lanes = |v: [f64; 2]| _mm_set_pd(v[1], v[0]);
+    let unpack = |v: __m128d| [_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v))];
+    let (mr, mi) = (lanes(m_re), lanes(m_im));
+    let (mut gr, mut gi) = (lanes(cavity.re), lanes(cavity.im));
+    let vin = _mm_set1_pd(input);
+    let mut acc = _mm_setzero_pd();
+    for &d in noise {
+        let (ar, ai) = if noisy {
+            let c = _mm_set1_pd(1.0 - 0.5 * d * d);
+            let s = _mm_set1_pd(-d);
+            (
+                _mm_fmsub_pd(mr, c, _mm_mul_pd(mi, s)),
+                _mm_fmadd_pd(mr, s, _mm_mul_pd(mi, c)),
+            )
+        } else {
+            (mr, mi)
+        };
+        let re = _mm_fmadd_pd(ar, gr, _mm_fnmadd_pd(ai, gi, vin));
+        let im = _mm_fmadd_pd(ar, gi, _mm_mul_pd(ai, gr));
+        gr = re;
+        gi = im;
+        acc = _mm_add_pd(acc, _mm_fmadd_pd(re, re, _mm_mul_pd(im, im)));
+    }
+    cavity.re = unpack(gr);
+    cavity.im = unpack(gi);
+    unpack(acc)
+}
+
+/// The inner loop: `G = m·rot(d)·G + κ1` and Σ|G|² for both directions over a run.
+#[inline(always)]
+fn kernel<const NOISY: bool>(
+    cavity: &mut Cavity,
+    (m_re, m_im): ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+) -> [f64; 2] {
+    let (mut g_re, mut g_im) = (cavity.re, cavity.im);
+    let mut acc = [0.0f64; 2];
+    for &d in noise {
+        let (mut a_re, mut a_im) = (m_re, m_im);
+        if NOISY {
+            let (c, s) = (1.0 - 0.5 * d * d, -d);
+            for l in 0..2 {
+                a_re[l] = m_re[l] * c - m_im[l] * s;
+                a_im[l] = m_re[l] * s + m_im[l] * c;
+            }
+        }
+        for l in 0..2 {
+            let re = a_re[l] * g_re[l] - a_im[l] * g_im[l] + input;
+            let im = a_re[l] * g_im[l] + a_im[l] * g_re[l];
+            g_re[l] = re;
+            g_im[l] = im;
+            acc[l] += re * re + im * im;
+        }
+    }
+    cavity.re = g_re;
+    cavity.im = g_im;
+    acc
+}

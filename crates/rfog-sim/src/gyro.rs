@@ -1,0 +1,333 @@
+//! The digital twin as the test station sees it: a gyro on its bench (signal generator and
+//! rate table), producing output samples.
+
+use rfog_physics::sawtooth::SawtoothCalculator;
+use rfog_physics::{Coil, GyroConfig, LockLoop, SawtoothSetting};
+
+use crate::detector::Detector;
+use crate::fast::{DiscriminantTable, FastOptics};
+use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
+use crate::lock::Lock;
+use crate::timing::Timing;
+use crate::turntable::Turntable;
+use crate::waveform::RampSignal;
+use crate::SimError;
+
+/// Grid points of the `fast` engine's table over one free spectral range (1.26 kHz apart for
+/// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
+pub const FAST_TABLE_POINTS: usize = 8192;
+
+/// Which physics advances the twin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Engine {
+    /// Round-trip field recursion of both directions (the reference).
+    Field,
+    /// One step per modulation period from a table the field engine computes.
+    Fast,
+}
+
+impl Engine {
+    /// Name as written on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Field => "field",
+            Engine::Fast => "fast",
+        }
+    }
+}
+
+/// What the bench applies to the gyro.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input {
+    /// Table at rest, signal generator off.
+    None,
+    /// Table at a rate (reached at its acceleration limit), signal generator off.
+    Turntable {
+        /// Commanded table rate, °/s.
+        rate_deg_s: f64,
+    },
+    /// Table at rest, the sawtooth on the modulators (equivalent rate).
+    Sawtooth(SawtoothSetting),
+}
+
+/// One output sample of the gyro.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// The gyro's own sample counter, from 0 after warm-up.
+    pub index: u64,
+    /// End of the sample's interval, s after warm-up.
+    pub time_s: f64,
+    /// Open-loop output, counts.
+    pub output_counts: f64,
+    /// Rate the gyro was subjected to, mean over the interval, °/s: the table's actual rate with
+    /// its errors and ripple, Earth's rate on the input axis, and a sawtooth's nominal
+    /// equivalent rate (eq. 8 with the drive's factor).
+    pub true_rate_deg_s: f64,
+    /// Whether the laser was locked to the CW resonance over the interval (mean CW error within
+    /// a tenth of the resonance width).
+    pub locked: bool,
+}
+
+#[derive(Debug, Clone)]
+enum Optics {
+    Field(FieldOptics),
+    Fast(FastOptics),
+}
+
+/// The digital twin: gyro and bench. `Send`; deterministic for a seed.
+#[derive(Debug, Clone)]
+pub struct Gyro {
+    config: GyroConfig,
+    coil: Coil,
+    calculator: SawtoothCalculator,
+    timing: Timing,
+    engine: Engine,
+    optics: Optics,
+    detector: Detector,
+    lock: Lock,
+    table: Turntable,
+    ramp: Option<RampSignal>,
+    /// Position of the sawtooth in its period at the start of the next modulation period.
+    ramp_position: f64,
+    ramp_rate_deg_s: f64,
+    laser_prev_hz: f64,
+    /// CW error per Hz of detuning at lock (K2, from the closed-form periodic demodulation).
+    lock_slope_per_hz: f64,
+    lock_window_hz: f64,
+    next_index: u64,
+}
+
+/// One modulation period's results.
+struct PeriodOut {
+    cw_error: f64,
+    ccw_error: f64,
+    rate_deg_s: f64,
+}
+
+impl Gyro {
+    /// Builds the twin, switches it on and runs the warm-up (`simulation.warm_up_s`) so the
+    /// laser is locked before the first sample; errors if it is not.
+    pub fn new(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
+        let timing = Timing::new(config)?;
+        let resonator = config.resonator();
+        let peak = resonator.peak_transmission();
+        if peak > 1.0 {
+            return Err(SimError::Config {
+                key: "resonator.finesse",
+                value: format!("{:?}", config.resonator.finesse),
+                message: format!(
+                    "with these couplers the resonance would transmit {peak:.2} of the light; \
+                     the finesse is too high for coupling_in/coupling_out"
+                ),
+            });
+        }
+        let r = resonator.round_trip_amplitude;
+        let deviation = config.modulator.triangle_deviation_hz;
+        let linewidth = config.laser.linewidth_hz;
+        let optics = match engine {
+            Engine::Field => Optics::Field(FieldOptics::new(
+                timing,
+                r,
+                deviation,
+                (linewidth, PhaseNoise::Sampled),
+                config.ramp_limits().max_frequency_hz,
+                seed,
+            )),
+            Engine::Fast => {
+                let table =
+                    DiscriminantTable::compute(timing, r, deviation, linewidth, FAST_TABLE_POINTS);
+                Optics::Fast(FastOptics::new(table, &timing, linewidth, seed))
+            }
+        };
+        let fwhm = resonator.fwhm_hz();
+        let half = timing.half_steps() as u32;
+        let lock_slope_per_hz = (resonator.square_fm_demod_periodic(-1.0, deviation, half)
+            - resonator.square_fm_demod_periodic(1.0, deviation, half))
+            / 2.0;
+        let mut gyro = Self {
+            config: config.clone(),
+            coil: config.coil(),
+            calculator: config.sawtooth(),
+            timing,
+            engine,
+            optics,
+            detector: Detector::new(config, &timing, peak, seed)?,
+            lock: Lock::new(config, timing.period_s()),
+            table: Turntable::new(config),
+            ramp: None,
+            ramp_position: 0.0,
+            ramp_rate_deg_s: 0.0,
+            laser_prev_hz: config.laser.initial_detuning_hz,
+            lock_slope_per_hz,
+            lock_window_hz: fwhm / 10.0,
+            next_index: 0,
+        };
+        let warm_up = (config.simulation.warm_up_s / timing.period_s()).ceil() as u64;
+        for _ in 0..warm_up {
+            gyro.period();
+        }
+        let residual_hz = gyro.lock.laser_hz() - gyro.cw_resonance_hz();
+        if residual_hz.abs() > gyro.lock_window_hz {
+            return Err(SimError::NotLocked {
+                after_s: config.simulation.warm_up_s,
+                residual_hz,
+            });
+        }
+        Ok(gyro)
+    }
+
+    /// Applies an input from the next sample on. A table rate beyond the table's limit, or a
+    /// sawtooth the simulated signal generator cannot make, is refused.
+    pub fn set_input(&mut self, input: Input) -> Result<(), SimError> {
+        match input {
+            Input::None => {
+                self.table.command(0.0);
+                self.set_ramp(None, 0.0);
+            }
+            Input::Turntable { rate_deg_s } => {
+                let max = self.config.turntable.max_rate_deg_s;
+                if !(rate_deg_s.is_finite() && rate_deg_s.abs() <= max) {
+                    return Err(SimError::Input {
+                        input: format!("turntable {rate_deg_s} °/s"),
+                        message: format!(
+                            "beyond the table's limit of ±{max} °/s (turntable.max_rate_deg_s)"
+                        ),
+                    });
+                }
+                self.table.command(rate_deg_s);
+                self.set_ramp(None, 0.0);
+            }
+            Input::Sawtooth(setting) => {
+                let ramp = RampSignal::new(&setting, &self.config)?;
+                self.table.command(0.0);
+                let rate = self.calculator.rate_for_setting(&setting);
+                self.set_ramp(ramp, rate);
+            }
+        }
+        Ok(())
+    }
+
+    fn set_ramp(&mut self, ramp: Option<RampSignal>, rate_deg_s: f64) {
+        self.ramp = ramp;
+        self.ramp_position = 0.0;
+        self.ramp_rate_deg_s = rate_deg_s;
+        if let Optics::Fast(fast) = &mut self.optics {
+            fast.set_ramp(self.ramp.as_ref(), 1.0 / self.timing.round_trip_s);
+        }
+    }
+
+    /// Output sample rate, Hz (a whole number of modulation periods per sample).
+    pub fn output_rate_hz(&self) -> f64 {
+        self.timing.output_rate_hz()
+    }
+
+    /// The time grid (round trip, modulation period, samples).
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// The engine this twin runs.
+    pub fn engine(&self) -> Engine {
+        self.engine
+    }
+
+    /// Round-trip steps the field engine has done (each direction and sub-grid counted; 0 for
+    /// `fast`).
+    pub fn field_steps_done(&self) -> u64 {
+        match &self.optics {
+            Optics::Field(f) => f.steps_done(),
+            Optics::Fast(_) => 0,
+        }
+    }
+
+    /// The analog noise per ADC sample with no light, LSB (see [`Detector::dither_lsb`]).
+    pub fn adc_dither_lsb(&self) -> f64 {
+        self.detector.dither_lsb()
+    }
+
+    /// The laser's frequency minus the CW resonance now (the lock's residual), Hz.
+    pub fn lock_residual_hz(&self) -> f64 {
+        self.lock.laser_hz() - self.cw_resonance_hz()
+    }
+
+    /// Output of the lock's accumulation filter (the paper's U of eq. 1/2).
+    pub fn filtered_cw_error(&self) -> f64 {
+        self.lock.filtered_error()
+    }
+
+    /// The lock loop's continuous-time model (the paper's eq. 1/2), with K2 the discriminant
+    /// slope at lock of the exact periodic demodulation (`Resonator::square_fm_demod_periodic`).
+    pub fn lock_model(&self) -> LockLoop {
+        Lock::model(&self.config, self.lock_slope_per_hz)
+    }
+
+    fn cw_resonance_hz(&self) -> f64 {
+        -self.coil.split_hz(self.table.table_rate_deg_s()) / 2.0
+    }
+
+    /// The next output sample.
+    pub fn next_sample(&mut self) -> Sample {
+        let k = self.timing.periods_per_sample;
+        let (mut cw, mut ccw, mut rate) = (0.0, 0.0, 0.0);
+        for _ in 0..k {
+            let p = self.period();
+            cw += p.cw_error;
+            ccw += p.ccw_error;
+            rate += p.rate_deg_s;
+        }
+        let k = k as f64;
+        let index = self.next_index;
+        self.next_index += 1;
+        Sample {
+            index,
+            time_s: (index + 1) as f64 / self.timing.output_rate_hz(),
+            output_counts: self.config.output.gain_counts * ccw / k,
+            true_rate_deg_s: rate / k + self.ramp_rate_deg_s,
+            locked: (cw / k / self.lock_slope_per_hz).abs() < self.lock_window_hz,
+        }
+    }
+
+    /// Fills `out` with the next samples (no allocation).
+    pub fn fill(&mut self, out: &mut [Sample]) {
+        for s in out {
+            *s = self.next_sample();
+        }
+    }
+
+    /// Advances one modulation period and returns the [CW, CCW] demodulated errors.
+    pub fn step_period(&mut self) -> [f64; 2] {
+        let p = self.period();
+        [p.cw_error, p.ccw_error]
+    }
+
+    fn period(&mut self) -> PeriodOut {
+        let period_s = self.timing.period_s();
+        let state = self.table.advance(period_s);
+        let split = self.coil.split_hz(state.rate_deg_s);
+        let laser_hz = self.lock.laser_hz();
+        let drive = PeriodDrive {
+            laser_prev_hz: self.laser_prev_hz,
+            laser_hz,
+            resonance_hz: [
+                -split / 2.0 + state.jitter_hz,
+                split / 2.0 + state.jitter_hz,
+            ],
+            ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
+        };
+        let sums: HalfSums = match &mut self.optics {
+            Optics::Field(f) => f.run_period(&drive),
+            Optics::Fast(f) => f.run_period(&drive),
+        };
+        let [cw_error, ccw_error] = self.detector.demodulate(&sums);
+        self.lock.update(cw_error);
+        self.laser_prev_hz = laser_hz;
+        if let Some(r) = &self.ramp {
+            self.ramp_position = (self.ramp_position + period_s * r.frequency_hz).rem_euclid(1.0);
+        }
+        PeriodOut {
+            cw_error,
+            ccw_error,
+            rate_deg_s: state.rate_deg_s,
+        }
+    }
+}
