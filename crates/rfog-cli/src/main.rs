@@ -7,7 +7,9 @@ use clap::{Parser, Subcommand};
 mod allan;
 mod analyze;
 mod common;
+mod emulate;
 mod history;
+mod run_test;
 mod saw;
 mod table;
 
@@ -30,6 +32,10 @@ enum Command {
     Allan(allan::AllanArgs),
     /// Test history: recorded runs with their results, and the trend of K, NL and bias.
     History(history::HistoryArgs),
+    /// Run a stepped scale-factor test plan (both methods) on the simulated bench or instruments.
+    Test(run_test::TestArgs),
+    /// Emulate the bench's instruments on loopback, driven by the digital twin.
+    Emulate(emulate::EmulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +45,8 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(&args),
         Command::Allan(args) => allan::run(&args),
         Command::History(args) => history::run(&args),
+        Command::Test(args) => run_test::run(&args),
+        Command::Emulate(args) => emulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -34,13 +34,15 @@ impl RampSource for SimGenerator {
             Some(_) => TwinInput::Sawtooth(*setting),
             None => TwinInput::None,
         };
-        lock(&self.twin).set_input(input);
-        Ok(())
+        lock(&self.twin)
+            .set_input(input)
+            .map_err(StationError::Limit)
     }
 
     fn output_off(&mut self) -> Result<(), StationError> {
-        lock(&self.twin).set_input(TwinInput::None);
-        Ok(())
+        lock(&self.twin)
+            .set_input(TwinInput::None)
+            .map_err(StationError::Limit)
     }
 }
 
@@ -64,8 +66,9 @@ impl RateTable for SimTable {
 
     fn command_rate(&mut self, rate_deg_s: f64) -> Result<(), StationError> {
         check_rate_limit(rate_deg_s, &self.limits)?;
-        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s });
-        Ok(())
+        lock(&self.twin)
+            .set_input(TwinInput::Turntable { rate_deg_s })
+            .map_err(StationError::Limit)
     }
 
     fn read_rate(&mut self) -> Result<f64, StationError> {
@@ -73,8 +76,9 @@ impl RateTable for SimTable {
     }
 
     fn stop(&mut self) -> Result<(), StationError> {
-        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s: 0.0 });
-        Ok(())
+        lock(&self.twin)
+            .set_input(TwinInput::Turntable { rate_deg_s: 0.0 })
+            .map_err(StationError::Limit)
     }
 }
 

@@ -17,7 +17,7 @@ use super::table::{EmulatedTable, TableDialect};
 use super::{serve_lines, EmulatorHandle, Faults};
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
-use crate::twin::{lock, SharedTwin, TwinInput};
+use crate::twin::{drive, SharedTwin, TwinInput};
 
 /// How the emulated gyro sends its frames.
 #[derive(Debug, Clone)]
@@ -85,7 +85,7 @@ pub fn start_bench(
         Some((address, dialect, faults)) => {
             let sink_twin = twin.clone();
             let sink = Box::new(move |w: Option<rfog_physics::SawtoothSetting>| {
-                lock(&sink_twin).set_input(w.map_or(TwinInput::None, TwinInput::Sawtooth));
+                drive(&sink_twin, w.map_or(TwinInput::None, TwinInput::Sawtooth));
             });
             let device = EmulatedGenerator::new(*dialect, limits, sink);
             Some(serve_lines(

@@ -2,7 +2,7 @@
 
 use super::LineDevice;
 use crate::sg::dialect_number as number;
-use crate::twin::{lock, SharedTwin, TwinInput};
+use crate::twin::{drive, lock, SharedTwin, TwinInput};
 
 /// Which table protocol the emulator speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,7 +33,7 @@ impl EmulatedTable {
     }
 
     fn drive(&mut self, rate_deg_s: f64) {
-        lock(&self.twin).set_input(TwinInput::Turntable { rate_deg_s });
+        drive(&self.twin, TwinInput::Turntable { rate_deg_s });
     }
 
     fn measured(&mut self) -> f64 {

@@ -38,8 +38,9 @@ impl LineTwin {
 }
 
 impl Twin for LineTwin {
-    fn set_input(&mut self, input: TwinInput) {
+    fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
         self.input = input;
+        Ok(())
     }
 
     fn output_rate_hz(&self) -> f64 {
