@@ -1,0 +1,310 @@
+//! `rfog test` and `rfog emulate` as a user runs them: the real binary, the paper's gyro and
+//! the digital twin, in-process and behind the emulators over loopback.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn rfog() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
+    c.current_dir(repo());
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    rfog().args(args).output().unwrap()
+}
+
+fn only_run_dir(runs: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+fn results(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+}
+
+fn journal(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("journal.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// A short plan on the fast engine, for the tests that are about the bench, not the physics.
+const SHORT: [&str; 10] = [
+    "--set",
+    "plan.groups=1",
+    "--set",
+    "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
+    "--set",
+    "plan.dwell_s=1.0",
+    "--set",
+    "plan.static_before_s=1.0",
+    "--set",
+    "plan.bench.engine=\"fast\"",
+];
+
+#[test]
+fn the_papers_study_on_the_simulated_bench() {
+    // The README's main job, with the field engine: Table 2 for the paper's gyro.
+    let runs = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.path().to_str().unwrap(),
+        "--quiet",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("average") && stdout.contains("deviation of K"),
+        "{stdout}"
+    );
+    let r = results(&only_run_dir(runs.path()));
+    assert_eq!(r["status"], "completed");
+    let methods = r["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        assert_eq!(
+            m["groups"].as_array().unwrap().len(),
+            3,
+            "three groups, as Table 2"
+        );
+        let k = m["average"]["scale_factor"].as_f64().unwrap();
+        assert!(
+            (k / 141_500.0 - 1.0).abs() < 0.05,
+            "K = {k}, the paper's is about 141 500"
+        );
+    }
+    let dev = r["comparison"]["scale_factor_deviation_percent"]
+        .as_f64()
+        .unwrap();
+    assert!(dev.abs() < 1.0, "methods agree within 1 %: {dev}");
+}
+
+#[test]
+fn bad_plans_are_refused_before_anything_runs() {
+    let runs = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.path().to_str().unwrap(),
+        "--set",
+        "plan.rates_deg_s=[-400, 0, 400]",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("plan.rates_deg_s") && err.contains("examples/paper.toml"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(runs.path()).unwrap().count(),
+        0,
+        "no run directory for a refused plan"
+    );
+}
+
+/// Waits for a line on the child's stderr containing `needle`.
+fn wait_for_stderr(child: &mut Child, needle: &str) {
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let needle = needle.to_owned();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains(&needle) {
+                let _ = tx.send(());
+            }
+        }
+    });
+    rx.recv_timeout(Duration::from_secs(60))
+        .expect("the run never got there");
+}
+
+#[test]
+fn ctrl_c_stops_safely_and_resume_finishes() {
+    let runs = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.path().to_str().unwrap(),
+    ];
+    args.extend(SHORT);
+    // Slow enough to be interrupted mid-run: the field engine.
+    args.extend(["--set", "plan.bench.engine=\"field\""]);
+    let mut child = rfog()
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_stderr(&mut child, "[  3/");
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap();
+    assert!(!code.success(), "an interrupted run exits non-zero");
+
+    let dir = only_run_dir(runs.path());
+    let events = journal(&dir);
+    let last = events.last().unwrap();
+    assert_eq!(last["event"], "aborted", "{last}");
+    assert!(
+        last["reason"].as_str().unwrap().contains("interrupted"),
+        "{last}"
+    );
+    assert_eq!(last["outputs_off"], true);
+    let samples_before = std::fs::read(dir.join("samples.csv")).unwrap();
+    assert!(samples_before.len() > 1000);
+
+    let out = run(&["test", "--resume", dir.to_str().unwrap(), "--quiet"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let after = std::fs::read(dir.join("samples.csv")).unwrap();
+    assert_eq!(
+        &after[..samples_before.len()],
+        &samples_before[..],
+        "no sample lost or rewritten"
+    );
+    assert_eq!(journal(&dir).last().unwrap()["event"], "completed");
+    assert_eq!(results(&dir)["status"], "completed");
+}
+
+/// Starts `rfog emulate bench` and returns it with the addresses it printed.
+fn emulate(dialect: &str) -> (Child, String, String, String) {
+    let mut child = rfog()
+        .args([
+            "emulate",
+            "bench",
+            "-c",
+            "examples/paper.toml",
+            "--engine",
+            "fast",
+            "--sg",
+            "127.0.0.1:0",
+            "--dialect",
+            dialect,
+            "--table",
+            "127.0.0.1:0",
+            "--listen-gyro",
+            "127.0.0.1:0",
+            "--speed",
+            "100",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut next = || {
+        lines
+            .next()
+            .unwrap()
+            .unwrap()
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .to_owned()
+    };
+    let (sg, table, gyro) = (next(), next(), next());
+    (child, sg, table, gyro)
+}
+
+#[test]
+fn every_dialect_over_loopback_matches_the_in_process_bench() {
+    let in_process = {
+        let runs = tempfile::tempdir().unwrap();
+        let mut args = vec![
+            "test",
+            "examples/paper.toml",
+            "--runs-dir",
+            runs.path().to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend(SHORT);
+        let out = run(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        results(&only_run_dir(runs.path()))
+    };
+    for dialect in ["keysight", "rigol", "siglent"] {
+        let (mut emulator, sg, table, gyro) = emulate(dialect);
+        let runs = tempfile::tempdir().unwrap();
+        let sets = [
+            "plan.bench.kind=\"instruments\"".to_owned(),
+            format!("plan.bench.signal_generator.address=\"{sg}\""),
+            format!("plan.bench.signal_generator.dialect=\"{dialect}\""),
+            format!("plan.bench.turntable.address=\"{table}\""),
+            "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
+            "plan.bench.gyro.transport=\"tcp\"".to_owned(),
+            format!("plan.bench.gyro.address=\"{gyro}\""),
+        ];
+        let mut args = vec![
+            "test",
+            "examples/paper.toml",
+            "--runs-dir",
+            runs.path().to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend(SHORT);
+        for s in &sets {
+            args.extend(["--set", s.as_str()]);
+        }
+        let started = Instant::now();
+        let out = run(&args);
+        let _ = emulator.kill();
+        let _ = emulator.wait();
+        assert!(
+            out.status.success(),
+            "{dialect}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let r = results(&only_run_dir(runs.path()));
+        for (m, reference) in r["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(in_process["methods"].as_array().unwrap())
+        {
+            let k = m["average"]["scale_factor"].as_f64().unwrap();
+            let k_ref = reference["average"]["scale_factor"].as_f64().unwrap();
+            assert!(
+                (k / k_ref - 1.0).abs() < 1e-3,
+                "{dialect} {}: K {k} vs in-process {k_ref}",
+                m["method"]
+            );
+        }
+        let idn = r["run"]["instruments"]["signal_generator"]
+            .as_str()
+            .unwrap()
+            .to_lowercase();
+        assert!(idn.contains(dialect), "{idn}");
+        assert!(started.elapsed() < Duration::from_secs(60));
+    }
+}
