@@ -1,6 +1,7 @@
-//! `cargo bench -p rfog-analysis`: the overlapping Allan deviation of 1e7 white-noise samples at
-//! octave taus (the goal: at most 0.1 s), without and with confidence intervals.
-//! Prints the best of a few runs of each stage.
+//! `cargo bench -p rfog-analysis --bench allan`: the overlapping Allan deviation of 1e7
+//! white-noise samples (offset 1e4·σ) at octave taus; the goal is at most 0.1 s with
+//! no more than one extra buffer the size of the input. Prints the best of five runs of each
+//! stage; `benches/allantools_oadev.py` times the Python reference on the same task.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -9,12 +10,14 @@ use rfog_analysis::allan::Phase;
 use rfog_analysis::synthetic::Gaussian;
 use rfog_analysis::{allan_phase, AllanOptions, Kind};
 
-fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+/// Best wall time of `runs` calls of `f` on a fresh `setup()` value (setup not timed).
+fn best_of<S, T>(runs: usize, mut setup: impl FnMut() -> S, mut f: impl FnMut(S) -> T) -> (f64, T) {
     let mut best = f64::INFINITY;
     let mut out = None;
     for _ in 0..runs {
+        let input = setup();
         let t = Instant::now();
-        let v = black_box(f());
+        let v = black_box(f(input));
         best = best.min(t.elapsed().as_secs_f64());
         out = Some(v);
     }
@@ -23,33 +26,46 @@ fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
 
 fn main() {
     let n = 10_000_000;
-    let y = Gaussian::new(1).white(n, 1e4, 1.0);
     let fs = 100.0;
-    let (t_phase, phase) = best_of(3, || Phase::from_rate(&y, fs).unwrap());
-    let max_m = n / 2;
+    let y = Gaussian::new(1).white(n, 1e4, 1.0);
     let ms: Vec<usize> = std::iter::successors(Some(1usize), |m| Some(m * 2))
-        .take_while(|&m| m < max_m)
+        .take_while(|&m| m <= (n - 1) / 2)
         .collect();
-    let (t_dev, devs) = best_of(3, || {
-        ms.iter()
-            .map(|&m| phase.deviation(Kind::Adev, m).unwrap().value)
-            .collect::<Vec<f64>>()
-    });
-    for &m in &[1usize, 2, 64, 4096, 1 << 20] {
-        let (t, _) = best_of(3, || phase.deviation(Kind::Adev, m).unwrap().value);
-        println!("  m = {m:8}: {t:.4} s");
-    }
-    let (t_full, full) = best_of(3, || {
-        allan_phase(&phase, &AllanOptions::new(Kind::Adev)).unwrap()
-    });
-    println!("overlapping ADEV, {n} samples, {} octave taus", ms.len());
-    println!("  phase (mean + integration): {:8.4} s", t_phase);
-    println!("  deviations:                 {:8.4} s", t_dev);
-    println!("  phase + deviations:         {:8.4} s", t_phase + t_dev);
-    println!("  deviations + EDF + CI:      {:8.4} s", t_full);
+    let octave = |p: &Phase| p.deviations(Kind::Adev, &ms).unwrap();
+    let (t_vec, _) = best_of(
+        5,
+        || y.clone(),
+        |v| {
+            let p = Phase::from_rate_vec(v, fs).unwrap();
+            octave(&p)
+        },
+    );
+    let (t_slice, _) = best_of(
+        5,
+        || (),
+        |()| {
+            let p = Phase::from_rate(&y, fs).unwrap();
+            octave(&p)
+        },
+    );
+    let phase = Phase::from_rate(&y, fs).unwrap();
+    let (t_dev, devs) = best_of(5, || (), |()| octave(&phase));
+    let (t_full, full) = best_of(
+        5,
+        || (),
+        |()| allan_phase(&phase, &AllanOptions::new(Kind::Adev)).unwrap(),
+    );
     println!(
-        "  σ(τ0) = {:.6}, σ(τ_max) = {:.3e}",
-        devs[0],
-        full.deviation[full.deviation.len() - 1]
+        "overlapping ADEV of {n} samples at {} octave taus (best of 5):",
+        ms.len()
+    );
+    println!("  owned Vec, integrated in place (no extra buffer): {t_vec:.4} s");
+    println!("  borrowed slice (one extra buffer, the phase):     {t_slice:.4} s");
+    println!("  deviations only, phase given:                     {t_dev:.4} s");
+    println!("  deviations + noise id + EDF + CI, phase given:    {t_full:.4} s");
+    println!(
+        "  σ(τ0) = {:.6} (expect 1), σ(τ_max)·√m = {:.3}",
+        devs[0].value,
+        full.deviation[full.deviation.len() - 1] * (*ms.last().unwrap() as f64).sqrt()
     );
 }

@@ -204,7 +204,7 @@ fn text_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
         (None, Err(e)) => return Err(e.context("give the time column or --sample-rate-hz")),
     };
     let y: Vec<f64> = table.column(col).iter().map(|v| v * factor).collect();
-    Phase::from_rate(&y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))
+    Phase::from_rate_vec(y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))
 }
 
 /// The sample rate from the time column, refusing non-increasing time and gaps (a step over

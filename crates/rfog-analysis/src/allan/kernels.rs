@@ -65,9 +65,29 @@ impl Kind {
     }
 }
 
-/// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`.
+/// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`: the hot loop of the Allan
+/// deviation. On x86-64 CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen at
+/// run time); the eight accumulator lanes and the order of operations are the same on every
+/// path, so the result is bit-identical.
 #[inline]
 fn second_difference_sum(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above; the function has no other
+        // precondition.
+        return unsafe { second_difference_sum_avx2(x, m, from, to) };
+    }
+    second_difference_sum_lanes(x, m, from, to)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn second_difference_sum_avx2(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+    second_difference_sum_lanes(x, m, from, to)
+}
+
+#[inline(always)]
+fn second_difference_sum_lanes(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
     let a = &x[from..to];
     let b = &x[from + m..to + m];
     let c = &x[from + 2 * m..to + 2 * m];
@@ -169,28 +189,96 @@ pub struct Deviation {
     pub n_terms: usize,
 }
 
-/// The deviation of `kind` at averaging factor `m` (1 ≤ m ≤ `kind.max_m(x.len())`, checked by
-/// the caller) of phase `x` sampled at `sample_rate_hz`.
-pub(crate) fn deviation(kind: Kind, x: &[f64], m: usize, sample_rate_hz: f64) -> Deviation {
+/// Block of i values processed for all averaging factors at once: three regions of this many
+/// phase values stay in a 2 MB L2 cache.
+const BLOCK: usize = 1 << 15;
+
+/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, in one sweep of blocks: each
+/// block of x is read from memory once for all m below the block size, and the regions at
+/// i+m and i+2m are shared between octave-spaced m. Summing per block also keeps the rounding
+/// error pairwise-small.
+fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
     let len = x.len();
-    let n = kind.terms(len, m) as usize;
-    let mf = m as f64;
-    let value = match kind {
-        Kind::Adev => (second_difference_sum(x, m, 0, n) / (2.0 * n as f64)).sqrt() / mf,
-        Kind::Hdev => (third_difference_sum(x, m, n) / (6.0 * n as f64)).sqrt() / mf,
-        Kind::Mdev => (modified_sum(x, m, n) / (2.0 * n as f64)).sqrt() / (mf * mf),
-        Kind::Tdev => {
-            let mdev = (modified_sum(x, m, n) / (2.0 * n as f64)).sqrt() / (mf * mf);
-            mf / sample_rate_hz * mdev / 3f64.sqrt()
+    let mut sums = vec![0.0; ms.len()];
+    let longest = ms.iter().map(|&m| len - 2 * m).max().unwrap_or(0);
+    for from in (0..longest).step_by(BLOCK) {
+        for (s, &m) in sums.iter_mut().zip(ms) {
+            let n = len - 2 * m;
+            if from < n {
+                *s += second_difference_sum(x, m, from, (from + BLOCK).min(n));
+            }
         }
-        Kind::Totdev => (total_sum(x, m) / (2.0 * n as f64)).sqrt() / mf,
+    }
+    sums
+}
+
+/// The sum of squares of `kind` at m over its `n` terms (not for Adev, see above).
+fn sum_of_squares(kind: Kind, x: &[f64], m: usize, n: usize) -> f64 {
+    match kind {
+        Kind::Adev => second_difference_sum(x, m, 0, n),
+        Kind::Hdev => third_difference_sum(x, m, n),
+        Kind::Mdev | Kind::Tdev => modified_sum(x, m, n),
+        Kind::Totdev => total_sum(x, m),
+    }
+}
+
+/// The deviations of `kind` at the averaging factors `ms` (each 1 ≤ m ≤ `kind.max_m(x.len())`,
+/// checked by the caller) of phase `x` sampled at `sample_rate_hz`.
+pub(crate) fn deviations(
+    kind: Kind,
+    x: &[f64],
+    ms: &[usize],
+    sample_rate_hz: f64,
+) -> Vec<Deviation> {
+    let sums = match kind {
+        Kind::Adev => second_difference_sums(x, ms),
+        _ => ms
+            .iter()
+            .map(|&m| sum_of_squares(kind, x, m, kind.terms(x.len(), m) as usize))
+            .collect(),
     };
-    Deviation { value, n_terms: n }
+    ms.iter()
+        .zip(sums)
+        .map(|(&m, sum)| {
+            let n = kind.terms(x.len(), m) as usize;
+            let mf = m as f64;
+            let value = match kind {
+                Kind::Adev | Kind::Totdev => (sum / (2.0 * n as f64)).sqrt() / mf,
+                Kind::Hdev => (sum / (6.0 * n as f64)).sqrt() / mf,
+                Kind::Mdev => (sum / (2.0 * n as f64)).sqrt() / (mf * mf),
+                Kind::Tdev => {
+                    let mdev = (sum / (2.0 * n as f64)).sqrt() / (mf * mf);
+                    mf / sample_rate_hz * mdev / 3f64.sqrt()
+                }
+            };
+            Deviation { value, n_terms: n }
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn dev(kind: Kind, x: &[f64], m: usize, fs: f64) -> Deviation {
+        deviations(kind, x, &[m], fs)[0]
+    }
+
+    /// The blocked sweep over many m equals one m at a time.
+    #[test]
+    fn blocked_sweep_equals_single_sums() {
+        let y = crate::synthetic::Gaussian::new(2).white(3 * BLOCK + 17, 0.0, 1.0);
+        let x = phase(&y);
+        let ms = [1, 3, 64, BLOCK - 1, BLOCK, BLOCK + 5, (x.len() - 2) / 2];
+        let all = second_difference_sums(&x, &ms);
+        for (&m, s) in ms.iter().zip(all) {
+            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            assert!(
+                (s - single).abs() <= 1e-12 * single,
+                "m={m}: {s} vs {single}"
+            );
+        }
+    }
 
     fn phase(y: &[f64]) -> Vec<f64> {
         crate::allan::Phase::from_rate(y, 1.0)
@@ -205,12 +293,12 @@ mod tests {
     fn alternating_rate_by_hand() {
         let y: Vec<f64> = (0..20).map(|i| (i % 2) as f64).collect();
         let x = phase(&y);
-        let d1 = deviation(Kind::Adev, &x, 1, 1.0);
+        let d1 = dev(Kind::Adev, &x, 1, 1.0);
         assert!((d1.value - 0.5f64.sqrt()).abs() < 1e-15);
         assert_eq!(d1.n_terms, 19);
-        assert!(deviation(Kind::Adev, &x, 2, 1.0).value < 1e-15);
+        assert!(dev(Kind::Adev, &x, 2, 1.0).value < 1e-15);
         // Hadamard at m = 1: third differences of 0,1,0,1 are ±2 -> sqrt(4/6).
-        let h = deviation(Kind::Hdev, &x, 1, 1.0);
+        let h = dev(Kind::Hdev, &x, 1, 1.0);
         assert!((h.value - (4.0f64 / 6.0).sqrt()).abs() < 1e-15);
     }
 
@@ -221,15 +309,15 @@ mod tests {
         let y: Vec<f64> = (0..64).map(|k| k as f64).collect();
         let x = phase(&y);
         for m in [1, 2, 4, 8] {
-            let a = deviation(Kind::Adev, &x, m, 1.0).value;
+            let a = dev(Kind::Adev, &x, m, 1.0).value;
             assert!((a - m as f64 / 2f64.sqrt()).abs() < 1e-12, "m={m} {a}");
-            assert!(deviation(Kind::Hdev, &x, m, 1.0).value < 1e-12);
+            assert!(dev(Kind::Hdev, &x, m, 1.0).value < 1e-12);
             // Mod σ of a ramp equals σ (the m-averages of a ramp differ by m as well).
-            let md = deviation(Kind::Mdev, &x, m, 1.0).value;
+            let md = dev(Kind::Mdev, &x, m, 1.0).value;
             assert!((md - m as f64 / 2f64.sqrt()).abs() < 1e-12, "m={m} {md}");
         }
         // Time deviation at 2 Hz: τ·Mod σ/√3 with τ = m/2.
-        let t = deviation(Kind::Tdev, &x, 4, 2.0).value;
+        let t = dev(Kind::Tdev, &x, 4, 2.0).value;
         assert!((t - 2.0 * (4.0 / 2f64.sqrt()) / 3f64.sqrt()).abs() < 1e-12);
     }
 

@@ -165,11 +165,11 @@ fn averaging_factors(spec: &Taus, kind: Kind, sample_rate_hz: f64, n: usize) -> 
 }
 
 impl Phase {
-    /// The deviation of `kind` at averaging factor `m` (1 ≤ m ≤ the kind's limit), without
-    /// confidence interval.
-    pub fn deviation(&self, kind: Kind, m: usize) -> Result<Deviation> {
+    /// The deviations of `kind` at the averaging factors `ms` (each 1 ≤ m ≤ the kind's limit),
+    /// without confidence intervals: the fast path when only the curve is wanted.
+    pub fn deviations(&self, kind: Kind, ms: &[usize]) -> Result<Vec<Deviation>> {
         let max_m = kind.max_m(self.values().len());
-        if m == 0 || m > max_m {
+        if let Some(&m) = ms.iter().find(|&&m| m == 0 || m > max_m) {
             return Err(AnalysisError::TauOutOfRange {
                 tau_s: m as f64 / self.sample_rate_hz(),
                 m: m as i64,
@@ -178,10 +178,10 @@ impl Phase {
                 n: self.n_samples(),
             });
         }
-        Ok(kernels::deviation(
+        Ok(kernels::deviations(
             kind,
             self.values(),
-            m,
+            ms,
             self.sample_rate_hz(),
         ))
     }
@@ -225,8 +225,7 @@ pub fn allan_phase(phase: &Phase, options: &AllanOptions) -> Result<AllanResult>
     };
     let mut carried = 0;
     let (p_low, p_high) = ((1.0 - c) / 2.0, (1.0 + c) / 2.0);
-    for &m in &ms {
-        let dev = phase.deviation(kind, m)?;
+    for (&m, dev) in ms.iter().zip(phase.deviations(kind, &ms)?) {
         let (alpha, identified) = match options.noise {
             NoiseModel::Fixed(a) => (a, false),
             NoiseModel::Identify => match phase.identify_noise(kind, m) {

@@ -2,8 +2,9 @@
 //! Greenhall 2004): decimate the phase by m, remove a quadratic, then difference until the
 //! lag-1 autocorrelation ρ₁ gives δ = ρ₁/(1+ρ₁) < 0.25; α = 2 - 2d - round(2δ).
 //!
-//! Streaming: the decimated, detrended and differenced series are never stored; each is
-//! computed on the fly from the phase in two passes, so identification needs no buffer.
+//! Streaming: the decimated, detrended and differenced series are never stored; they are
+//! computed on the fly from the phase (one pass for the fit, one for all difference orders),
+//! so identification needs no buffer.
 
 /// Fewest decimated phase points for an identification.
 pub const MIN_POINTS: usize = 30;
@@ -20,86 +21,113 @@ pub struct NoiseId {
     pub differences: u32,
 }
 
-/// Quadratic least-squares fit of x[k·m], k = 0..n, in orthogonal polynomials of s ∈ [-1, 1].
+/// Most decimated points read: r₁ then has a standard error of about 0.002, far below the
+/// rounding step of 2δ, and identification costs little even at m = 1 of a long record.
+pub const MAX_POINTS: usize = 1 << 18;
+
+/// Quadratic least-squares fit of x[k·m], k = 0..n, in the orthogonal polynomials 1, t,
+/// t² - mean(t²) of the centred index t = k - (n-1)/2 (their sums of squares are closed forms).
 struct Quadratic {
     c0: f64,
     c1: f64,
     c2: f64,
-    mean_s2: f64,
+    mean_t2: f64,
     centre: f64,
-    half: f64,
 }
 
 impl Quadratic {
     fn fit(x: &[f64], m: usize, n: usize) -> Self {
-        let centre = (n - 1) as f64 / 2.0;
-        let half = centre.max(1.0);
-        let s = |k: usize| (k as f64 - centre) / half;
-        let mean_s2 = (0..n).map(|k| s(k) * s(k)).sum::<f64>() / n as f64;
-        let (mut sx0, mut sx1, mut sx2, mut p1, mut p2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let nf = n as f64;
+        let centre = (nf - 1.0) / 2.0;
+        let sum_t2 = nf * (nf * nf - 1.0) / 12.0;
+        let sum_t4 = nf * (nf * nf - 1.0) * (3.0 * nf * nf - 7.0) / 240.0;
+        let mean_t2 = sum_t2 / nf;
+        let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
         for k in 0..n {
-            let (v, sk) = (x[k * m], s(k));
-            let q = sk * sk - mean_s2;
-            sx0 += v;
-            sx1 += v * sk;
-            sx2 += v * q;
-            p1 += sk * sk;
-            p2 += q * q;
+            let (v, t) = (x[k * m], k as f64 - centre);
+            s0 += v;
+            s1 += v * t;
+            s2 += v * (t * t - mean_t2);
         }
+        let p2 = sum_t4 - sum_t2 * mean_t2;
         Self {
-            c0: sx0 / n as f64,
-            c1: if p1 > 0.0 { sx1 / p1 } else { 0.0 },
-            c2: if p2 > 0.0 { sx2 / p2 } else { 0.0 },
-            mean_s2,
+            c0: s0 / nf,
+            c1: if sum_t2 > 0.0 { s1 / sum_t2 } else { 0.0 },
+            c2: if p2 > 0.0 { s2 / p2 } else { 0.0 },
+            mean_t2,
             centre,
-            half,
         }
     }
 
+    #[inline]
     fn residual(&self, x: &[f64], m: usize, k: usize) -> f64 {
-        let s = (k as f64 - self.centre) / self.half;
-        x[k * m] - (self.c0 + self.c1 * s + self.c2 * (s * s - self.mean_s2))
+        let t = k as f64 - self.centre;
+        x[k * m] - (self.c0 + self.c1 * t + self.c2 * (t * t - self.mean_t2))
     }
 }
 
-/// Lag-1 autocorrelation of the d-th difference of the residual series, two passes.
-fn lag1(x: &[f64], m: usize, n: usize, q: &Quadratic, d: usize) -> f64 {
-    // The d-th difference at k uses residuals k..=k+d.
-    let len = n - d;
-    let value = |k: usize| -> f64 {
-        // Σ_j (-1)^(d-j) C(d, j) r[k+j]
-        let mut weight = (-1f64).powi(d as i32);
-        let mut v = 0.0;
-        for j in 0..=d {
-            v += weight * q.residual(x, m, k + j);
-            weight *= -((d - j) as f64) / (j + 1) as f64;
+/// Running sums for the lag-1 autocorrelation of one series, in one pass:
+/// Σ(u_k - μ)(u_{k+1} - μ) and Σ(u_k - μ)² expanded about the mean, which is close to zero for
+/// these detrended or differenced series, so nothing cancels.
+#[derive(Debug, Clone, Copy, Default)]
+struct Lag1 {
+    n: usize,
+    sum: f64,
+    sum_sq: f64,
+    sum_lag: f64,
+    first: f64,
+    last: f64,
+}
+
+impl Lag1 {
+    #[inline]
+    fn push(&mut self, u: f64) {
+        if self.n == 0 {
+            self.first = u;
+        } else {
+            self.sum_lag += self.last * u;
         }
-        v
-    };
-    let mu = (0..len).map(value).sum::<f64>() / len as f64;
-    let (mut a, mut b) = (0.0, 0.0);
-    let mut prev = value(0) - mu;
-    b += prev * prev;
-    for k in 1..len {
-        let u = value(k) - mu;
-        a += prev * u;
-        b += u * u;
-        prev = u;
+        self.sum += u;
+        self.sum_sq += u * u;
+        self.last = u;
+        self.n += 1;
     }
-    a / b
+
+    fn r1(&self) -> f64 {
+        let n = self.n as f64;
+        let mu = self.sum / n;
+        let a = self.sum_lag - mu * (2.0 * self.sum - self.first - self.last) + (n - 1.0) * mu * mu;
+        let b = self.sum_sq - n * mu * mu;
+        a / b
+    }
 }
 
 /// Identifies the noise of phase `x` at averaging factor `m`, differencing at most `d_max`
-/// times; `None` when the decimated phase has fewer than [`MIN_POINTS`] points.
+/// times, from the first [`MAX_POINTS`] points of the decimated phase; `None` when it has
+/// fewer than [`MIN_POINTS`].
 pub fn identify(x: &[f64], m: usize, d_max: u32) -> Option<NoiseId> {
-    let n = x.len().div_ceil(m);
+    let n = x.len().div_ceil(m).min(MAX_POINTS);
     if n < MIN_POINTS {
         return None;
     }
     let q = Quadratic::fit(x, m, n);
+    // All difference orders in one pass: series d starts at k = d; its next value is the
+    // difference of series d-1 at k and k-1.
+    let orders = d_max as usize + 1;
+    let mut stats = [Lag1::default(); 4];
+    let mut previous = [0.0f64; 4];
+    for k in 0..n {
+        let mut u = q.residual(x, m, k);
+        for d in 0..orders.min(k + 1) {
+            stats[d].push(u);
+            let next = u - previous[d];
+            previous[d] = u;
+            u = next;
+        }
+    }
     let mut d = 0;
     loop {
-        let r1 = lag1(x, m, n, &q, d as usize);
+        let r1 = stats[d as usize].r1();
         let delta = r1 / (1.0 + r1);
         if delta < 0.25 || d >= d_max {
             let alpha = 2 - 2 * d as i32 - (2.0 * delta).round_ties_even() as i32;

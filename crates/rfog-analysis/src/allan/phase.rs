@@ -18,17 +18,24 @@ pub struct MeanAccumulator {
 
 impl MeanAccumulator {
     /// Adds a chunk of samples; a NaN or infinite sample is an error naming its index in the
-    /// whole stream.
+    /// whole stream. Blocks of 1024 are summed in eight plain lanes (fast), the block sums
+    /// with compensation (accurate over any length).
     pub fn push(&mut self, chunk: &[f64]) -> Result<()> {
-        for (i, &v) in chunk.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(AnalysisError::NotFinite {
-                    what: "sample",
-                    index: self.n + i,
-                    value: v,
-                });
+        const BLOCK: usize = 1024;
+        for (b, block) in chunk.chunks(BLOCK).enumerate() {
+            let mut lanes = [0.0f64; 8];
+            let exact = block.chunks_exact(8);
+            let tail: f64 = exact.remainder().iter().sum();
+            for c in exact {
+                for (l, v) in lanes.iter_mut().zip(c) {
+                    *l += v;
+                }
             }
-            self.sum.add(v);
+            let s = lanes.iter().sum::<f64>() + tail;
+            if !s.is_finite() {
+                return Err(first_not_finite(block, self.n + b * BLOCK));
+            }
+            self.sum.add(s);
         }
         self.n += chunk.len();
         Ok(())
@@ -45,6 +52,40 @@ impl MeanAccumulator {
     }
 }
 
+/// The error for the first non-finite value of `values`, whose first index is `offset` (a sum
+/// that overflowed without one is named at its block).
+fn first_not_finite(values: &[f64], offset: usize) -> AnalysisError {
+    let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    AnalysisError::NotFinite {
+        what: "sample",
+        index: offset + i,
+        value: values.get(i).copied().unwrap_or(f64::INFINITY),
+    }
+}
+
+fn check_length(data: &[f64]) -> Result<()> {
+    if data.len() < 2 {
+        return Err(AnalysisError::TooFew {
+            what: "rate samples",
+            needed: 2,
+            got: data.len(),
+        });
+    }
+    Ok(())
+}
+
+fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
+    if sample_rate_hz.is_finite() && sample_rate_hz > 0.0 {
+        Ok(())
+    } else {
+        Err(AnalysisError::BadParameter {
+            name: "sample_rate_hz",
+            value: sample_rate_hz,
+            reason: "must be a positive number",
+        })
+    }
+}
+
 /// Builds the phase from chunks of rate samples, given their mean (the second pass of a
 /// two-pass read; [`Phase::from_rate`] does both passes for data in memory).
 #[derive(Debug, Clone)]
@@ -58,13 +99,7 @@ impl PhaseBuilder {
     /// Starts a phase for samples of mean `mean` at `sample_rate_hz`; `capacity` is the
     /// expected number of samples (the buffer then never reallocates).
     pub fn new(mean: f64, sample_rate_hz: f64, capacity: usize) -> Result<Self> {
-        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
-            return Err(AnalysisError::BadParameter {
-                name: "sample_rate_hz",
-                value: sample_rate_hz,
-                reason: "must be a positive number",
-            });
-        }
+        check_sample_rate(sample_rate_hz)?;
         if !mean.is_finite() {
             return Err(AnalysisError::BadParameter {
                 name: "mean",
@@ -83,20 +118,16 @@ impl PhaseBuilder {
 
     /// Integrates a chunk of samples.
     pub fn push(&mut self, chunk: &[f64]) -> Result<()> {
-        let mut acc = *self.x.last().expect("phase starts with 0");
-        for (i, &v) in chunk.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(AnalysisError::NotFinite {
-                    what: "sample",
-                    index: self.x.len() - 1 + i,
-                    value: v,
-                });
-            }
-        }
+        let start = self.x.len();
+        let mut acc = self.x[start - 1];
         self.x.extend(chunk.iter().map(|&v| {
             acc += v - self.mean;
             acc
         }));
+        if !acc.is_finite() {
+            self.x.truncate(start);
+            return Err(first_not_finite(chunk, start - 1));
+        }
         Ok(())
     }
 
@@ -121,11 +152,35 @@ pub struct Phase {
 impl Phase {
     /// From rate samples in memory (two passes: mean, then integration).
     pub fn from_rate(data: &[f64], sample_rate_hz: f64) -> Result<Self> {
+        check_length(data)?;
         let mut mean = MeanAccumulator::default();
         mean.push(data)?;
         let mut b = PhaseBuilder::new(mean.mean(), sample_rate_hz, data.len())?;
         b.push(data)?;
         Ok(b.finish())
+    }
+
+    /// From rate samples in an owned vector, integrated in place: no buffer beyond the input
+    /// (the one extra value usually fits the vector's spare capacity).
+    pub fn from_rate_vec(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
+        check_sample_rate(sample_rate_hz)?;
+        check_length(&data)?;
+        let mut acc = MeanAccumulator::default();
+        acc.push(&data)?;
+        let mean = acc.mean();
+        data.push(0.0);
+        // x[i] = Σ_{k<i} (y[k] - ȳ), written over y[i] after y[i] is read.
+        let mut sum = 0.0;
+        let mut previous = std::mem::replace(&mut data[0], 0.0);
+        for v in &mut data[1..] {
+            sum += previous - mean;
+            previous = std::mem::replace(v, sum);
+        }
+        Ok(Self {
+            x: data,
+            mean,
+            sample_rate_hz,
+        })
     }
 
     /// The phase values.
@@ -167,15 +222,28 @@ mod tests {
         data.chunks(7).for_each(|c| m.push(c).unwrap());
         let mut b = PhaseBuilder::new(m.mean(), 1.0, m.count()).unwrap();
         data.chunks(13).for_each(|c| b.push(c).unwrap());
+        let streamed = b.finish();
         assert_eq!(
-            b.finish().values(),
+            streamed.values(),
             Phase::from_rate(&data, 1.0).unwrap().values()
+        );
+        assert_eq!(
+            streamed.values(),
+            Phase::from_rate_vec(data.clone(), 1.0).unwrap().values()
         );
         let mut m = MeanAccumulator::default();
         m.push(&[1.0, 2.0]).unwrap();
         let e = m.push(&[3.0, f64::INFINITY]).unwrap_err();
         assert_eq!(e.to_string(), "sample #3 is not finite (inf)");
-        let e = Phase::from_rate(&[1.0], 0.0).unwrap_err();
+        let e = Phase::from_rate_vec(vec![1.0, f64::NAN], 1.0).unwrap_err();
+        assert_eq!(e.to_string(), "sample #1 is not finite (NaN)");
+        let mut b = PhaseBuilder::new(0.0, 1.0, 4).unwrap();
+        b.push(&[1.0]).unwrap();
+        let e = b.push(&[1.0, f64::NAN, 2.0]).unwrap_err();
+        assert_eq!(e.to_string(), "sample #2 is not finite (NaN)");
+        let e = Phase::from_rate(&[1.0], 1.0).unwrap_err();
+        assert_eq!(e.to_string(), "rate samples: need at least 2, got 1");
+        let e = Phase::from_rate(&[1.0, 2.0], 0.0).unwrap_err();
         assert_eq!(
             e.to_string(),
             "sample_rate_hz = 0: must be a positive number"
