@@ -209,6 +209,100 @@ pub fn runs(keys: &[f64]) -> Vec<Range<usize>> {
     out
 }
 
+/// How [`detect`] finds plateaus in an output with no rate column.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectOptions {
+    /// Shortest plateau kept, seconds.
+    pub min_duration_s: f64,
+    /// Length of the two adjacent windows whose means are compared, seconds.
+    pub window_s: f64,
+    /// A sample is steady when the means of the windows before and after it differ by less
+    /// than this many standard errors of that difference.
+    pub threshold_sigma: f64,
+}
+
+impl DetectOptions {
+    /// Plateaus of at least `min_duration_s`, windows of a quarter of that, 5σ threshold.
+    pub fn new(min_duration_s: f64) -> Self {
+        Self {
+            min_duration_s,
+            window_s: min_duration_s / 4.0,
+            threshold_sigma: 5.0,
+        }
+    }
+}
+
+/// Finds the plateaus of a stepped output without knowing the rates: the noise σ is estimated
+/// robustly from successive differences (1.4826·MAD/√2); sample i is steady when the means of
+/// the w samples before and after it differ by less than `threshold_sigma`·σ·√(2/w); plateaus
+/// are the runs of steady samples lasting at least `min_duration_s`. The transitions and about
+/// one window at each end of a step are left out; the settle time still applies.
+pub fn detect(
+    output: &[f64],
+    clock: Clock<'_>,
+    options: &DetectOptions,
+) -> Result<Vec<Range<usize>>> {
+    clock.check(output.len())?;
+    check_finite("sample", output)?;
+    for (name, v) in [
+        ("min_duration_s", options.min_duration_s),
+        ("window_s", options.window_s),
+        ("threshold_sigma", options.threshold_sigma),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(AnalysisError::BadParameter {
+                name,
+                value: v,
+                reason: "must be a positive number",
+            });
+        }
+    }
+    let n = output.len();
+    if n < 4 {
+        return Err(AnalysisError::TooFew {
+            what: "samples for plateau detection",
+            needed: 4,
+            got: n,
+        });
+    }
+    let dt = (clock.time_s(n - 1) - clock.time_s(0)) / (n - 1) as f64;
+    let w = ((options.window_s / dt).round() as usize).max(2);
+    let mut diffs: Vec<f64> = output.windows(2).map(|p| p[1] - p[0]).collect();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let centre = median(&mut diffs);
+    let mut dev: Vec<f64> = diffs.iter().map(|d| (d - centre).abs()).collect();
+    let sigma = (1.4826 * median(&mut dev) / std::f64::consts::SQRT_2).max(f64::MIN_POSITIVE);
+    let limit = options.threshold_sigma * sigma * (2.0 / w as f64).sqrt();
+    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.push(0.0);
+    let mut acc = 0.0;
+    for &v in output {
+        acc += v - output[0];
+        prefix.push(acc);
+    }
+    let window_mean = |from: usize| (prefix[from + w] - prefix[from]) / w as f64;
+    let steady =
+        |i: usize| i >= w && i + w <= n && (window_mean(i) - window_mean(i - w)).abs() < limit;
+    let mut plateaus = Vec::new();
+    let mut start = None;
+    for i in 0..=n {
+        match (start, i < n && steady(i)) {
+            (None, true) => start = Some(i),
+            (Some(s), false) => {
+                if clock.time_s(i - 1) - clock.time_s(s) + dt >= options.min_duration_s {
+                    plateaus.push(s..i);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    Ok(plateaus)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,6 +384,35 @@ mod tests {
         assert_eq!(
             err.to_string(),
             "samples left in a step after the settle time: need at least 2, got 0"
+        );
+    }
+
+    /// Three steps of 20 s at 10 Hz with noise, sharp transitions: three plateaus, each
+    /// inside its step.
+    #[test]
+    fn detects_steps_without_rates() {
+        let mut g = crate::synthetic::Gaussian::new(8);
+        let levels = [0.0, 100.0, -50.0];
+        let out: Vec<f64> = (0..600).map(|i| levels[i / 200] + g.next()).collect();
+        let clock = Clock::Uniform {
+            sample_rate_hz: 10.0,
+        };
+        let found = detect(&out, clock, &DetectOptions::new(10.0)).unwrap();
+        assert_eq!(found.len(), 3, "{found:?}");
+        for (r, step) in found.iter().zip([0..200, 200..400, 400..600]) {
+            assert!(
+                r.start >= step.start && r.end <= step.end,
+                "{r:?} in {step:?}"
+            );
+            assert!(r.len() >= 140, "{r:?}");
+        }
+        // A step shorter than the minimum duration is not a plateau.
+        let found = detect(&out, clock, &DetectOptions::new(25.0)).unwrap();
+        assert!(found.is_empty(), "{found:?}");
+        let e = detect(&out, clock, &DetectOptions::new(0.0)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "min_duration_s = 0: must be a positive number"
         );
     }
 

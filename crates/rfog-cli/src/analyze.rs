@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rfog_analysis::plateau::runs;
+use rfog_analysis::plateau::{detect, runs, DetectOptions};
 use rfog_analysis::{
     plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
     Repeatability, ScaleFactorResult,
@@ -24,10 +24,13 @@ use crate::table::Table;
     rfog analyze run.csv --settle-s 5 --format json\n  \
     rfog analyze turntable.txt --output-column counts --latitude-deg 40 --whole-revolutions\n  \
     rfog analyze group1.csv group2.csv group3.csv        # repeatability over groups (Table 2)\n  \
-    rfog analyze log.npy --sample-rate-hz 100 --rate-column 1 --output-column 2\n\n\
+    rfog analyze log.npy --sample-rate-hz 100 --rate-column 1 --output-column 2\n  \
+    rfog analyze output_only.csv --rates -50,-30,-10,10,30,50 --min-plateau-s 20\n\n\
     Input: CSV or whitespace-separated text with a header row (or none: columns are then\n\
     named 1, 2, ...), or a 2-D .npy array (columns 1, 2, ...). One row per gyro sample.\n\
-    Steps come from the step column if there is one, else from changes of the commanded rate.\n\
+    Steps come from the step column if there is one, else from changes of the commanded rate;\n\
+    with no rate column, give --rates: plateaus are then detected in the output (two adjacent\n\
+    windows of a quarter of --min-plateau-s agree within 5σ) and take the rates in order.\n\
     Rows with NaN or an empty cell in a used column are dropped and counted; time gaps (a\n\
     step over 1.5 times the median) are counted and kept; time that does not increase is an\n\
     error. Nonlinearity: `nonlinearity` is the paper's eq. (10), max|F̂-F|/|F_m| with F_m the\n\
@@ -49,6 +52,18 @@ pub struct AnalyzeArgs {
     /// Column of step numbers (used when present).
     #[arg(long, default_value = "step", value_name = "NAME")]
     step_column: String,
+    /// Rates of the plateaus in order, °/s, for a file without a rate column: the plateaus
+    /// are then detected in the output.
+    #[arg(
+        long,
+        value_name = "DEG_S,...",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    rates: Vec<f64>,
+    /// Shortest plateau the detection keeps, s (with --rates).
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    min_plateau_s: f64,
     /// Sample rate, Hz, for files without a time column.
     #[arg(long, value_name = "HZ")]
     sample_rate_hz: Option<f64>,
@@ -111,7 +126,8 @@ struct MultiOut {
 struct Clean {
     lines: Vec<usize>,
     time_s: Option<Vec<f64>>,
-    rate_deg_s: Vec<f64>,
+    /// None: no rate column, plateaus detected.
+    rate_deg_s: Option<Vec<f64>>,
     output: Vec<f64>,
     step: Option<Vec<f64>>,
     dropped_nan: usize,
@@ -119,7 +135,11 @@ struct Clean {
 
 fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
     let output = table.index(&args.output_column)?;
-    let rate = table.index(&args.rate_column)?;
+    let rate = match table.index(&args.rate_column) {
+        Ok(i) => Some(i),
+        Err(_) if !args.rates.is_empty() => None,
+        Err(e) => return Err(e.context("give the rate column, or --rates to detect the plateaus")),
+    };
     let time = match (table.index(&args.time_column), args.sample_rate_hz) {
         (Ok(i), _) => Some(i),
         (Err(_), Some(_)) => None,
@@ -129,7 +149,7 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
         .has(&args.step_column)
         .then(|| table.index(&args.step_column))
         .transpose()?;
-    let used: Vec<usize> = [Some(output), Some(rate), time, step]
+    let used: Vec<usize> = [Some(output), rate, time, step]
         .into_iter()
         .flatten()
         .collect();
@@ -156,7 +176,7 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
     Ok(Clean {
         lines: keep.iter().map(|&i| table.lines[i]).collect(),
         time_s: time.map(pick),
-        rate_deg_s: pick(rate),
+        rate_deg_s: rate.map(pick),
         output: pick(output),
         step: step.map(pick),
         dropped_nan: table.rows() - keep.len(),
@@ -195,24 +215,61 @@ fn check_time(
 }
 
 /// The steps of the cleaned rows with their commanded rates.
-fn steps(table: &Table, c: &Clean, rate_column: &str) -> Result<Vec<(Range<usize>, f64)>> {
-    let keys = c.step.as_ref().unwrap_or(&c.rate_deg_s);
-    runs(keys)
+fn steps(table: &Table, c: &Clean, args: &AnalyzeArgs) -> Result<Vec<(Range<usize>, f64)>> {
+    let Some(rates) = &c.rate_deg_s else {
+        return detected_steps(table, c, args);
+    };
+    runs(c.step.as_ref().unwrap_or(rates))
         .into_iter()
         .map(|r| {
-            let rate = c.rate_deg_s[r.start];
-            if let Some(k) = r.clone().find(|&k| c.rate_deg_s[k] != rate) {
+            let rate = rates[r.start];
+            if let Some(k) = r.clone().find(|&k| rates[k] != rate) {
                 bail!(
-                    "{}:{}: column `{rate_column}`: commanded rate changes within a step ({} then {})",
+                    "{}:{}: column `{}`: commanded rate changes within a step ({} then {})",
                     table.path.display(),
                     c.lines[k],
+                    args.rate_column,
                     rate,
-                    c.rate_deg_s[k]
+                    rates[k]
                 );
             }
             Ok((r, rate))
         })
         .collect()
+}
+
+/// Plateaus detected in the output, given the rates in order by --rates.
+fn detected_steps(
+    table: &Table,
+    c: &Clean,
+    args: &AnalyzeArgs,
+) -> Result<Vec<(Range<usize>, f64)>> {
+    let found = detect(
+        &c.output,
+        clock(c, args, 0..c.output.len()),
+        &DetectOptions::new(args.min_plateau_s),
+    )
+    .with_context(|| format!("{}: plateau detection", table.path.display()))?;
+    if found.len() != args.rates.len() {
+        let starts: Vec<String> = found.iter().map(|r| c.lines[r.start].to_string()).collect();
+        bail!(
+            "{}: found {} plateaus (starting at lines {}) but --rates gives {}",
+            table.path.display(),
+            found.len(),
+            starts.join(", "),
+            args.rates.len()
+        );
+    }
+    Ok(found.into_iter().zip(args.rates.iter().copied()).collect())
+}
+
+/// The clock of the cleaned rows `range`.
+fn clock<'a>(c: &'a Clean, args: &AnalyzeArgs, range: Range<usize>) -> Clock<'a> {
+    match (&c.time_s, args.sample_rate_hz) {
+        (Some(t), _) => Clock::Stamped(&t[range]),
+        (None, Some(sample_rate_hz)) => Clock::Uniform { sample_rate_hz },
+        (None, None) => unreachable!("clean() requires one of them"),
+    }
 }
 
 fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
@@ -228,12 +285,8 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
         max_drift: args.max_drift,
     };
     let mut plateaus: Vec<(usize, Plateau)> = Vec::new();
-    for (range, rate) in steps(&table, &c, &args.rate_column)? {
-        let clock = match (&c.time_s, args.sample_rate_hz) {
-            (Some(t), _) => Clock::Stamped(&t[range.clone()]),
-            (None, Some(sample_rate_hz)) => Clock::Uniform { sample_rate_hz },
-            (None, None) => unreachable!("clean() requires one of them"),
-        };
+    for (range, rate) in steps(&table, &c, args)? {
+        let clock = clock(&c, args, range.clone());
         let first_line = c.lines[range.start];
         let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
             format!("{}:{first_line}: step at {rate} °/s", table.path.display())

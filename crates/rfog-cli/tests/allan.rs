@@ -75,6 +75,12 @@ fn npy_counts_and_kinds() {
         let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
         assert!((x - y).abs() / x < 1e-12, "{x} {y}");
     }
+    // The streamed .npy and the in-memory text path agree.
+    let text = dir.join("deg.csv");
+    std::fs::write(&text, csv(&y, 100.0)).unwrap();
+    let c = allan(&text, &["--sample-rate-hz", "100"]);
+    assert_eq!(a["deviation"], c["deviation"]);
+    assert_eq!(a["edf"], c["edf"]);
     let h = allan(
         &deg,
         &[

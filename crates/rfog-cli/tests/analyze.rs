@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use common::{error, json, rfog, scratch, write_npy};
+use rfog_analysis::synthetic::Gaussian;
 
 const RATES: [f64; 11] = [
     -50.0, -40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0,
@@ -261,6 +262,60 @@ fn each_defect_has_its_message() {
         e.contains(&format!(
             "{f}:21: column `rate_deg_s`: commanded rate changes within a step (-50 then -49)"
         )),
+        "{e}"
+    );
+}
+
+/// No rate column: plateaus are found in the output and take --rates in order.
+#[test]
+fn plateaus_detected_without_rate_column() {
+    let dir = scratch("detect");
+    let k = 2000.0;
+    let mut g = Gaussian::new(31);
+    let mut text = String::from("time_s,output\n");
+    for (s, &rate) in RATES.iter().enumerate() {
+        for i in 0..200 {
+            let t = (s * 200 + i) as f64 / 10.0;
+            let transient = if i < 10 {
+                3e4 * (1.0 - i as f64 / 10.0)
+            } else {
+                0.0
+            };
+            writeln!(text, "{t},{}", k * rate + 7.0 + transient + 5.0 * g.next()).unwrap();
+        }
+    }
+    let file = write(&dir, "out.csv", &text);
+    let f = file.to_str().unwrap();
+    let rates = "-50,-40,-30,-20,-10,0,10,20,30,40,50";
+    let v = json(&rfog(&[
+        "analyze",
+        f,
+        "--rates",
+        rates,
+        "--min-plateau-s",
+        "8",
+        "--format",
+        "json",
+    ]));
+    let sf = v["scale_factor"].as_f64().unwrap();
+    assert!((sf / k - 1.0).abs() < 1e-4, "{sf}");
+    assert_eq!(v["points"].as_array().unwrap().len(), 11);
+    // Every plateau lies inside its 20 s step, after the transient.
+    for (i, p) in v["plateaus"].as_array().unwrap().iter().enumerate() {
+        let first = p["first_line"].as_u64().unwrap() as usize;
+        assert!(first >= 2 + i * 200 + 10, "{i}: {p}");
+        assert!(p["n"].as_u64().unwrap() >= 150, "{i}: {p}");
+    }
+    let e = error(&rfog(&["analyze", f, "--rates", "-50,50"]));
+    assert!(
+        e.contains(&format!(
+            "{f}: found 11 plateaus (starting at lines 37, 237, "
+        )) && e.contains("but --rates gives 2"),
+        "{e}"
+    );
+    let e = error(&rfog(&["analyze", f]));
+    assert!(
+        e.contains("no column `rate_deg_s`") && e.contains("--rates to detect the plateaus"),
         "{e}"
     );
 }
