@@ -15,7 +15,7 @@ use serde::Serialize;
 
 pub use chi2::chi2_quantile;
 pub use kernels::{Deviation, Kind};
-pub use noise_id::{NoiseId, MIN_POINTS as NOISE_ID_MIN_POINTS};
+pub use noise_id::{NoiseId, MAX_POINTS as NOISE_ID_MAX_POINTS, MIN_POINTS as NOISE_ID_MIN_POINTS};
 pub use phase::{MeanAccumulator, Phase, PhaseBuilder};
 
 use crate::error::{AnalysisError, Result};
@@ -39,9 +39,10 @@ pub enum Taus {
 /// Noise model behind the EDF.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NoiseModel {
-    /// Identify α at each τ by the lag-1 autocorrelation; where the decimated record is too
-    /// short ([`NOISE_ID_MIN_POINTS`]), carry over α of the nearest shorter τ (white FM, α = 0,
-    /// if none).
+    /// Identify α at each τ by the lag-1 autocorrelation of the phase decimated by m (at most
+    /// its first [`NOISE_ID_MAX_POINTS`] points); where the decimated record is too short
+    /// ([`NOISE_ID_MIN_POINTS`]), carry over α of the nearest shorter τ (white FM, α = 0, if
+    /// none). α is then clamped to the kind's valid range (α + 2d > 1, α ≤ 2).
     Identify,
     /// Use this α everywhere (clamped to the kind's valid range).
     Fixed(i32),

@@ -141,7 +141,7 @@ impl PhaseBuilder {
     }
 }
 
-/// x[i] = Σ_{k<i} (y[k] - ȳ), in input units times samples; x[0] = 0, length N + 1.
+/// `x[i] = Σ_{k<i} (y[k] - ȳ)`, in input units times samples; `x[0] = 0`, length N + 1.
 #[derive(Debug, Clone)]
 pub struct Phase {
     x: Vec<f64>,
