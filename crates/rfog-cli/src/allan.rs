@@ -176,6 +176,9 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
         }
     };
     let rows = npy.rows;
+    if rows < 2 {
+        bail!("{}: {rows} samples: need at least 2", path.display());
+    }
     let row = |i: usize| format!("{} row {}", path.display(), i + 1);
     let chunk = 1 << 16;
     let mut scaled = Vec::with_capacity(chunk);

@@ -204,4 +204,22 @@ fn each_defect_has_its_message() {
     );
     let e = error(&rfog(&["allan", npy.to_str().unwrap()]));
     assert!(e.contains("a .npy file needs --sample-rate-hz"), "{e}");
+    let short = dir.join("short.npy");
+    write_npy(&short, &[1.0], 1);
+    let e = error(&rfog(&[
+        "allan",
+        short.to_str().unwrap(),
+        "--sample-rate-hz",
+        "10",
+    ]));
+    assert!(e.contains("1 samples: need at least 2"), "{e}");
+    std::fs::write(dir.join("junk.npy"), b"not numpy").unwrap();
+    let junk = dir.join("junk.npy");
+    let e = error(&rfog(&[
+        "allan",
+        junk.to_str().unwrap(),
+        "--sample-rate-hz",
+        "10",
+    ]));
+    assert!(e.contains("not a .npy file"), "{e}");
 }
