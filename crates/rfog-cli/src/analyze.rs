@@ -122,10 +122,18 @@ struct MultiOut {
     repeatability: Repeatability,
 }
 
+/// How the kept rows are timed.
+enum Timing {
+    /// The time column.
+    Stamped(Vec<f64>),
+    /// --sample-rate-hz, Hz.
+    Uniform(f64),
+}
+
 /// The rows kept after the NaN policy, with their columns.
 struct Clean {
     lines: Vec<usize>,
-    time_s: Option<Vec<f64>>,
+    timing: Timing,
     /// None: no rate column, plateaus detected.
     rate_deg_s: Option<Vec<f64>>,
     output: Vec<f64>,
@@ -140,16 +148,26 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
         Err(_) if !args.rates.is_empty() => None,
         Err(e) => return Err(e.context("give the rate column, or --rates to detect the plateaus")),
     };
+    // The time column, else the sample rate.
+    enum Source {
+        Column(usize),
+        Rate(f64),
+    }
     let time = match (table.index(&args.time_column), args.sample_rate_hz) {
-        (Ok(i), _) => Some(i),
-        (Err(_), Some(_)) => None,
+        (Ok(i), _) => Source::Column(i),
+        (Err(_), Some(hz)) if hz.is_finite() && hz > 0.0 => Source::Rate(hz),
+        (Err(_), Some(hz)) => bail!("--sample-rate-hz {hz}: must be a positive number"),
         (Err(e), None) => return Err(e.context("give the time column or --sample-rate-hz")),
+    };
+    let time_column = match time {
+        Source::Column(i) => Some(i),
+        Source::Rate(_) => None,
     };
     let step = table
         .has(&args.step_column)
         .then(|| table.index(&args.step_column))
         .transpose()?;
-    let used: Vec<usize> = [Some(output), rate, time, step]
+    let used: Vec<usize> = [Some(output), rate, time_column, step]
         .into_iter()
         .flatten()
         .collect();
@@ -175,7 +193,10 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
     };
     Ok(Clean {
         lines: keep.iter().map(|&i| table.lines[i]).collect(),
-        time_s: time.map(pick),
+        timing: match time {
+            Source::Column(t) => Timing::Stamped(pick(t)),
+            Source::Rate(hz) => Timing::Uniform(hz),
+        },
         rate_deg_s: rate.map(pick),
         output: pick(output),
         step: step.map(pick),
@@ -246,7 +267,7 @@ fn detected_steps(
 ) -> Result<Vec<(Range<usize>, f64)>> {
     let found = detect(
         &c.output,
-        clock(c, args, 0..c.output.len()),
+        clock(c, 0..c.output.len()),
         &DetectOptions::new(args.min_plateau_s),
     )
     .with_context(|| format!("{}: plateau detection", table.path.display()))?;
@@ -264,20 +285,19 @@ fn detected_steps(
 }
 
 /// The clock of the cleaned rows `range`.
-fn clock<'a>(c: &'a Clean, args: &AnalyzeArgs, range: Range<usize>) -> Clock<'a> {
-    match (&c.time_s, args.sample_rate_hz) {
-        (Some(t), _) => Clock::Stamped(&t[range]),
-        (None, Some(sample_rate_hz)) => Clock::Uniform { sample_rate_hz },
-        (None, None) => unreachable!("clean() requires one of them"),
+fn clock(c: &Clean, range: Range<usize>) -> Clock<'_> {
+    match &c.timing {
+        Timing::Stamped(t) => Clock::Stamped(&t[range]),
+        &Timing::Uniform(sample_rate_hz) => Clock::Uniform { sample_rate_hz },
     }
 }
 
 fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     let table = Table::read(path)?;
     let c = clean(&table, args)?;
-    let (gaps, gap_time_s) = match &c.time_s {
-        Some(t) => check_time(&table, &args.time_column, &c.lines, t)?,
-        None => (0, 0.0),
+    let (gaps, gap_time_s) = match &c.timing {
+        Timing::Stamped(t) => check_time(&table, &args.time_column, &c.lines, t)?,
+        Timing::Uniform(_) => (0, 0.0),
     };
     let options = PlateauOptions {
         settle_s: args.settle_s,
@@ -286,7 +306,7 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     };
     let mut plateaus: Vec<(usize, Plateau)> = Vec::new();
     for (range, rate) in steps(&table, &c, args)? {
-        let clock = clock(&c, args, range.clone());
+        let clock = clock(&c, range.clone());
         let first_line = c.lines[range.start];
         let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
             format!("{}:{first_line}: step at {rate} °/s", table.path.display())
