@@ -176,6 +176,9 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
         }
     };
     let rows = npy.rows;
+    if rows < 2 {
+        bail!("{}: {rows} samples: need at least 2", path.display());
+    }
     let row = |i: usize| format!("{} row {}", path.display(), i + 1);
     let chunk = 1 << 16;
     let mut scaled = Vec::with_capacity(chunk);
@@ -204,7 +207,7 @@ fn text_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
         (None, Err(e)) => return Err(e.context("give the time column or --sample-rate-hz")),
     };
     let y: Vec<f64> = table.column(col).iter().map(|v| v * factor).collect();
-    Phase::from_rate(&y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))
+    Phase::from_rate_vec(y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))
 }
 
 /// The sample rate from the time column, refusing non-increasing time and gaps (a step over

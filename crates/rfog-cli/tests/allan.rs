@@ -75,6 +75,12 @@ fn npy_counts_and_kinds() {
         let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
         assert!((x - y).abs() / x < 1e-12, "{x} {y}");
     }
+    // The streamed .npy and the in-memory text path agree.
+    let text = dir.join("deg.csv");
+    std::fs::write(&text, csv(&y, 100.0)).unwrap();
+    let c = allan(&text, &["--sample-rate-hz", "100"]);
+    assert_eq!(a["deviation"], c["deviation"]);
+    assert_eq!(a["edf"], c["edf"]);
     let h = allan(
         &deg,
         &[
@@ -198,4 +204,22 @@ fn each_defect_has_its_message() {
     );
     let e = error(&rfog(&["allan", npy.to_str().unwrap()]));
     assert!(e.contains("a .npy file needs --sample-rate-hz"), "{e}");
+    let short = dir.join("short.npy");
+    write_npy(&short, &[1.0], 1);
+    let e = error(&rfog(&[
+        "allan",
+        short.to_str().unwrap(),
+        "--sample-rate-hz",
+        "10",
+    ]));
+    assert!(e.contains("1 samples: need at least 2"), "{e}");
+    std::fs::write(dir.join("junk.npy"), b"not numpy").unwrap();
+    let junk = dir.join("junk.npy");
+    let e = error(&rfog(&[
+        "allan",
+        junk.to_str().unwrap(),
+        "--sample-rate-hz",
+        "10",
+    ]));
+    assert!(e.contains("not a .npy file"), "{e}");
 }
