@@ -120,7 +120,7 @@ pub fn run(args: &SawArgs) -> Result<()> {
 }
 
 /// Refuses any setting beyond the signal generator's ramp limits, naming the limit.
-fn check_limits(config: &GyroConfig, settings: &[SawtoothSetting]) -> Result<()> {
+pub(crate) fn check_limits(config: &GyroConfig, settings: &[SawtoothSetting]) -> Result<()> {
     let limits = config.ramp_limits();
     let model = config.signal_generator_model().name();
     let mut problems = Vec::new();

@@ -25,17 +25,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let n = (sim_s * gyro.output_rate_hz()).round() as usize;
         let mut out = vec![Sample::default(); n];
         let start = Instant::now();
+        let cpu_start = cpu_time_s();
         gyro.fill(&mut out);
         let wall_s = start.elapsed().as_secs_f64();
+        let cpu_s = cpu_time_s().zip(cpu_start).map(|(end, start)| end - start);
         let simulated_s = n as f64 / gyro.output_rate_hz();
         let steps = gyro.field_steps_done() - steps_before;
+        let cpu = cpu_s.map_or(String::new(), |c| {
+            format!(
+                "; on-CPU time {c:.3} s: {:.1}x real time, {:.3e} steps/s",
+                simulated_s / c,
+                steps as f64 / c
+            )
+        });
         println!(
-            "{:5}: {simulated_s:.1} s simulated in {wall_s:.3} s: {:.1}x real time, \
-             {:.3e} round-trip steps/s (directions counted), setup {setup_s:.3} s",
+            "{:5}: {simulated_s:.1} s simulated in {wall_s:.3} s wall: {:.1}x real time, \
+             {:.3e} round-trip steps/s (both directions counted){cpu}; setup {setup_s:.3} s",
             engine.name(),
             simulated_s / wall_s,
             steps as f64 / wall_s,
         );
     }
     Ok(())
+}
+
+/// Time this process has spent on a CPU, s (Linux `/proc/self/schedstat`), so the speed on one
+/// core can be read on a shared machine.
+fn cpu_time_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }

@@ -86,6 +86,23 @@ impl Detector {
         (self.sample_variance_v2 - self.lsb_v * self.lsb_v / 12.0).sqrt() / self.lsb_v
     }
 
+    /// Standard deviation of each direction's demodulated error from these noise sources, for
+    /// half sums like `s` (the `fast` engine draws it once per period; it treats the RIN of the
+    /// two directions as independent).
+    pub fn demod_sd(&self, s: &HalfSums) -> [f64; 2] {
+        if !self.noise_on {
+            return [0.0; 2];
+        }
+        let n = self.samples_per_half;
+        [0, 1].map(|d| {
+            let [up, down] = s.sums[d];
+            let independent =
+                2.0 * n * self.sample_variance_v2 + self.shot_variance_v2 * (up + down);
+            let rin = self.peak_v.powi(2) * self.rin_variance / n * (up * up + down * down);
+            (independent + rin).sqrt() / (n * self.peak_v)
+        })
+    }
+
     /// Demodulated [CW, CCW] errors, normalized: (Σ up-half - Σ down-half)/(samples·peak).
     pub fn demodulate(&mut self, s: &HalfSums) -> [f64; 2] {
         if !self.noise_on {

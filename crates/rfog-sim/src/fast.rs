@@ -17,6 +17,7 @@ use std::f64::consts::PI;
 use rfog_physics::serrodyne::SerrodyneSpectrum;
 
 use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
+use crate::lock::Lock;
 use crate::noise::NoiseSource;
 use crate::timing::Timing;
 use crate::waveform::RampSignal;
@@ -24,8 +25,11 @@ use crate::waveform::RampSignal;
 /// Mean intensity per sample of each triangle half against light detuning, over one FSR.
 #[derive(Debug, Clone)]
 pub struct DiscriminantTable {
-    /// [up half, down half] means at detuning i·step (periodic in the FSR).
+    /// [up half, down half] means at detuning i·step (periodic in the FSR); a power of two long.
     points: Vec<[f64; 2]>,
+    /// The demodulated error, up minus down, at the same points, and its rise to the next
+    /// point: (D_i, D_{i+1} - D_i).
+    errors: Vec<(f64, f64)>,
     step_hz: f64,
 }
 
@@ -41,6 +45,7 @@ impl DiscriminantTable {
         points: usize,
     ) -> Self {
         let fsr_hz = 1.0 / timing.round_trip_s;
+        let points = points.next_power_of_two();
         let step_hz = fsr_hz / points as f64;
         let laser = (linewidth_hz, PhaseNoise::Expected);
         let mut optics =
@@ -60,25 +65,58 @@ impl DiscriminantTable {
                 [s[0] * per_sample, s[1] * per_sample]
             })
             .collect();
-        Self { points, step_hz }
+        Self::from_points(points, step_hz)
+    }
+
+    fn from_points(points: Vec<[f64; 2]>, step_hz: f64) -> Self {
+        let len = points.len();
+        let error = |i: usize| points[i & (len - 1)][0] - points[i & (len - 1)][1];
+        let errors = (0..len)
+            .map(|i| (error(i), error(i + 1) - error(i)))
+            .collect();
+        Self {
+            points,
+            errors,
+            step_hz,
+        }
+    }
+
+    /// Offset added to a detuning in grid steps so that it is positive for any detuning
+    /// within 2¹⁵ FSRs (truncation is then the floor; the length is a power of two, so the
+    /// offset is a whole number of periods).
+    fn grid_offset(&self) -> f64 {
+        (self.points.len() << 16) as f64
+    }
+
+    /// Grid index and weight of a position in grid steps, offset by [`Self::grid_offset`].
+    #[inline(always)]
+    fn locate_grid(&self, x: f64) -> (usize, usize, f64) {
+        let mask = self.points.len() - 1;
+        // Signed conversions are single instructions (the unsigned ones are not).
+        let whole = x as i64;
+        let i = whole as usize & mask;
+        (i, (i + 1) & mask, x - whole as f64)
+    }
+
+    /// Demodulated error at a position in grid steps, offset by [`Self::grid_offset`].
+    #[inline(always)]
+    fn error_at_grid(&self, x: f64) -> f64 {
+        let (i, _, w) = self.locate_grid(x);
+        let (value, rise) = self.errors[i];
+        w * rise + value
     }
 
     /// Half means at a detuning, Hz (linear interpolation, periodic).
-    #[inline]
     pub fn at(&self, detuning_hz: f64) -> [f64; 2] {
-        let len = self.points.len();
-        let x = detuning_hz / self.step_hz;
-        let floor = x.floor();
-        let w = x - floor;
-        let i = (floor as i64).rem_euclid(len as i64) as usize;
-        let (a, b) = (self.points[i], self.points[(i + 1) % len]);
+        let (i, j, w) = self.locate_grid(detuning_hz / self.step_hz + self.grid_offset());
+        let (a, b) = (self.points[i], self.points[j]);
         [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
     }
 
-    /// Demodulated error (up minus down) at a detuning.
+    /// Demodulated error (up minus down) at a detuning, Hz.
+    #[inline(always)]
     pub fn error(&self, detuning_hz: f64) -> f64 {
-        let [up, down] = self.at(detuning_hz);
-        up - down
+        self.error_at_grid(detuning_hz / self.step_hz + self.grid_offset())
     }
 
     /// The table seen by light spread over serrodyne orders shifted by n·`order_shift_hz`:
@@ -108,10 +146,7 @@ impl DiscriminantTable {
                 })
             })
             .collect();
-        Self {
-            points,
-            step_hz: self.step_hz,
-        }
+        Self::from_points(points, self.step_hz)
     }
 }
 
@@ -130,7 +165,11 @@ pub struct FastOptics {
     shift_hz: [f64; 2],
     samples_per_half: f64,
     laser_sigma_hz: f64,
+    /// Detector noise of each direction's demodulated error per period (see
+    /// [`FastOptics::set_detector_sd`]).
+    detector_sd: [f64; 2],
     rng: NoiseSource,
+    fused: bool,
 }
 
 impl FastOptics {
@@ -142,6 +181,8 @@ impl FastOptics {
             shift_hz: [0.0; 2],
             samples_per_half: timing.samples_per_half() as f64,
             laser_sigma_hz: (linewidth_hz / (2.0 * PI * timing.period_s())).sqrt(),
+            detector_sd: [0.0; 2],
+            fused: crate::field::has_fma(),
             rng: NoiseSource::new(seed, "laser frequency noise"),
         }
     }
@@ -179,20 +220,134 @@ impl FastOptics {
         }
     }
 
-    /// One modulation period.
+    /// Noise-free half sums for a period (for the detector noise level).
+    pub fn half_sums(&self, drive: &PeriodDrive) -> HalfSums {
+        let mut out = HalfSums::default();
+        for d in 0..2 {
+            let [up, down] = self.table_of(d).at(self.detuning_hz(drive, 0.0, d));
+            out.sums[d] = [up * self.samples_per_half, down * self.samples_per_half];
+        }
+        out
+    }
+
+    /// Sets the detector noise of the demodulated errors, from [`crate::Gyro`]'s detector at the
+    /// current operating point (refreshed once per output sample).
+    pub fn set_detector_sd(&mut self, sd: [f64; 2]) {
+        self.detector_sd = sd;
+    }
+
+    #[inline(always)]
+    fn table_of(&self, d: usize) -> &DiscriminantTable {
+        self.spread[d].as_ref().unwrap_or(&self.table)
+    }
+
+    #[inline(always)]
+    fn detuning_hz(&self, drive: &PeriodDrive, noise_hz: f64, d: usize) -> f64 {
+        drive.laser_hz + noise_hz + self.shift_hz[d] - drive.resonance_hz[d]
+    }
+
+    /// `periods` modulation periods at a constant operating point (resonances fixed, lock
+    /// running): the sums of the [CW, CCW] demodulated errors. The same physics as
+    /// [`Self::run_period`] and the lock's update, in a loop whose only serial chain is the CW
+    /// lock (lookup, filter, controller), kept in table-grid units; with fused multiply-add
+    /// when the CPU has it (it rounds differently in the last bit, see the `field` engine).
+    pub fn run_steady(
+        &mut self,
+        lock: &mut Lock,
+        resonance_hz: [f64; 2],
+        periods: usize,
+    ) -> [f64; 2] {
+        #[cfg(target_arch = "x86_64")]
+        if self.fused {
+            // SAFETY: `fused` is true only when the CPU reported FMA.
+            return unsafe { self.run_steady_fma(lock, resonance_hz, periods) };
+        }
+        self.steady_loop(lock, resonance_hz, periods, |a, b, c| a * b + c)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "fma")]
+    fn run_steady_fma(
+        &mut self,
+        lock: &mut Lock,
+        resonance_hz: [f64; 2],
+        periods: usize,
+    ) -> [f64; 2] {
+        self.steady_loop(lock, resonance_hz, periods, f64::mul_add)
+    }
+
+    #[inline(always)]
+    fn steady_loop(
+        &mut self,
+        lock: &mut Lock,
+        resonance_hz: [f64; 2],
+        periods: usize,
+        mul_add: impl Fn(f64, f64, f64) -> f64,
+    ) -> [f64; 2] {
+        let inv_step = 1.0 / self.table.step_hz;
+        let tables = [0, 1].map(|d| self.spread[d].as_ref().unwrap_or(&self.table));
+        let rng = &mut self.rng;
+        let base = [0, 1]
+            .map(|d| (self.shift_hz[d] - resonance_hz[d]) * inv_step + tables[d].grid_offset());
+        let (alpha, beta) = (lock.alpha, lock.period_over_integral);
+        let gain = lock.gain_hz * inv_step;
+        let free = lock.free_running_hz * inv_step;
+        let laser_sigma = self.laser_sigma_hz * inv_step;
+        let sd = self.detector_sd;
+        let (mut y, mut integral) = (lock.filtered, lock.integral);
+        let g1 = gain * (1.0 + beta);
+        let mut sums = [0.0; 2];
+        let error = |table: &DiscriminantTable, x: f64| {
+            let (i, _, w) = table.locate_grid(x);
+            let (value, rise) = table.errors[i];
+            mul_add(w, rise, value)
+        };
+        // The CCW detector noise feeds nothing back: its sum over the periods is one draw.
+        sums[1] += sd[1] * (periods as f64).sqrt() * rng.normal();
+        // x: the CW light's position on the table grid, laser frequency noise included.
+        let mut x = free + gain * (y + integral) + laser_sigma * rng.normal() + base[0];
+        let ccw_offset = base[1] - base[0];
+        let mut normals = [0.0; 4];
+        for k in 0..periods {
+            if k % 2 == 0 {
+                normals = rng.normal4();
+            }
+            let pair = 2 * (k % 2);
+            let cw_noise = sd[0] * normals[pair];
+            let next_noise = laser_sigma * normals[pair + 1];
+            let cw = error(tables[0], x);
+            let ccw = error(tables[1], x + ccw_offset);
+            // The loop's update, arranged so the serial chain x -> lookup -> x is the lookup
+            // and one multiply-add: with y' = (1-α)y + α(e + n) and the laser
+            // free + gain·(integral + β·y') + gain·y', the next position is
+            // x' = gain·(1+β)·α·e + (everything that does not depend on e).
+            let y_rest = mul_add(1.0 - alpha, y, alpha * cw_noise);
+            let x_rest = mul_add(gain, integral, free) + mul_add(g1, y_rest, next_noise + base[0]);
+            x = mul_add(g1 * alpha, cw, x_rest);
+            y = mul_add(alpha, cw, y_rest);
+            integral = mul_add(beta, y, integral);
+            sums[0] += cw + cw_noise;
+            sums[1] += ccw;
+        }
+        lock.filtered = y;
+        lock.integral = integral;
+        sums
+    }
+
+    /// One modulation period: the [CW, CCW] demodulated errors with their noise.
     #[inline]
-    pub fn run_period(&mut self, drive: &PeriodDrive) -> HalfSums {
+    pub fn run_period(&mut self, drive: &PeriodDrive) -> [f64; 2] {
         let noise_hz = if self.laser_sigma_hz > 0.0 {
             self.laser_sigma_hz * self.rng.normal()
         } else {
             0.0
         };
-        let mut out = HalfSums::default();
-        for d in 0..2 {
-            let detuning = drive.laser_hz + noise_hz + self.shift_hz[d] - drive.resonance_hz[d];
-            let table = self.spread[d].as_ref().unwrap_or(&self.table);
-            let [up, down] = table.at(detuning);
-            out.sums[d] = [up * self.samples_per_half, down * self.samples_per_half];
+        let mut out = [0.0; 2];
+        for (d, e) in out.iter_mut().enumerate() {
+            *e = self.table_of(d).error(self.detuning_hz(drive, noise_hz, d));
+            if self.detector_sd[d] > 0.0 {
+                *e += self.detector_sd[d] * self.rng.normal();
+            }
         }
         out
     }

@@ -350,13 +350,15 @@ impl FieldOptics {
     }
 }
 
+/// Whether this CPU has fused multiply-add.
 #[cfg(target_arch = "x86_64")]
-fn has_fma() -> bool {
+pub(crate) fn has_fma() -> bool {
     std::arch::is_x86_feature_detected!("fma")
 }
 
+/// Whether this CPU has fused multiply-add.
 #[cfg(not(target_arch = "x86_64"))]
-fn has_fma() -> bool {
+pub(crate) fn has_fma() -> bool {
     false
 }
 

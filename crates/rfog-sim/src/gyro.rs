@@ -6,10 +6,10 @@ use rfog_physics::{Coil, GyroConfig, LockLoop, SawtoothSetting};
 
 use crate::detector::Detector;
 use crate::fast::{DiscriminantTable, FastOptics};
-use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
+use crate::field::{FieldOptics, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::timing::Timing;
-use crate::turntable::Turntable;
+use crate::turntable::{TableState, Turntable};
 use crate::waveform::RampSignal;
 use crate::SimError;
 
@@ -163,8 +163,8 @@ impl Gyro {
             next_index: 0,
         };
         let warm_up = (config.simulation.warm_up_s / timing.period_s()).ceil() as u64;
-        for _ in 0..warm_up {
-            gyro.period();
+        for i in 0..warm_up {
+            gyro.period(i % 64 == 0);
         }
         let residual_hz = gyro.lock.laser_hz() - gyro.cw_resonance_hz();
         if residual_hz.abs() > gyro.lock_window_hz {
@@ -269,11 +269,31 @@ impl Gyro {
     pub fn next_sample(&mut self) -> Sample {
         let k = self.timing.periods_per_sample;
         let (mut cw, mut ccw, mut rate) = (0.0, 0.0, 0.0);
-        for _ in 0..k {
-            let p = self.period();
-            cw += p.cw_error;
-            ccw += p.ccw_error;
-            rate += p.rate_deg_s;
+        let steady = self.table.is_steady();
+        match &mut self.optics {
+            Optics::Fast(fast) if steady => {
+                // Nothing varies within the sample: the tight loop of `run_steady`.
+                let state = self.table.advance(k as f64 * self.timing.period_s());
+                let resonance = resonance_hz(&self.coil, state);
+                let drive = PeriodDrive {
+                    laser_prev_hz: self.laser_prev_hz,
+                    laser_hz: self.lock.laser_hz(),
+                    resonance_hz: resonance,
+                    ramp: None,
+                };
+                fast.set_detector_sd(self.detector.demod_sd(&fast.half_sums(&drive)));
+                [cw, ccw] = fast.run_steady(&mut self.lock, resonance, k);
+                rate = state.rate_deg_s * k as f64;
+                self.laser_prev_hz = self.lock.laser_hz();
+            }
+            _ => {
+                for i in 0..k {
+                    let p = self.period(i == 0);
+                    cw += p.cw_error;
+                    ccw += p.ccw_error;
+                    rate += p.rate_deg_s;
+                }
+            }
         }
         let k = k as f64;
         let index = self.next_index;
@@ -296,33 +316,38 @@ impl Gyro {
 
     /// Advances one modulation period and returns the [CW, CCW] demodulated errors.
     pub fn step_period(&mut self) -> [f64; 2] {
-        let p = self.period();
+        let p = self.period(true);
         [p.cw_error, p.ccw_error]
     }
 
-    fn period(&mut self) -> PeriodOut {
+    /// One modulation period; `refresh_noise` re-evaluates the `fast` engine's detector noise
+    /// at the current operating point.
+    fn period(&mut self, refresh_noise: bool) -> PeriodOut {
         let period_s = self.timing.period_s();
         let state = self.table.advance(period_s);
-        let split = self.coil.split_hz(state.rate_deg_s);
         let laser_hz = self.lock.laser_hz();
         let drive = PeriodDrive {
             laser_prev_hz: self.laser_prev_hz,
             laser_hz,
-            resonance_hz: [
-                -split / 2.0 + state.jitter_hz,
-                split / 2.0 + state.jitter_hz,
-            ],
+            resonance_hz: resonance_hz(&self.coil, state),
             ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
         };
-        let sums: HalfSums = match &mut self.optics {
-            Optics::Field(f) => f.run_period(&drive),
-            Optics::Fast(f) => f.run_period(&drive),
+        let [cw_error, ccw_error] = match &mut self.optics {
+            Optics::Field(f) => self.detector.demodulate(&f.run_period(&drive)),
+            Optics::Fast(f) => {
+                if refresh_noise {
+                    f.set_detector_sd(self.detector.demod_sd(&f.half_sums(&drive)));
+                }
+                f.run_period(&drive)
+            }
         };
-        let [cw_error, ccw_error] = self.detector.demodulate(&sums);
         self.lock.update(cw_error);
         self.laser_prev_hz = laser_hz;
         if let Some(r) = &self.ramp {
-            self.ramp_position = (self.ramp_position + period_s * r.frequency_hz).rem_euclid(1.0);
+            self.ramp_position += period_s * r.frequency_hz;
+            if self.ramp_position >= 1.0 {
+                self.ramp_position -= self.ramp_position.floor();
+            }
         }
         PeriodOut {
             cw_error,
@@ -330,4 +355,13 @@ impl Gyro {
             rate_deg_s: state.rate_deg_s,
         }
     }
+}
+
+/// Resonance frequencies of [CW, CCW] relative to the frame: ∓Δf/2 plus the jitter.
+fn resonance_hz(coil: &Coil, state: TableState) -> [f64; 2] {
+    let split = coil.split_hz(state.rate_deg_s);
+    [
+        -split / 2.0 + state.jitter_hz,
+        split / 2.0 + state.jitter_hz,
+    ]
 }

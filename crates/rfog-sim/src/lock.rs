@@ -7,15 +7,17 @@ use rfog_physics::{GyroConfig, LockLoop};
 #[derive(Debug, Clone)]
 pub struct Lock {
     /// Filter coefficient per period, 1 - e^{-T/τ} (exact for a first-order lag).
-    alpha: f64,
+    pub(crate) alpha: f64,
     /// Period over the integral time, T/τ1.
-    period_over_integral: f64,
+    pub(crate) period_over_integral: f64,
     /// Laser tuning per unit filtered error, Kp·Ki, Hz.
-    gain_hz: f64,
+    pub(crate) gain_hz: f64,
     /// Free-running laser frequency relative to the simulation frame, Hz.
-    free_running_hz: f64,
-    filtered: f64,
-    integral: f64,
+    pub(crate) free_running_hz: f64,
+    /// Accumulation filter output.
+    pub(crate) filtered: f64,
+    /// Integrator state (in units of the filtered error).
+    pub(crate) integral: f64,
 }
 
 impl Lock {

@@ -50,6 +50,13 @@ impl NoiseSource {
         v
     }
 
+    /// Four standard normal draws from one 64-bit draw.
+    #[inline(always)]
+    pub fn normal4(&mut self) -> [f64; 4] {
+        let bits = self.rng.next_u64();
+        [0, 1, 2, 3].map(|i| self.normals[((bits >> (16 * i)) & 0xFFFF) as usize])
+    }
+
     /// Uniform on (-1/2, 1/2) in 2¹⁶ steps; variance 1/12.
     #[inline(always)]
     pub fn centred_uniform(&mut self) -> f64 {

@@ -65,6 +65,14 @@ impl Turntable {
         self.table_deg_s
     }
 
+    /// Whether the table holds its commanded rate with nothing varying (no ripple, no
+    /// vibration): what the gyro sees is then the same in every period.
+    pub fn is_steady(&self) -> bool {
+        self.table_deg_s == self.commanded_deg_s
+            && self.ripple_fraction == 0.0
+            && (self.jitter_hz_per_deg_s == 0.0 || self.table_deg_s == 0.0)
+    }
+
     /// Advances by `dt_s` and returns what the gyro sees over that interval.
     pub fn advance(&mut self, dt_s: f64) -> TableState {
         let max_step = self.max_acceleration_deg_s2 * dt_s;
@@ -82,7 +90,10 @@ impl Turntable {
         } else {
             0.0
         };
-        self.angle_deg = (self.angle_deg + (actual + ripple) * dt_s).rem_euclid(360.0);
+        self.angle_deg += (actual + ripple) * dt_s;
+        if !(0.0..360.0).contains(&self.angle_deg) {
+            self.angle_deg = self.angle_deg.rem_euclid(360.0);
+        }
         self.time_s += dt_s;
         TableState {
             rate_deg_s: actual + ripple + self.earth_deg_s,

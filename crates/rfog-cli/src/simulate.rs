@@ -1,0 +1,280 @@
+//! `rfog simulate`: runs the digital twin at one input and summarizes its settled output.
+
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use rfog_sim::{Engine, Gyro, Input, Sample};
+use serde::Serialize;
+
+use crate::common::{print_csv, print_table, ConfigArgs, Format};
+use crate::saw::check_limits;
+
+/// Arguments of `rfog simulate`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    rfog simulate -c examples/paper.toml --input equivalent --rate 30 --seconds 2\n  \
+    rfog simulate -c examples/paper.toml --input turntable --rate -50 --seconds 5 --engine fast\n  \
+    rfog simulate -c examples/paper.toml --input turntable --rate 0 --seconds 600 --engine fast \
+    --out noise.csv\n\n\
+    The first samples after the input is applied (table acceleration and lock settling, see\n\
+    --settle-s) are written to --out but left out of the summary.")]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// How the rate is applied: the rate table, or the sawtooth (equivalent rate) on the
+    /// modulators with the table at rest.
+    #[arg(long, value_enum)]
+    input: InputKind,
+    /// Rate, °/s (for `equivalent`, the sawtooth of eq. 8 for it).
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG_S")]
+    rate: f64,
+    /// Simulated time, s.
+    #[arg(long, value_name = "S")]
+    seconds: f64,
+    /// Physics engine.
+    #[arg(long, value_enum, default_value_t = EngineArg::Field)]
+    engine: EngineArg,
+    /// Seed of every random source; default simulation.seed.
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Time left out of the summary after the input is applied, s; default the table's
+    /// acceleration time plus 50 ms for the lock.
+    #[arg(long, value_name = "S")]
+    settle_s: Option<f64>,
+    /// Write every sample as CSV.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Output format of the summary.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum InputKind {
+    /// Rate table.
+    Turntable,
+    /// Sawtooth on the modulators (the biased-sawtooth method).
+    Equivalent,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum EngineArg {
+    /// Round-trip field recursion (the reference).
+    Field,
+    /// One step per modulation period from a field-computed table.
+    Fast,
+}
+
+#[derive(Debug, Serialize)]
+struct Summary {
+    engine: &'static str,
+    input: &'static str,
+    rate_deg_s: f64,
+    seed: u64,
+    simulated_s: f64,
+    output_rate_hz: f64,
+    settle_s: f64,
+    samples: u64,
+    settled_samples: u64,
+    mean_counts: f64,
+    std_counts: f64,
+    mean_true_rate_deg_s: f64,
+    all_locked: bool,
+    real_time_factor: f64,
+    round_trip_steps_per_s: Option<f64>,
+}
+
+/// Running mean and variance (Welford).
+#[derive(Default)]
+struct Stats {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    rate_sum: f64,
+}
+
+impl Stats {
+    fn add(&mut self, s: &Sample) {
+        self.n += 1;
+        let d = s.output_counts - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (s.output_counts - self.mean);
+        self.rate_sum += s.true_rate_deg_s;
+    }
+
+    fn std(&self) -> f64 {
+        if self.n > 1 {
+            (self.m2 / (self.n - 1) as f64).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Runs `rfog simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let config = args.config.load()?;
+    if !(args.seconds.is_finite() && args.seconds > 0.0) {
+        bail!("--seconds {}: must be a positive number", args.seconds);
+    }
+    if !args.rate.is_finite() {
+        bail!("--rate {}: must be a number", args.rate);
+    }
+    let (input, input_name) = match args.input {
+        InputKind::Turntable => (
+            Input::Turntable {
+                rate_deg_s: args.rate,
+            },
+            "turntable",
+        ),
+        InputKind::Equivalent => {
+            let setting = config
+                .sawtooth()
+                .setting_for_rate(args.rate, config.sawtooth_amplitude_vpp());
+            check_limits(&config, &[setting])?;
+            (Input::Sawtooth(setting), "equivalent")
+        }
+    };
+    let engine = match args.engine {
+        EngineArg::Field => Engine::Field,
+        EngineArg::Fast => Engine::Fast,
+    };
+    let seed = args.seed.unwrap_or(config.simulation.seed);
+    let settle_s = match args.settle_s {
+        Some(s) if s.is_finite() && s >= 0.0 => s,
+        Some(s) => bail!("--settle-s {s}: must be zero or positive"),
+        None => {
+            let table_s = match args.input {
+                InputKind::Turntable => args.rate.abs() / config.turntable.max_acceleration_deg_s2,
+                InputKind::Equivalent => 0.0,
+            };
+            table_s + 0.05
+        }
+    };
+    if settle_s >= args.seconds {
+        bail!(
+            "--seconds {} leaves nothing after the {settle_s} s settle time (--settle-s)",
+            args.seconds
+        );
+    }
+
+    let mut gyro = Gyro::new(&config, engine, seed)?;
+    gyro.set_input(input)?;
+    let rate_hz = gyro.output_rate_hz();
+    let total = (args.seconds * rate_hz).round().max(1.0) as u64;
+    let settle = (settle_s * rate_hz).ceil() as u64;
+    let mut writer = match &args.out {
+        Some(path) => {
+            let file = File::create(path)
+                .with_context(|| format!("--out {}: cannot create", path.display()))?;
+            let mut w = BufWriter::new(file);
+            writeln!(w, "index,time_s,output_counts,true_rate_deg_s,locked")?;
+            Some((w, path))
+        }
+        None => None,
+    };
+    let progress = std::io::stderr().is_terminal() && args.seconds > 5.0;
+    let mut stats = Stats::default();
+    let mut all_locked = true;
+    let mut buffer = vec![Sample::default(); 256];
+    let steps_before = gyro.field_steps_done();
+    let start = Instant::now();
+    let mut last_report = start;
+    let mut done = 0u64;
+    while done < total {
+        let n = (total - done).min(buffer.len() as u64) as usize;
+        gyro.fill(&mut buffer[..n]);
+        for s in &buffer[..n] {
+            if s.index >= settle {
+                stats.add(s);
+                all_locked &= s.locked;
+            }
+            if let Some((w, path)) = writer.as_mut() {
+                writeln!(
+                    w,
+                    "{},{:.9},{:.3},{:.9},{}",
+                    s.index, s.time_s, s.output_counts, s.true_rate_deg_s, s.locked
+                )
+                .with_context(|| format!("--out {}: write failed", path.display()))?;
+            }
+        }
+        done += n as u64;
+        if progress && last_report.elapsed().as_secs_f64() > 0.5 {
+            last_report = Instant::now();
+            eprint!(
+                "\r  {:5.1} % of {} s simulated",
+                100.0 * done as f64 / total as f64,
+                args.seconds
+            );
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    if progress {
+        eprintln!();
+    }
+    if let Some((mut w, path)) = writer {
+        w.flush()
+            .with_context(|| format!("--out {}: write failed", path.display()))?;
+    }
+    let simulated_s = total as f64 / rate_hz;
+    let steps = gyro.field_steps_done() - steps_before;
+    let summary = Summary {
+        engine: engine.name(),
+        input: input_name,
+        rate_deg_s: args.rate,
+        seed,
+        simulated_s,
+        output_rate_hz: rate_hz,
+        settle_s,
+        samples: total,
+        settled_samples: stats.n,
+        mean_counts: stats.mean,
+        std_counts: stats.std(),
+        mean_true_rate_deg_s: stats.rate_sum / stats.n.max(1) as f64,
+        all_locked,
+        real_time_factor: simulated_s / wall_s,
+        round_trip_steps_per_s: (engine == Engine::Field).then(|| steps as f64 / wall_s),
+    };
+    print_summary(&summary, args.format);
+    Ok(())
+}
+
+fn print_summary(s: &Summary, format: Format) {
+    if format == Format::Json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(s).expect("summary serializes")
+        );
+        return;
+    }
+    let header = [
+        "engine",
+        "input",
+        "rate_deg_s",
+        "settled_samples",
+        "mean_counts",
+        "std_counts",
+        "true_rate_deg_s",
+        "locked",
+        "real_time_factor",
+    ];
+    let row = vec![vec![
+        s.engine.to_owned(),
+        s.input.to_owned(),
+        format!("{}", s.rate_deg_s),
+        s.settled_samples.to_string(),
+        format!("{:.1}", s.mean_counts),
+        format!("{:.1}", s.std_counts),
+        format!("{:.6}", s.mean_true_rate_deg_s),
+        s.all_locked.to_string(),
+        format!("{:.1}", s.real_time_factor),
+    ]];
+    match format {
+        Format::Csv => print_csv(&header, &row),
+        _ => print_table(&header, &row),
+    }
+}
