@@ -106,7 +106,8 @@ struct PeriodOut {
 
 impl Gyro {
     /// Builds the twin, switches it on and runs the warm-up (`simulation.warm_up_s`) so the
-    /// laser is locked before the first sample; errors if it is not.
+    /// laser is locked before the first sample; errors if it is not. A warm-up of 0 starts cold
+    /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies.
     pub fn new(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
         let timing = Timing::new(config)?;
         let resonator = config.resonator();
@@ -167,7 +168,7 @@ impl Gyro {
             gyro.period(i % 64 == 0);
         }
         let residual_hz = gyro.lock.laser_hz() - gyro.cw_resonance_hz();
-        if residual_hz.abs() > gyro.lock_window_hz {
+        if warm_up > 0 && residual_hz.abs() > gyro.lock_window_hz {
             return Err(SimError::NotLocked {
                 after_s: config.simulation.warm_up_s,
                 residual_hz,

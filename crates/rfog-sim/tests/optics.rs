@@ -42,7 +42,10 @@ fn steady_state_is_the_airy_curve_and_fwhm_is_fsr_over_finesse() {
         for detuning in [0.0, 30e3, -130e3, 400e3, 2e6, -5e6] {
             let [up, down] = halves(&mut o, &timing, detuning);
             let airy = ring.transmission(detuning) / ring.peak_transmission();
-            assert!((up - airy).abs() < 0.01 * airy, "M={m} {detuning}: {up} vs {airy}");
+            assert!(
+                (up - airy).abs() < 0.01 * airy,
+                "M={m} {detuning}: {up} vs {airy}"
+            );
             assert!((up - down).abs() < 1e-12);
         }
         // Half-power point by bisection on the engine's own steady state.
@@ -57,7 +60,10 @@ fn steady_state_is_the_airy_curve_and_fwhm_is_fsr_over_finesse() {
         }
         let fwhm = lo + hi;
         let expect = fsr / ring.finesse();
-        assert!((fwhm - expect).abs() < 0.01 * expect, "M={m}: {fwhm} vs {expect}");
+        assert!(
+            (fwhm - expect).abs() < 0.01 * expect,
+            "M={m}: {fwhm} vs {expect}"
+        );
     }
 }
 
@@ -84,7 +90,10 @@ fn discriminant_matches_the_exact_periodic_solution_and_the_quasi_static_curve()
         let engine = up - down;
         // The same recursion solved in closed form: agreement to rounding.
         let exact = ring.square_fm_demod_periodic(detuning, deviation, n as u32);
-        assert!((engine - exact).abs() < 1e-9, "{detuning}: {engine} vs {exact}");
+        assert!(
+            (engine - exact).abs() < 1e-9,
+            "{detuning}: {engine} vs {exact}"
+        );
         // The quasi-static discriminant differs by the transient after each switch. Within a
         // half the field relaxes as G_ss + m^k·Δ, |m| = R, from Δ ≈ G_ss(other half) - G_ss, so
         // |Σ_k (|G_k|² - |G_ss|²)| ≤ 2|G_ss||Δ|·R/(1-R) + |Δ|²·R²/(1-R²) per half; divided by N

@@ -20,7 +20,12 @@ fn setting(f: f64) -> SawtoothSetting {
 
 /// Equivalent detuning (Hz) of a sawtooth at f in a configuration: the pure-tone detuning that
 /// gives the same mean CCW error.
-fn equivalent(config: &rfog_physics::GyroConfig, table: &rfog_sim::fast::DiscriminantTable, f: f64, guess: f64) -> f64 {
+fn equivalent(
+    config: &rfog_physics::GyroConfig,
+    table: &rfog_sim::fast::DiscriminantTable,
+    f: f64,
+    guess: f64,
+) -> f64 {
     let mut gyro = field(config);
     let e = mean_ccw_error(&mut gyro, config, Input::Sawtooth(setting(f)), 0.02, 0.05);
     equivalent_detuning(table, e, guess)
@@ -42,7 +47,10 @@ fn ideal_sawtooth_is_an_exact_shift_per_drive() {
         for f in [8000.0, 16000.0, 24480.0, 33000.0, 41000.0] {
             let eq = equivalent(&config, &table, f, factor * f);
             let rel = eq / (factor * f) - 1.0;
-            assert!(rel.abs() < 5e-4, "{drive}/{direction} {f} Hz: {eq} Hz, {rel:e}");
+            assert!(
+                rel.abs() < 5e-4,
+                "{drive}/{direction} {f} Hz: {eq} Hz, {rel:e}"
+            );
         }
     }
 }
@@ -51,7 +59,10 @@ fn ideal_sawtooth_is_an_exact_shift_per_drive() {
 fn amplitude_error_barely_moves_the_shift() {
     // a = 0.95: eq. (7) would say -5 %; the phase still advances 2π·a and returns, the
     // resonator sees the light mostly in order 1 with the rest spread symmetrically.
-    let config = quiet(&["signal_generator.amplitude_error=-0.05", "turntable.latitude_deg=0"]);
+    let config = quiet(&[
+        "signal_generator.amplitude_error=-0.05",
+        "turntable.latitude_deg=0",
+    ]);
     let table = tone_table(&config);
     for f in PAPER_FREQUENCIES_HZ {
         let eq = equivalent(&config, &table, f, f);
@@ -63,10 +74,21 @@ fn amplitude_error_barely_moves_the_shift() {
             },
             (4.0 * 10.344e6 / f) as i64,
         );
-        let estimate = spectrum.open_loop_shift_hz(|x| table.error(x), f, 0.5 * f).unwrap() / f - 1.0;
-        println!("a = 0.95, f = {f} Hz: field {:+.3} %, spectral estimate {:+.3} %", 100.0 * rel, 100.0 * estimate);
+        let estimate = spectrum
+            .open_loop_shift_hz(|x| table.error(x), f, 0.5 * f)
+            .unwrap()
+            / f
+            - 1.0;
+        println!(
+            "a = 0.95, f = {f} Hz: field {:+.3} %, spectral estimate {:+.3} %",
+            100.0 * rel,
+            100.0 * estimate
+        );
         assert!(rel.abs() < 0.01, "{f}: {rel}");
-        assert!((rel - estimate).abs() < 0.1 * estimate.abs() + 2e-4, "{f}: {rel} vs {estimate}");
+        assert!(
+            (rel - estimate).abs() < 0.1 * estimate.abs() + 2e-4,
+            "{f}: {rel} vs {estimate}"
+        );
     }
 }
 
@@ -79,7 +101,10 @@ fn substeps_for(flyback_s: f64) -> u32 {
 #[test]
 fn finite_flyback_lowers_the_shift_as_the_spectrum_predicts() {
     println!("flyback deficit of the equivalent shift, % (field engine | spectral estimate)");
-    println!("{:>9} {:>5} {:>9}  {:>18} {:>18}", "flyback", "M", "f_saw", "ramp on CCW", "ramp on CW");
+    println!(
+        "{:>9} {:>5} {:>9}  {:>18} {:>18}",
+        "flyback", "M", "f_saw", "ramp on CCW", "ramp on CW"
+    );
     for flyback_us in [0.05, 0.1, 0.2, 0.3, 0.5, 1.0] {
         let flyback_s = flyback_us * 1e-6;
         let m = substeps_for(flyback_s);
@@ -108,7 +133,11 @@ fn finite_flyback_lowers_the_shift_as_the_spectrum_predicts() {
                     spectrum.locked_shift_hz(d, f, 0.5 * f)
                 };
                 let estimate = 1.0 - shift.unwrap() / f;
-                cells.push(format!("{:6.3} | {:6.3}", 100.0 * deficit, 100.0 * estimate));
+                cells.push(format!(
+                    "{:6.3} | {:6.3}",
+                    100.0 * deficit,
+                    100.0 * estimate
+                ));
                 // On the open-loop direction the light left in order 1, about (1-2ε), is what
                 // the output sees: a deficit that grows with f_saw. Through the lock only the
                 // light swept near other resonances pulls the balance point: small, either sign.
@@ -128,7 +157,10 @@ fn finite_flyback_lowers_the_shift_as_the_spectrum_predicts() {
             row.push(cells);
         }
         for (f, cells) in PAPER_FREQUENCIES_HZ.iter().zip(row) {
-            println!("{:>7} µs {m:>5} {f:>9}  {:>18} {:>18}", flyback_us, cells[0], cells[1]);
+            println!(
+                "{:>7} µs {m:>5} {f:>9}  {:>18} {:>18}",
+                flyback_us, cells[0], cells[1]
+            );
         }
     }
 }

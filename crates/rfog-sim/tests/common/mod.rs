@@ -28,7 +28,13 @@ pub fn quiet(more: &[&str]) -> GyroConfig {
 
 /// Mean of the normalized CCW demodulated error (output over the output gain) over `measure_s`
 /// after `settle_s` at an input.
-pub fn mean_ccw_error(gyro: &mut Gyro, config: &GyroConfig, input: Input, settle_s: f64, measure_s: f64) -> f64 {
+pub fn mean_ccw_error(
+    gyro: &mut Gyro,
+    config: &GyroConfig,
+    input: Input,
+    settle_s: f64,
+    measure_s: f64,
+) -> f64 {
     gyro.set_input(input).unwrap();
     let rate = gyro.output_rate_hz();
     for _ in 0..(settle_s * rate).ceil() as usize {
@@ -47,7 +53,10 @@ pub fn mean_counts(gyro: &mut Gyro, input: Input, settle_s: f64, measure_s: f64)
         gyro.next_sample();
     }
     let n = (measure_s * rate).ceil() as usize;
-    (0..n).map(|_| gyro.next_sample().output_counts).sum::<f64>() / n as f64
+    (0..n)
+        .map(|_| gyro.next_sample().output_counts)
+        .sum::<f64>()
+        / n as f64
 }
 
 /// The field engine's demodulated error against pure light detuning (noise off), for the
