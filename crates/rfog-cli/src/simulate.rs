@@ -155,15 +155,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             table_s + 0.05
         }
     };
+    let mut gyro = Gyro::new(&config, engine, seed)?;
+    gyro.set_input(input)?;
     if settle_s >= args.seconds {
         bail!(
             "--seconds {} leaves nothing after the {settle_s} s settle time (--settle-s)",
             args.seconds
         );
     }
-
-    let mut gyro = Gyro::new(&config, engine, seed)?;
-    gyro.set_input(input)?;
     let rate_hz = gyro.output_rate_hz();
     let total = (args.seconds * rate_hz).round().max(1.0) as u64;
     let settle = (settle_s * rate_hz).ceil() as u64;

@@ -1,0 +1,156 @@
+//! `rfog simulate` as a user runs it: the real binary, the real example file.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn rfog(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .current_dir(repo())
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn equivalent_and_turntable_inputs_read_the_same_rate() {
+    let run = |input: &str, engine: &str| {
+        json(&rfog(&[
+            "simulate",
+            "--config",
+            "examples/paper.toml",
+            "--input",
+            input,
+            "--rate",
+            "-20",
+            "--seconds",
+            "0.6",
+            "--engine",
+            engine,
+            "--set",
+            "turntable.max_acceleration_deg_s2=1000",
+            "--format",
+            "json",
+        ]))
+    };
+    let saw = run("equivalent", "field");
+    let table = run("turntable", "fast");
+    for v in [&saw, &table] {
+        let settled = v["settled_samples"].as_u64().unwrap();
+        assert!(
+            settled > 40 && settled < v["samples"].as_u64().unwrap(),
+            "{v}"
+        );
+        assert!(v["all_locked"].as_bool().unwrap(), "{v}");
+        assert!(v["real_time_factor"].as_f64().unwrap() > 1.0, "{v}");
+        let sf = v["mean_counts"].as_f64().unwrap() / v["mean_true_rate_deg_s"].as_f64().unwrap();
+        assert!((sf / 141_500.0 - 1.0).abs() < 0.02, "{v}");
+    }
+    assert!(saw["round_trip_steps_per_s"].as_f64().unwrap() > 1e7);
+    assert!(table["round_trip_steps_per_s"].is_null());
+}
+
+#[test]
+fn samples_file_and_seed() {
+    let dir = std::env::temp_dir().join(format!("rfog-simulate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("samples.csv");
+    let args = |seed: &str| {
+        vec![
+            "simulate".to_string(),
+            "-c".into(),
+            "examples/paper.toml".into(),
+            "--input".into(),
+            "equivalent".into(),
+            "--rate".into(),
+            "5".into(),
+            "--seconds".into(),
+            "0.2".into(),
+            "--engine".into(),
+            "fast".into(),
+            "--seed".into(),
+            seed.into(),
+            "--out".into(),
+            path.to_str().unwrap().into(),
+            "--format".into(),
+            "json".into(),
+        ]
+    };
+    let a = |seed: &str| {
+        let owned = args(seed);
+        let refs: Vec<&str> = owned.iter().map(String::as_str).collect();
+        let v = json(&rfog(&refs));
+        (v, std::fs::read_to_string(&path).unwrap())
+    };
+    let (v1, csv1) = a("7");
+    let (_, csv2) = a("7");
+    let (_, csv3) = a("8");
+    assert_eq!(csv1, csv2);
+    assert_ne!(csv1, csv3);
+    let lines: Vec<&str> = csv1.lines().collect();
+    assert_eq!(
+        lines[0],
+        "index,time_s,output_counts,true_rate_deg_s,locked"
+    );
+    assert_eq!(lines.len() as u64 - 1, v1["samples"].as_u64().unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_arguments_are_named() {
+    let out = rfog(&[
+        "simulate",
+        "-c",
+        "examples/paper.toml",
+        "--input",
+        "turntable",
+        "--rate",
+        "1e4",
+        "--seconds",
+        "1",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("turntable.max_rate_deg_s"), "{err}");
+    let out = rfog(&[
+        "simulate",
+        "-c",
+        "examples/paper.toml",
+        "--input",
+        "equivalent",
+        "--rate",
+        "1000",
+        "--seconds",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("signal_generator.max_frequency_hz"),
+        "{err}"
+    );
+    let out = rfog(&[
+        "simulate",
+        "-c",
+        "examples/paper.toml",
+        "--input",
+        "equivalent",
+        "--rate",
+        "1",
+        "--seconds",
+        "0.01",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--settle-s"), "{err}");
+}
