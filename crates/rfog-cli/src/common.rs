@@ -60,6 +60,14 @@ pub fn print_table(header: &[&str], rows: &[Vec<String>]) {
     }
 }
 
+/// Prints a value as one pretty JSON document.
+pub fn print_json(value: &impl serde::Serialize) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(value).expect("output types serialize")
+    );
+}
+
 /// Prints rows as CSV with a header.
 pub fn print_csv(header: &[&str], rows: &[Vec<String>]) {
     println!("{}", header.join(","));

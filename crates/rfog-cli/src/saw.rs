@@ -7,7 +7,7 @@ use rfog_physics::sawtooth::serrodyne_order_power;
 use rfog_physics::{GyroConfig, Ramp, SawtoothSetting};
 use serde::Serialize;
 
-use crate::common::{print_csv, print_table, ConfigArgs, Format};
+use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};
 
 /// Arguments of `rfog saw`.
 #[derive(Debug, Args)]
@@ -160,10 +160,7 @@ pub(crate) fn check_limits(config: &GyroConfig, settings: &[SawtoothSetting]) ->
 
 fn print_output(output: &Output, format: Format) {
     if format == Format::Json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(output).expect("rows serialize")
-        );
+        print_json(output);
         return;
     }
     let header = [

@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use rfog_sim::{Engine, Gyro, Input, Sample};
 use serde::Serialize;
 
-use crate::common::{print_csv, print_table, ConfigArgs, Format};
+use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};
 use crate::saw::check_limits;
 
 /// Arguments of `rfog simulate`.
@@ -244,10 +244,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 
 fn print_summary(s: &Summary, format: Format) {
     if format == Format::Json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(s).expect("summary serializes")
-        );
+        print_json(s);
         return;
     }
     let header = [

@@ -1,28 +1,8 @@
 //! `rfog saw` as a user runs it: the real binary, the real example file.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rfog(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rfog"))
-        .current_dir(repo())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use common::{json, rfog};
 
 #[test]
 fn table_1_of_the_paper() {

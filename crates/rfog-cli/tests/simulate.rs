@@ -1,28 +1,8 @@
 //! `rfog simulate` as a user runs it: the real binary, the real example file.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn rfog(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rfog"))
-        .current_dir(repo())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use common::{json, rfog};
 
 #[test]
 fn equivalent_and_turntable_inputs_read_the_same_rate() {
@@ -108,49 +88,31 @@ fn samples_file_and_seed() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn bad_arguments_are_named() {
-    let out = rfog(&[
-        "simulate",
-        "-c",
-        "examples/paper.toml",
-        "--input",
-        "turntable",
-        "--rate",
-        "1e4",
-        "--seconds",
-        "1",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("turntable.max_rate_deg_s"), "{err}");
-    let out = rfog(&[
-        "simulate",
-        "-c",
-        "examples/paper.toml",
-        "--input",
-        "equivalent",
-        "--rate",
-        "1000",
-        "--seconds",
-        "1",
-    ]);
+/// `rfog simulate -c examples/paper.toml ARGS` fails, naming `needle`.
+fn refused(args: &[&str], needle: &str) {
+    let all: Vec<&str> = ["simulate", "-c", "examples/paper.toml"]
+        .iter()
+        .chain(args)
+        .copied()
+        .collect();
+    let out = rfog(&all);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success() && err.contains("signal_generator.max_frequency_hz"),
-        "{err}"
+        !out.status.success() && err.contains(needle),
+        "{args:?}: {err}"
     );
-    let out = rfog(&[
-        "simulate",
-        "-c",
-        "examples/paper.toml",
-        "--input",
-        "equivalent",
-        "--rate",
-        "1",
-        "--seconds",
-        "0.01",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("--settle-s"), "{err}");
+}
+
+#[test]
+fn bad_arguments_are_named() {
+    let args = |input: &'static str, rate: &'static str, seconds: &'static str| {
+        ["--input", input, "--rate", rate, "--seconds", seconds]
+    };
+    refused(&args("turntable", "1e4", "1"), "turntable.max_rate_deg_s");
+    refused(
+        &args("equivalent", "1000", "1"),
+        "signal_generator.max_frequency_hz",
+    );
+    refused(&args("equivalent", "1", "0.01"), "--settle-s");
+    refused(&args("equivalent", "1", "-1"), "--seconds");
 }

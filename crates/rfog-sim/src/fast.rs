@@ -54,12 +54,7 @@ impl DiscriminantTable {
         let points = (0..points)
             .map(|i| {
                 let detuning = wrap(i as f64 * step_hz, fsr_hz);
-                let drive = PeriodDrive {
-                    laser_prev_hz: detuning,
-                    laser_hz: detuning,
-                    resonance_hz: [0.0, 0.0],
-                    ramp: None,
-                };
+                let drive = PeriodDrive::steady(detuning);
                 optics.run_period(&drive);
                 let s = optics.run_period(&drive).sums[0];
                 [s[0] * per_sample, s[1] * per_sample]

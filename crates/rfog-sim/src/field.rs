@@ -41,6 +41,19 @@ pub struct PeriodDrive<'a> {
     pub ramp: Option<(&'a RampSignal, f64)>,
 }
 
+impl PeriodDrive<'static> {
+    /// A laser held at `laser_hz` from resonances at the frame frequency, no sawtooth: the
+    /// optics' response to pure detuning.
+    pub fn steady(laser_hz: f64) -> Self {
+        Self {
+            laser_prev_hz: laser_hz,
+            laser_hz,
+            resonance_hz: [0.0, 0.0],
+            ramp: None,
+        }
+    }
+}
+
 /// Detected intensity summed over each triangle half, per direction, in units of the
 /// on-resonance steady-state intensity: `sums[direction][half]`, direction 0 = CW, 1 = CCW;
 /// half 0 is the up-shifted (+deviation) half.

@@ -12,12 +12,7 @@ use rfog_sim::Timing;
 /// Mean intensity per sample of each half, laser at `detuning_hz` from both resonances, after a
 /// period to settle.
 fn halves(optics: &mut FieldOptics, timing: &Timing, detuning_hz: f64) -> [f64; 2] {
-    let drive = PeriodDrive {
-        laser_prev_hz: detuning_hz,
-        laser_hz: detuning_hz,
-        resonance_hz: [0.0, 0.0],
-        ramp: None,
-    };
+    let drive = PeriodDrive::steady(detuning_hz);
     optics.run_period(&drive);
     optics.run_period(&drive);
     let s = optics.run_period(&drive).sums[0];

@@ -25,14 +25,19 @@ fn sawtooth_curve(config: &GyroConfig, engine: Engine, measure_s: f64) -> Vec<f6
         .collect()
 }
 
+/// (scale factor, nonlinearity) by the sawtooth for the field and the fast engine.
+fn engine_fits(config: &GyroConfig, measure_s: f64) -> [(f64, f64); 2] {
+    [Engine::Field, Engine::Fast].map(|engine| {
+        let curve = sawtooth_curve(config, engine, measure_s);
+        let (k, _, nl) = fit_and_nonlinearity(&paper_rates(), &curve);
+        (k, nl)
+    })
+}
+
 #[test]
 fn paper_preset_scale_factor_nonlinearity_and_engine_agreement() {
     let config = paper(&[]);
-    let rates = paper_rates();
-    let field = sawtooth_curve(&config, Engine::Field, 2.0);
-    let fast = sawtooth_curve(&config, Engine::Fast, 2.0);
-    let (k_field, _, nl_field) = fit_and_nonlinearity(&rates, &field);
-    let (k_fast, _, nl_fast) = fit_and_nonlinearity(&rates, &fast);
+    let [(k_field, nl_field), (k_fast, nl_fast)] = engine_fits(&config, 2.0);
     println!(
         "paper preset, equivalent input: field SF {k_field:.0} counts/(°/s), NL {:.3} %; \
          fast SF {k_fast:.0}, NL {:.3} %",
@@ -56,12 +61,7 @@ fn paper_preset_scale_factor_nonlinearity_and_engine_agreement() {
 
 #[test]
 fn engines_agree_exactly_when_quiet() {
-    let config = quiet(&[]);
-    let rates = paper_rates();
-    let field = sawtooth_curve(&config, Engine::Field, 0.05);
-    let fast = sawtooth_curve(&config, Engine::Fast, 0.05);
-    let (k_field, _, nl_field) = fit_and_nonlinearity(&rates, &field);
-    let (k_fast, _, nl_fast) = fit_and_nonlinearity(&rates, &fast);
+    let [(k_field, nl_field), (k_fast, nl_fast)] = engine_fits(&quiet(&[]), 0.05);
     assert!(
         (k_fast / k_field - 1.0).abs() < 1e-4,
         "{k_fast} vs {k_field}"
