@@ -1,6 +1,6 @@
 //! Speed of the engines with a gyro configuration (default: the paper preset), on one core:
 //! `cargo run --release -p rfog-sim --example bench [CONFIG] [SECONDS] [field|fast]`.
-//! `fast` runs 100 times as long as `field`.
+//! `fast` runs 1000 times as long as `field`.
 
 use std::time::Instant;
 
@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seconds: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(1.0);
     let only = args.next();
     let config = GyroConfig::load(path.as_ref(), &[])?;
-    for (engine, sim_s) in [(Engine::Field, seconds), (Engine::Fast, seconds * 100.0)] {
+    for (engine, sim_s) in [(Engine::Field, seconds), (Engine::Fast, seconds * 1000.0)] {
         if only.as_deref().is_some_and(|o| o != engine.name()) {
             continue;
         }

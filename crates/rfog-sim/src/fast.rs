@@ -27,8 +27,10 @@ use crate::waveform::RampSignal;
 pub struct DiscriminantTable {
     /// [up half, down half] means at detuning i·step (periodic in the FSR); a power of two long.
     points: Vec<[f64; 2]>,
-    /// The demodulated error, up minus down, at the same points, and its rise to the next
-    /// point: (D_i, D_{i+1} - D_i).
+    /// The demodulated error, up minus down, at the same points, and its central slope per
+    /// point: (D_i, (D_{i+1} - D_{i-1})/2). Between points the error is taken on the tangent
+    /// of the nearest point, which meets the next tangent to O(step³) and errs like linear
+    /// interpolation, O(step²·D''): about 1e-6 of the peak signal with 8192 points.
     errors: Vec<(f64, f64)>,
     step_hz: f64,
 }
@@ -67,7 +69,7 @@ impl DiscriminantTable {
         let len = points.len();
         let error = |i: usize| points[i & (len - 1)][0] - points[i & (len - 1)][1];
         let errors = (0..len)
-            .map(|i| (error(i), error(i + 1) - error(i)))
+            .map(|i| (error(i), 0.5 * (error(i + 1) - error(i + len - 1))))
             .collect();
         Self {
             points,
@@ -83,22 +85,33 @@ impl DiscriminantTable {
         (self.points.len() << 16) as f64
     }
 
-    /// Grid index and weight of a position in grid steps, offset by [`Self::grid_offset`].
-    #[inline(always)]
+    /// Grid index, the next one, and the weight of a position in grid steps, offset by
+    /// [`Self::grid_offset`].
     fn locate_grid(&self, x: f64) -> (usize, usize, f64) {
         let mask = self.points.len() - 1;
-        // Signed conversions are single instructions (the unsigned ones are not).
         let whole = x as i64;
         let i = whole as usize & mask;
         (i, (i + 1) & mask, x - whole as f64)
     }
 
-    /// Demodulated error at a position in grid steps, offset by [`Self::grid_offset`].
+    /// Nearest grid point (modulo the length) and the offset from it, in steps, of a position
+    /// in grid steps: rounding by adding and subtracting 1.5·2⁵² (exact for |x| < 2⁵¹ under
+    /// the default rounding), so the serial chain of the fast loop has no conversion in it;
+    /// the point's index is in the low mantissa bits of the sum (the length divides 2⁵¹).
+    #[inline(always)]
+    fn nearest_grid(&self, x: f64) -> (usize, f64) {
+        const ROUNDER: f64 = 6_755_399_441_055_744.0;
+        let shifted = x + ROUNDER;
+        let i = shifted.to_bits() as usize & (self.points.len() - 1);
+        (i, x - (shifted - ROUNDER))
+    }
+
+    /// Demodulated error at a position in grid steps.
     #[inline(always)]
     fn error_at_grid(&self, x: f64) -> f64 {
-        let (i, _, w) = self.locate_grid(x);
-        let (value, rise) = self.errors[i];
-        w * rise + value
+        let (i, w) = self.nearest_grid(x);
+        let (value, slope) = self.errors[i];
+        w * slope + value
     }
 
     /// Half means at a detuning, Hz (linear interpolation, periodic).
@@ -293,9 +306,9 @@ impl FastOptics {
         let g1 = gain * (1.0 + beta);
         let mut sums = [0.0; 2];
         let error = |table: &DiscriminantTable, x: f64| {
-            let (i, _, w) = table.locate_grid(x);
-            let (value, rise) = table.errors[i];
-            mul_add(w, rise, value)
+            let (i, w) = table.nearest_grid(x);
+            let (value, slope) = table.errors[i];
+            mul_add(w, slope, value)
         };
         // The CCW detector noise feeds nothing back: its sum over the periods is one draw.
         sums[1] += sd[1] * (periods as f64).sqrt() * rng.normal();
