@@ -11,6 +11,7 @@ mod emulate;
 mod history;
 mod run_test;
 mod saw;
+mod simulate;
 mod table;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
@@ -36,6 +37,8 @@ enum Command {
     Test(run_test::TestArgs),
     /// Emulate the bench's instruments on loopback, driven by the digital twin.
     Emulate(emulate::EmulateArgs),
+    /// Runs the digital twin at one input (table rate or sawtooth) and summarizes its output.
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
         Command::History(args) => history::run(&args),
         Command::Test(args) => run_test::run(&args),
         Command::Emulate(args) => emulate::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

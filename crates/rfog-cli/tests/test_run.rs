@@ -296,8 +296,10 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
             let k_ref = reference["average"]["scale_factor"].as_f64().unwrap();
             assert!(
                 (k / k_ref - 1.0).abs() < 1e-3,
-                "{dialect} {}: K {k} vs in-process {k_ref}",
-                m["method"]
+                "{dialect} {}: K {k} vs in-process {k_ref}\nplateaus {}\nin-process {}",
+                m["method"],
+                m["groups"][0]["plateaus"],
+                reference["groups"][0]["plateaus"]
             );
         }
         let idn = r["run"]["instruments"]["signal_generator"]

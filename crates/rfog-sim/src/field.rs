@@ -41,6 +41,19 @@ pub struct PeriodDrive<'a> {
     pub ramp: Option<(&'a RampSignal, f64)>,
 }
 
+impl PeriodDrive<'static> {
+    /// A laser held at `laser_hz` from resonances at the frame frequency, no sawtooth: the
+    /// optics' response to pure detuning.
+    pub fn steady(laser_hz: f64) -> Self {
+        Self {
+            laser_prev_hz: laser_hz,
+            laser_hz,
+            resonance_hz: [0.0, 0.0],
+            ramp: None,
+        }
+    }
+}
+
 /// Detected intensity summed over each triangle half, per direction, in units of the
 /// on-resonance steady-state intensity: `sums[direction][half]`, direction 0 = CW, 1 = CCW;
 /// half 0 is the up-shifted (+deviation) half.
@@ -350,13 +363,15 @@ impl FieldOptics {
     }
 }
 
+/// Whether this CPU has fused multiply-add.
 #[cfg(target_arch = "x86_64")]
-fn has_fma() -> bool {
+pub(crate) fn has_fma() -> bool {
     std::arch::is_x86_feature_detected!("fma")
 }
 
+/// Whether this CPU has fused multiply-add.
 #[cfg(not(target_arch = "x86_64"))]
-fn has_fma() -> bool {
+pub(crate) fn has_fma() -> bool {
     false
 }
 
