@@ -4,7 +4,7 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use common::{short_plan, tempdir, LineTwin, Recorder};
+use common::{instrument_overrides, short_plan, tempdir, LineTwin, Recorder};
 use rfog_physics::signal_generator::RampLimits;
 use rfog_station::bench_setup::{instrument_bench, simulated_bench};
 use rfog_station::emulator::bench::{
@@ -70,28 +70,10 @@ fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
     };
     let running = start_bench(twin, LIMITS, &spec).unwrap();
     let transport = if s.link == "pty" { "serial" } else { s.link };
-    let plan = short_plan(&[
-        "plan.bench.kind=\"instruments\"",
-        "plan.bench.timeout_s=1.0",
-        &format!(
-            "plan.bench.signal_generator.address=\"{}\"",
-            running.signal_generator.as_ref().unwrap().address()
-        ),
-        &format!(
-            "plan.bench.signal_generator.dialect=\"{}\"",
-            s.dialect.name()
-        ),
-        &format!(
-            "plan.bench.turntable.address=\"{}\"",
-            running.turntable.as_ref().unwrap().address()
-        ),
-        "plan.bench.turntable.protocol=\"acutronic\"",
-        &format!("plan.bench.gyro.transport=\"{transport}\""),
-        &format!(
-            "plan.bench.gyro.address=\"{}\"",
-            running.gyro_address.as_ref().unwrap()
-        ),
-    ]);
+    let mut overrides = instrument_overrides(&running, s.dialect, transport);
+    overrides.push("plan.bench.timeout_s=1.0".into());
+    let overrides: Vec<&str> = overrides.iter().map(String::as_str).collect();
+    let plan = short_plan(&overrides);
     (running, plan)
 }
 

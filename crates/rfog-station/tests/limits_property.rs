@@ -6,7 +6,7 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use common::{tempdir, LineTwin, Recorder};
+use common::{instrument_overrides, tempdir, LineTwin, Recorder};
 use proptest::prelude::*;
 use rfog_physics::signal_generator::RampLimits;
 use rfog_station::bench_setup::instrument_bench;
@@ -130,24 +130,9 @@ fn check_one(
             "plan.dwell_s=0.05".into(),
             "plan.static_before_s=0".into(),
             "plan.table_timeout_s=30".into(),
-            "plan.bench.kind=\"instruments\"".into(),
-            format!(
-                "plan.bench.signal_generator.address=\"{}\"",
-                running.signal_generator.as_ref().unwrap().address()
-            ),
-            format!("plan.bench.signal_generator.dialect=\"{}\"", dialect.name()),
-            format!(
-                "plan.bench.turntable.address=\"{}\"",
-                running.turntable.as_ref().unwrap().address()
-            ),
-            "plan.bench.turntable.protocol=\"acutronic\"".into(),
-            "plan.bench.gyro.transport=\"tcp\"".into(),
-            format!(
-                "plan.bench.gyro.address=\"{}\"",
-                running.gyro_address.as_ref().unwrap()
-            ),
         ]
         .into_iter()
+        .chain(instrument_overrides(&running, dialect, "tcp"))
         .collect();
         let plan = match load_plan(&common::paper(), &overrides) {
             Ok(plan) => plan,

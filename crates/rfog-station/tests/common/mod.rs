@@ -7,9 +7,11 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use rfog_physics::Ramp;
+use rfog_station::emulator::bench::RunningBench;
 use rfog_station::plan::{load_plan, LoadedPlan};
 use rfog_station::run_dir::StepStats;
 use rfog_station::sequencer::{Progress, StepProgress};
+use rfog_station::sg::Dialect;
 use rfog_station::twin::{SharedTwin, Twin, TwinInput};
 
 /// Output = K·(rate) + bias + a deterministic ripple; the table slews at 100 °/s².
@@ -124,4 +126,31 @@ impl Progress for Recorder {
             }
         }
     }
+}
+
+/// Plan overrides for an instruments bench at the emulators of `running` (generator in
+/// `dialect`, Acutronic table, gyro over `transport`).
+pub fn instrument_overrides(
+    running: &RunningBench,
+    dialect: Dialect,
+    transport: &str,
+) -> Vec<String> {
+    vec![
+        "plan.bench.kind=\"instruments\"".into(),
+        format!(
+            "plan.bench.signal_generator.address=\"{}\"",
+            running.signal_generator.as_ref().unwrap().address()
+        ),
+        format!("plan.bench.signal_generator.dialect=\"{}\"", dialect.name()),
+        format!(
+            "plan.bench.turntable.address=\"{}\"",
+            running.turntable.as_ref().unwrap().address()
+        ),
+        "plan.bench.turntable.protocol=\"acutronic\"".into(),
+        format!("plan.bench.gyro.transport=\"{transport}\""),
+        format!(
+            "plan.bench.gyro.address=\"{}\"",
+            running.gyro_address.as_ref().unwrap()
+        ),
+    ]
 }
