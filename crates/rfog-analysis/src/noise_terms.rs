@@ -9,7 +9,7 @@
 //! containing that τ, else the one nearest to it, is used. Bias instability is σ_min/0.664 at
 //! the lowest point, reported only when that point is not the last one (the curve turns up).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::allan::{AllanResult, Kind};
 use crate::error::{AnalysisError, Result};
@@ -20,7 +20,7 @@ pub const MIN_EDF: f64 = 10.0;
 pub const SLOPE_TOLERANCE: f64 = 0.2;
 
 /// One term with the τ range it was read from.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Term {
     /// The value, in the unit the field name gives.
     pub value: f64,
@@ -31,7 +31,7 @@ pub struct Term {
 }
 
 /// The IEEE 952 terms (`None` where the curve shows no such region).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NoiseTerms {
     /// Angle random walk N, °/√h (σ(τ) = N/√τ read at τ = 1 s).
     pub angle_random_walk_deg_sqrt_h: Option<Term>,
@@ -124,6 +124,58 @@ pub fn noise_terms(curve: &AllanResult) -> Result<NoiseTerms> {
     })
 }
 
+/// Bias stability of a static reading: the sample standard deviation of its non-overlapping
+/// averages over `averaging_s` (IEEE Std 952's "bias stability" with a stated averaging time).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BiasStability {
+    /// The standard deviation of the averages, in the unit of the rate given (°/s gives °/s).
+    pub value: f64,
+    /// Averaging time actually used (a whole number of samples), s.
+    pub averaging_s: f64,
+    /// Number of averages.
+    pub averages: usize,
+}
+
+/// The bias stability of `rate` (sampled at `sample_rate_hz`) over averages of `averaging_s`,
+/// shortened to a quarter of the record when the record is shorter than four averages.
+pub fn bias_stability(
+    rate: &[f64],
+    sample_rate_hz: f64,
+    averaging_s: f64,
+) -> Result<BiasStability> {
+    if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+        return Err(AnalysisError::BadParameter {
+            name: "sample_rate_hz",
+            value: sample_rate_hz,
+            reason: "must be positive",
+        });
+    }
+    if !(averaging_s.is_finite() && averaging_s > 0.0) {
+        return Err(AnalysisError::BadParameter {
+            name: "averaging_s",
+            value: averaging_s,
+            reason: "must be positive",
+        });
+    }
+    crate::error::check_finite("rate sample", rate)?;
+    let wanted = (averaging_s * sample_rate_hz).round().max(1.0) as usize;
+    let m = wanted.min(rate.len() / 4).max(1);
+    let averages: Vec<f64> = rate.chunks_exact(m).map(crate::stats::mean).collect();
+    if averages.len() < 2 {
+        return Err(AnalysisError::TooFew {
+            what: "bias-stability averages",
+            needed: 2,
+            got: averages.len(),
+        });
+    }
+    let mean = crate::stats::mean(&averages);
+    Ok(BiasStability {
+        value: crate::stats::std_dev(&averages, mean),
+        averaging_s: m as f64 / sample_rate_hz,
+        averages: averages.len(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -180,6 +232,14 @@ mod tests {
         let arw = t.angle_random_walk_deg_sqrt_h.unwrap();
         assert!((arw.value / 0.06 - 1.0).abs() < 0.03, "{arw:?}");
         assert_eq!(t.rate_random_walk_deg_h_sqrt_h, None);
+        // Averages of 1 s (100 samples) of white noise scatter by 0.01/√100 °/s.
+        let b = bias_stability(&y, 100.0, 1.0).unwrap();
+        assert_eq!((b.averaging_s, b.averages), (1.0, 2000));
+        assert!((b.value / 0.001 - 1.0).abs() < 0.05, "{b:?}");
+        // A short record is averaged over a quarter of its length.
+        let short = bias_stability(&y[..200], 100.0, 1.0).unwrap();
+        assert_eq!((short.averaging_s, short.averages), (0.5, 4));
+        assert!(bias_stability(&y[..1], 100.0, 1.0).is_err());
         let md = allan(&y, 100.0, &AllanOptions::new(Kind::Mdev)).unwrap();
         assert_eq!(
             noise_terms(&md).unwrap_err().to_string(),

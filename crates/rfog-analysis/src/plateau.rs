@@ -3,7 +3,7 @@
 
 use std::ops::Range;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite, AnalysisError, Result};
 use crate::stats::{fit_line, mean, std_dev};
@@ -92,7 +92,7 @@ impl Default for PlateauOptions {
 }
 
 /// One reduced step.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plateau {
     /// Commanded input rate, °/s.
     pub rate_deg_s: f64,

@@ -1,13 +1,13 @@
 //! Repeatability over groups of tests (the paper's Table 2) and the comparison of two methods.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite, AnalysisError, Result};
 use crate::scale_factor::ScaleFactorResult;
 use crate::stats::{mean, std_dev};
 
 /// Spread of the scale factor over repeated groups.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Repeatability {
     /// Number of groups.
     pub groups: usize,

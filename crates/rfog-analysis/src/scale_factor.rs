@@ -1,14 +1,14 @@
 //! Scale factor, nonlinearity and asymmetry from the plateaus of a stepped-rate test
 //! (DESIGN §3; the paper's eq. 9/10; IEEE Std 952 least-squares line).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite, AnalysisError, Result};
 use crate::plateau::Plateau;
 use crate::stats::fit_line;
 
 /// One commanded rate and the gyro's mean output there.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Point {
     /// Commanded input rate, °/s.
     pub rate_deg_s: f64,
@@ -41,7 +41,7 @@ pub struct FitOptions {
 }
 
 /// One point with its fit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
     /// Commanded input rate, °/s.
     pub rate_deg_s: f64,
@@ -62,12 +62,12 @@ pub struct PointResult {
     /// The residual expressed as rate, residual/K, °/s.
     pub residual_rate_deg_s: f64,
     /// The residual relative to this point's own ideal output, residual/(K·Ω)·1e6, ppm of
-    /// the scale factor; `None` at zero input rate.
+    /// the scale factor; `None` at zero commanded rate (where Ω is at most the Earth rate).
     pub residual_ppm_of_sf: Option<f64>,
 }
 
 /// Result of the scale-factor analysis of one group of points.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScaleFactorResult {
     /// Least-squares slope K of output against input rate, output units per °/s.
     pub scale_factor: f64,
@@ -147,7 +147,9 @@ pub fn scale_factor(points: &[Point], options: &FitOptions) -> Result<ScaleFacto
                 residual,
                 alpha: (fitted - p.mean) / full_scale_output,
                 residual_rate_deg_s: residual / k,
-                residual_ppm_of_sf: (input != 0.0).then(|| residual / (k * input) * 1e6),
+                // At zero commanded rate the input is only the Earth rate (or nothing): no
+                // meaningful relative residual.
+                residual_ppm_of_sf: (p.rate_deg_s != 0.0).then(|| residual / (k * input) * 1e6),
             }
         })
         .collect();
@@ -267,6 +269,11 @@ mod tests {
             earth.bias
         );
         assert_eq!(earth.points[1].input_rate_deg_s, 0.0027);
+        assert_eq!(
+            earth.points[1].residual_ppm_of_sf, None,
+            "zero commanded rate"
+        );
+        assert!((plain.nonlinearity_sf_ppm / earth.nonlinearity_sf_ppm - 1.0).abs() < 1e-3);
     }
 
     #[test]

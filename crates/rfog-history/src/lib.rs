@@ -167,13 +167,22 @@ impl History {
 
     /// Records the start of a run, committed at once with status `running`.
     pub fn begin_run(&mut self, run: &NewRun) -> Result<RunId> {
+        self.insert_run(run, "")
+    }
+
+    /// Inserts a run with status `running`, `on_conflict` deciding what a known `run_uid` does
+    /// (empty: it is an error).
+    fn insert_run(&mut self, run: &NewRun, on_conflict: &str) -> Result<RunId> {
         let action = format!("cannot record the start of run {:?}", run.run_uid);
         let seed = run.seed.map(|s| s as i64); // stored as the same 64 bits
         self.conn
-            .execute(
-                "INSERT INTO runs (run_uid, gyro_serial, status, plan_hash, config_hash,
-                    rfog_version, seed, bench, run_dir)
-                 VALUES (?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8)",
+            .query_row(
+                &format!(
+                    "INSERT INTO runs (run_uid, gyro_serial, status, plan_hash, config_hash,
+                        rfog_version, seed, bench, run_dir)
+                     VALUES (?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8) {on_conflict}
+                     RETURNING id"
+                ),
                 params![
                     run.run_uid,
                     run.gyro_serial,
@@ -184,9 +193,25 @@ impl History {
                     run.bench,
                     run.run_dir
                 ],
+                |r| r.get(0),
             )
-            .map_err(self.sqlite(action))?;
-        Ok(RunId(self.conn.last_insert_rowid()))
+            .map(RunId)
+            .map_err(self.sqlite(action))
+    }
+
+    /// Records the start of a run, or, when a run with the same `run_uid` is recorded already
+    /// (a run recorded again after a resume), updates it and sets it back to `running`; one
+    /// statement, so two writers of one run cannot both insert it. Its points and results stay
+    /// until replaced.
+    pub fn upsert_run(&mut self, run: &NewRun) -> Result<RunId> {
+        self.insert_run(
+            run,
+            "ON CONFLICT (run_uid) DO UPDATE SET gyro_serial = excluded.gyro_serial,
+                status = 'running', finished_at = NULL, message = NULL,
+                plan_hash = excluded.plan_hash, config_hash = excluded.config_hash,
+                rfog_version = excluded.rfog_version, seed = excluded.seed,
+                bench = excluded.bench, run_dir = excluded.run_dir",
+        )
     }
 
     /// Records completed plateaus of a run, in one transaction.

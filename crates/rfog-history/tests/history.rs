@@ -146,3 +146,31 @@ fn trend_per_gyro_and_method_over_completed_runs() {
     assert_eq!(trends[1].nonlinearity_max_fraction, 0.0042);
     assert_eq!(db.trend(None).unwrap().len(), 4);
 }
+
+#[test]
+fn a_run_recorded_again_is_updated_not_duplicated() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut db = History::open(dir.path().join("h.sqlite")).unwrap();
+    let first = db.upsert_run(&new_run("r1", "SN-1")).unwrap();
+    db.add_points(first, &[point("turntable", 0, 1.0)]).unwrap();
+    db.finish_run(first, RunStatus::Failed, Some("table stalled"), &[])
+        .unwrap();
+    // Resumed and completed: recorded again under the same uid.
+    let again = db.upsert_run(&new_run("r1", "SN-1")).unwrap();
+    assert_eq!(again, first);
+    assert_eq!(db.runs(None).unwrap()[0].status, RunStatus::Running);
+    db.add_points(
+        again,
+        &[point("turntable", 0, 1.0), point("turntable", 1, 1.0)],
+    )
+    .unwrap();
+    let results = [average("turntable", 141_000.0, 0.004, 1.0)];
+    db.finish_run(again, RunStatus::Completed, None, &results)
+        .unwrap();
+    let runs = db.runs(None).unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0].status, RunStatus::Completed);
+    assert_eq!(runs[0].message, None);
+    assert_eq!(runs[0].point_count, 2);
+    assert_eq!(runs[0].results.len(), 1);
+}

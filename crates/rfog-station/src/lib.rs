@@ -7,6 +7,7 @@ pub mod error;
 pub mod frame;
 pub mod gyro;
 pub mod plan;
+pub mod record;
 pub mod results;
 pub mod run_dir;
 pub mod runner;

@@ -34,6 +34,13 @@ impl Method {
             Method::Turntable => "turntable",
         }
     }
+
+    /// The method of a name as written in plans and results.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Method::Equivalent, Method::Turntable]
+            .into_iter()
+            .find(|m| m.name() == name)
+    }
 }
 
 /// Order of the rates within a group.
@@ -515,6 +522,14 @@ impl LoadedPlan {
         let mut config = self.config.clone();
         config.plan = Some(toml::Table::try_from(&self.plan).expect("a plan serializes"));
         toml::to_string(&config).expect("a configuration serializes")
+    }
+
+    /// SHA-256 of the gyro configuration alone (without the plan), hex: the same gyro gives the
+    /// same hash whatever study is run on it.
+    pub fn config_sha256(&self) -> String {
+        let mut config = self.config.clone();
+        config.plan = None;
+        sha256_hex(&toml::to_string(&config).expect("a configuration serializes"))
     }
 
     /// Directory for run directories.

@@ -7,8 +7,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use rfog_analysis::{
-    allan, noise_terms, plateau, relative_deviation, repeatability, scale_factor, AllanOptions,
-    AllanResult, Clock, FitOptions, Kind, NoiseTerms, Plateau, PlateauOptions, Point,
+    allan, bias_stability, noise_terms, plateau, relative_deviation, repeatability, scale_factor,
+    AllanOptions, AllanResult, Clock, FitOptions, Kind, NoiseTerms, Plateau, PlateauOptions, Point,
     Repeatability, ScaleFactorResult,
 };
 use rfog_physics::units::earth_rate_vertical_deg_s;
@@ -32,8 +32,11 @@ pub enum ResultsError {
     },
 }
 
+/// Averaging time of a static reading's bias stability, s (shortened for short readings).
+pub const BIAS_STABILITY_AVERAGING_S: f64 = 1.0;
+
 /// One group of one method.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GroupResults {
     /// Group (1-based).
     pub group: u32,
@@ -50,7 +53,7 @@ pub struct GroupResults {
 }
 
 /// A static reading (no input) with its bias and noise.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StaticReading {
     /// Group (1-based).
     pub group: u32,
@@ -62,6 +65,14 @@ pub struct StaticReading {
     pub bias_output: f64,
     /// Mean as a rate, °/h (output / K).
     pub bias_deg_h: f64,
+    /// Bias stability: standard deviation of the rate averaged over
+    /// `bias_stability_averaging_s`, °/h (absent when the reading is too short).
+    #[serde(default)]
+    pub bias_stability_deg_h: Option<f64>,
+    /// Averaging time of the bias stability, s ([`BIAS_STABILITY_AVERAGING_S`], or a quarter of
+    /// a shorter reading).
+    #[serde(default)]
+    pub bias_stability_averaging_s: Option<f64>,
     /// Overlapping Allan deviation of the rate, °/s.
     pub allan: Option<AllanResult>,
     /// IEEE 952 noise terms from it.
@@ -69,7 +80,7 @@ pub struct StaticReading {
 }
 
 /// Averages of a method over its groups (Table 2's last row).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MethodAverage {
     /// Mean K.
     pub scale_factor: f64,
@@ -80,7 +91,7 @@ pub struct MethodAverage {
 }
 
 /// One method's results.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MethodResults {
     /// Method.
     pub method: Method,
@@ -95,7 +106,7 @@ pub struct MethodResults {
 }
 
 /// The two methods side by side.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MethodComparison {
     /// (K_equivalent - K_turntable)/K_turntable, percent (the paper's Table 2: -0.77 %).
     pub scale_factor_deviation_percent: f64,
@@ -119,7 +130,7 @@ pub struct LimitCheck {
 }
 
 /// `results.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunResults {
     /// The run record (identity, versions, seed, instruments).
     pub run: RunRecord,
@@ -259,12 +270,15 @@ fn static_reading(step: &RecordedStep, scale_factor: f64, rate_hz: f64) -> Stati
         .collect();
     let allan = allan(&rate_deg_s, rate_hz, &AllanOptions::new(Kind::Adev)).ok();
     let noise = allan.as_ref().and_then(|a| noise_terms(a).ok());
+    let stability = bias_stability(&rate_deg_s, rate_hz, BIAS_STABILITY_AVERAGING_S).ok();
     StaticReading {
         group: step.group,
         kind: step.kind,
         duration_s: step.output.len() as f64 / rate_hz,
         bias_output,
         bias_deg_h: bias_output / scale_factor * 3600.0,
+        bias_stability_deg_h: stability.map(|b| b.value * 3600.0),
+        bias_stability_averaging_s: stability.map(|b| b.averaging_s),
         allan,
         noise,
     }
@@ -321,6 +335,22 @@ fn limit_checks(
     checks
 }
 
+/// Reads `results.json` of the run in `dir`; a file that is not what rfog writes is an error
+/// naming it (delete it and analyse the run again with [`write_results`]).
+pub fn read_results(dir: &Path) -> Result<RunResults, crate::run_dir::RunDirError> {
+    let path = dir.join(crate::run_dir::RESULTS_FILE);
+    let text =
+        std::fs::read_to_string(&path).map_err(|source| crate::run_dir::RunDirError::Io {
+            path: path.clone(),
+            source,
+        })?;
+    serde_json::from_str(&text).map_err(|e| crate::run_dir::RunDirError::Corrupt {
+        path,
+        line: e.line(),
+        message: format!("{e} (delete the file to analyse the run again)"),
+    })
+}
+
 /// Analyses the run in `dir` with its stored plan and writes `results.json`.
 pub fn write_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> {
     let (plan, record) = crate::runner::stored_plan(dir)?;
@@ -333,4 +363,21 @@ pub fn write_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> 
     std::fs::write(&path, json)
         .map_err(|source| crate::run_dir::RunDirError::Io { path, source })?;
     Ok(results)
+}
+
+/// The results of the run in `dir`: `results.json` when it is at least as new as the journal,
+/// else a fresh analysis, written to `results.json`.
+pub fn current_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> {
+    let modified = |name: &str| {
+        std::fs::metadata(dir.join(name))
+            .and_then(|m| m.modified())
+            .ok()
+    };
+    match (
+        modified(crate::run_dir::RESULTS_FILE),
+        modified(crate::run_dir::JOURNAL_FILE),
+    ) {
+        (Some(results), Some(journal)) if results >= journal => Ok(read_results(dir)?),
+        _ => write_results(dir),
+    }
 }

@@ -115,12 +115,20 @@ pub enum Phase {
 }
 
 impl Phase {
-    fn name(self) -> &'static str {
+    /// Name as written in `samples.csv`.
+    pub fn name(self) -> &'static str {
         match self {
             Phase::Transition => "transition",
             Phase::Settle => "settle",
             Phase::Dwell => "dwell",
         }
+    }
+
+    /// The phase of a name in `samples.csv`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Phase::Transition, Phase::Settle, Phase::Dwell]
+            .into_iter()
+            .find(|p| p.name() == name)
     }
 }
 
@@ -192,7 +200,7 @@ pub struct RunDir {
 }
 
 /// One recorded sample's context.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleTag {
     /// Step index.
     pub step: usize,
@@ -380,4 +388,63 @@ pub fn read_journal(dir: &Path) -> Result<Vec<JournalEvent>, RunDirError> {
         }
     }
     Ok(events)
+}
+
+/// One line of `samples.csv`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleRow {
+    /// Its step, method, group, rate, phase and attempt.
+    pub tag: SampleTag,
+    /// The gyro's sample counter.
+    pub counter: u64,
+    /// Gyro time, s.
+    pub time_s: f64,
+    /// Output.
+    pub output: f64,
+}
+
+impl SampleRow {
+    /// Parses a line (`step,method,group,rate_deg_s,phase,attempt,counter,time_s,output`).
+    fn parse(line: &str) -> Result<Self, String> {
+        let f: Vec<&str> = line.split(',').collect();
+        let [step, method, group, rate_deg_s, phase, attempt, counter, time_s, output] = f[..]
+        else {
+            // A line torn by a crash can only be the last; resume cuts it.
+            return Err(format!("expected 9 fields, found {}", f.len()));
+        };
+        fn num<T: std::str::FromStr>(name: &str, text: &str) -> Result<T, String> {
+            text.parse().map_err(|_| format!("bad {name} {text:?}"))
+        }
+        Ok(Self {
+            tag: SampleTag {
+                step: num("step", step)?,
+                method: Method::from_name(method)
+                    .ok_or_else(|| format!("bad method {method:?}"))?,
+                group: num("group", group)?,
+                rate_deg_s: num("rate_deg_s", rate_deg_s)?,
+                phase: Phase::from_name(phase).ok_or_else(|| format!("bad phase {phase:?}"))?,
+                attempt: num("attempt", attempt)?,
+            },
+            counter: num("counter", counter)?,
+            time_s: num("time_s", time_s)?,
+            output: num("output", output)?,
+        })
+    }
+}
+
+/// Reads every sample of `samples.csv`, in file order, handing each to `each`. A bad line is an
+/// error naming the file and line.
+pub fn read_samples(dir: &Path, mut each: impl FnMut(&SampleRow)) -> Result<(), RunDirError> {
+    let path = dir.join(SAMPLES_FILE);
+    let file = File::open(&path).map_err(io(&path))?;
+    for (i, line) in BufReader::new(file).lines().enumerate().skip(1) {
+        let line = line.map_err(io(&path))?;
+        let row = SampleRow::parse(&line).map_err(|message| RunDirError::Corrupt {
+            path: path.clone(),
+            line: i + 1,
+            message,
+        })?;
+        each(&row);
+    }
+    Ok(())
 }

@@ -2,15 +2,14 @@
 //! and read the recorded steps back for analysis.
 
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use crate::error::StationError;
 use crate::plan::{load_plan, sha256_hex, LoadedPlan, Method, PlanError};
 use crate::run_dir::{
-    read_journal, utc_now, JournalEvent, RunDir, RunDirError, RunRecord, StepKind, PLAN_FILE,
-    SAMPLES_FILE,
+    read_journal, read_samples, utc_now, JournalEvent, Phase, RunDir, RunDirError, RunRecord,
+    StepKind, PLAN_FILE,
 };
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 
@@ -198,41 +197,17 @@ pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
             steps.insert(step, (attempt, s));
         }
     }
-    let path = dir.join(SAMPLES_FILE);
-    let file = std::fs::File::open(&path).map_err(|source| RunDirError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    for (i, line) in BufReader::new(file).lines().enumerate().skip(1) {
-        let line = line.map_err(|source| RunDirError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let corrupt = |message: &str| RunDirError::Corrupt {
-            path: path.clone(),
-            line: i + 1,
-            message: message.to_owned(),
-        };
-        // step,method,group,rate_deg_s,phase,attempt,counter,time_s,output
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 9 {
-            // A line torn by a crash can only be the last; resume cuts it.
-            return Err(corrupt("expected 9 fields"));
+    read_samples(dir, |row| {
+        if row.tag.phase != Phase::Dwell {
+            return;
         }
-        if f[4] != "dwell" {
-            continue;
-        }
-        let step: usize = f[0].parse().map_err(|_| corrupt("bad step"))?;
-        let attempt: u32 = f[5].parse().map_err(|_| corrupt("bad attempt"))?;
-        if let Some((want, s)) = steps.get_mut(&step) {
-            if *want == attempt {
-                s.time_s
-                    .push(f[7].parse().map_err(|_| corrupt("bad time_s"))?);
-                s.output
-                    .push(f[8].parse().map_err(|_| corrupt("bad output"))?);
+        if let Some((want, s)) = steps.get_mut(&row.tag.step) {
+            if *want == row.tag.attempt {
+                s.time_s.push(row.time_s);
+                s.output.push(row.output);
             }
         }
-    }
+    })?;
     let mut out: Vec<RecordedStep> = steps.into_values().map(|(_, s)| s).collect();
     out.sort_by_key(|s| s.step);
     Ok(out)

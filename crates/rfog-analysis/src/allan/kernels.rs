@@ -2,12 +2,12 @@
 //! averaging factor m (τ = m/f_s). Hot loops allocate nothing and keep several independent
 //! accumulators so the compiler can vectorize them.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::stats::CompensatedSum;
 
 /// The members of the Allan family.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Kind {
     /// Overlapping Allan deviation (SP 1065 eq. 11).

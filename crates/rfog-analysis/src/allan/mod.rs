@@ -11,7 +11,7 @@ mod kernels;
 mod noise_id;
 mod phase;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use chi2::chi2_quantile;
 pub use kernels::{Deviation, Kind};
@@ -73,7 +73,7 @@ impl AllanOptions {
 }
 
 /// An Allan-family curve with its confidence intervals.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AllanResult {
     /// The deviation.
     pub kind: Kind,

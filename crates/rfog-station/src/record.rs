@@ -1,0 +1,258 @@
+//! Records a run directory into the test history database: the run, its plateaus and its
+//! results. A run that failed or was interrupted records what it has: its plateaus come from the
+//! journal (flushed at every step), and its results from whatever groups the analysis could fit.
+//!
+//! Recording is idempotent: a run recorded again (after `rfog test --resume`, or by
+//! `rfog report --db`) updates its row instead of adding one. Concurrent recorders are safe
+//! (the history's WAL journal and immediate transactions).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rfog_history::{History, HistoryError, MethodResult, NewRun, Point, RunId, RunStatus};
+
+use crate::results::{current_results, MethodResults, RunResults};
+use crate::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepKind};
+use crate::runner::stored_plan;
+
+/// Why a run could not be recorded.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The run directory is not readable as one (no `run.json`, a corrupt journal).
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// The history database refused.
+    #[error(transparent)]
+    History(#[from] HistoryError),
+}
+
+/// What [`record_run`] recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recorded {
+    /// The database written.
+    pub db: PathBuf,
+    /// The run's row id.
+    pub run_id: RunId,
+    /// The status recorded.
+    pub status: RunStatus,
+    /// The message recorded with it (why it failed, or why it has no results).
+    pub message: Option<String>,
+    /// Plateaus recorded.
+    pub points: usize,
+    /// Result rows recorded (per method: the average and each group).
+    pub results: usize,
+}
+
+/// How the run ended, from the last start or end event of its journal: the status and, unless
+/// it completed, why (the abort reason, or that the journal has no end).
+pub fn journal_status(events: &[JournalEvent]) -> (RunStatus, Option<String>) {
+    let last = events.iter().rev().find(|e| {
+        matches!(
+            e,
+            JournalEvent::RunStarted { .. }
+                | JournalEvent::Aborted { .. }
+                | JournalEvent::Completed { .. }
+        )
+    });
+    match last {
+        Some(JournalEvent::Completed { .. }) => (RunStatus::Completed, None),
+        Some(JournalEvent::Aborted { reason, .. }) => {
+            let status = if reason.ends_with("interrupted") {
+                RunStatus::Aborted
+            } else {
+                RunStatus::Failed
+            };
+            (status, Some(reason.clone()))
+        }
+        _ => (
+            RunStatus::Running,
+            Some("the journal has no end: the run is still going, or its writer died".into()),
+        ),
+    }
+}
+
+/// The plateaus of the journal's completed rate steps (the last attempt of each), numbered
+/// within their method and group.
+fn journal_points(events: &[JournalEvent]) -> Vec<Point> {
+    let mut done = BTreeMap::new();
+    for e in events {
+        if let JournalEvent::StepDone {
+            step,
+            method,
+            group,
+            kind: StepKind::Rate,
+            rate_deg_s,
+            stats,
+            ..
+        } = e
+        {
+            done.insert(*step, (*method, *group, *rate_deg_s, *stats));
+        }
+    }
+    let mut in_group: BTreeMap<(&'static str, u32), u32> = BTreeMap::new();
+    done.into_values()
+        .map(|(method, group, rate_deg_s, stats)| {
+            let index = in_group.entry((method.name(), group)).or_default();
+            let point = Point {
+                method: method.name().to_owned(),
+                group_index: group,
+                step_index: *index,
+                rate_deg_s,
+                sample_count: stats.n as u64,
+                mean_output: stats.mean,
+                std_output: stats.std,
+            };
+            *index += 1;
+            point
+        })
+        .collect()
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The history rows of one method: its average (group `None`) and each group.
+fn method_rows(m: &MethodResults) -> Vec<MethodResult> {
+    let method = m.method.name().to_owned();
+    let average = MethodResult {
+        method: method.clone(),
+        group_index: None,
+        scale_factor_per_deg_s: m.average.scale_factor,
+        scale_factor_uncertainty_per_deg_s: m.repeatability.as_ref().map(|r| r.scale_factor_std),
+        bias_output: mean(m.groups.iter().map(|g| g.fit.bias)),
+        bias_deg_h: mean(m.groups.iter().map(|g| g.fit.bias_rate_deg_s * 3600.0)),
+        nonlinearity_fraction: m.average.nonlinearity,
+        nonlinearity_full_scale_ppm: mean(
+            m.groups
+                .iter()
+                .map(|g| g.fit.nonlinearity_fit_full_scale_ppm),
+        ),
+        asymmetry_fraction: m.average.asymmetry,
+        repeatability_ppm: m.repeatability.as_ref().map(|r| r.repeatability_ppm),
+    };
+    let groups = m.groups.iter().map(|g| MethodResult {
+        method: method.clone(),
+        group_index: Some(g.group),
+        scale_factor_per_deg_s: g.scale_factor,
+        scale_factor_uncertainty_per_deg_s: g.fit.scale_factor_std,
+        bias_output: Some(g.fit.bias),
+        bias_deg_h: Some(g.fit.bias_rate_deg_s * 3600.0),
+        nonlinearity_fraction: g.nonlinearity,
+        nonlinearity_full_scale_ppm: Some(g.fit.nonlinearity_fit_full_scale_ppm),
+        asymmetry_fraction: g.asymmetry,
+        repeatability_ppm: None,
+    });
+    let mut rows = Vec::new();
+    if !m.groups.is_empty() {
+        rows.push(average);
+    }
+    rows.extend(groups);
+    rows
+}
+
+/// The history rows of a run's results: per method, the average and each group.
+pub fn result_rows(results: &RunResults) -> Vec<MethodResult> {
+    results.methods.iter().flat_map(method_rows).collect()
+}
+
+/// Records the run in `run_dir` into the history database at `db_path` (created if missing):
+/// the run row, its plateaus, its results (`results.json`, analysed and written first when
+/// missing or older than the journal) and its status from the journal (`completed`, `failed`
+/// or `aborted` with the reason, or `running` when the journal has no end). A run whose
+/// analysis fails is still recorded, with its plateaus, as `failed` with the analysis error.
+///
+/// Only an unreadable `run.json` or journal, or a history database that refuses, is an error.
+pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordError> {
+    let record = read_record(run_dir)?;
+    let events = read_journal(run_dir)?;
+    let (mut status, mut message) = journal_status(&events);
+    let points = journal_points(&events);
+    let config_hash = stored_plan(run_dir)
+        .ok()
+        .map(|(plan, _)| plan.config_sha256());
+    let results = match current_results(run_dir) {
+        Ok(r) => result_rows(&r),
+        Err(e) => {
+            let why = format!("no results: {e}");
+            message = Some(match message {
+                Some(m) => format!("{m}; {why}"),
+                None => why,
+            });
+            if status == RunStatus::Completed {
+                status = RunStatus::Failed;
+            }
+            Vec::new()
+        }
+    };
+    let run_dir_text = std::fs::canonicalize(run_dir)
+        .unwrap_or_else(|_| run_dir.to_owned())
+        .display()
+        .to_string();
+    let mut history = History::open(db_path)?;
+    let run_id = history.upsert_run(&NewRun {
+        // The directory name alone is not unique: two runs of one gyro started in the same
+        // second in two runs directories share it.
+        run_uid: format!("{}@{}", record.run_id, record.started_utc),
+        gyro_serial: record.serial,
+        plan_hash: Some(record.plan_sha256),
+        config_hash,
+        rfog_version: Some(record.rfog_version),
+        seed: Some(record.seed),
+        bench: Some(record.bench),
+        run_dir: Some(run_dir_text),
+    })?;
+    history.add_points(run_id, &points)?;
+    history.finish_run(run_id, status, message.as_deref(), &results)?;
+    Ok(Recorded {
+        db: history.path().to_owned(),
+        run_id,
+        status,
+        message,
+        points: points.len(),
+        results: results.len(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn started(attempt: u32) -> JournalEvent {
+        JournalEvent::RunStarted {
+            attempt,
+            utc: String::new(),
+        }
+    }
+
+    fn aborted(reason: &str) -> JournalEvent {
+        JournalEvent::Aborted {
+            step: Some(3),
+            reason: reason.into(),
+            outputs_off: true,
+            utc: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_last_start_or_end_decides_the_status() {
+        let completed = JournalEvent::Completed { utc: String::new() };
+        assert_eq!(journal_status(&[]).0, RunStatus::Running);
+        assert_eq!(journal_status(&[started(1)]).0, RunStatus::Running);
+        assert_eq!(
+            journal_status(&[started(1), aborted("step 3: interrupted")]),
+            (RunStatus::Aborted, Some("step 3: interrupted".into()))
+        );
+        assert_eq!(
+            journal_status(&[started(1), aborted("step 3: 127.0.0.1:5025: timeout")]).0,
+            RunStatus::Failed
+        );
+        let resumed = [started(1), aborted("x"), started(2), completed];
+        assert_eq!(journal_status(&resumed), (RunStatus::Completed, None));
+        assert_eq!(
+            journal_status(&[started(1), aborted("x"), started(2)]).0,
+            RunStatus::Running
+        );
+    }
+}
