@@ -7,7 +7,9 @@ use clap::{Parser, Subcommand};
 mod allan;
 mod analyze;
 mod common;
+mod compare;
 mod history;
+mod report;
 mod saw;
 mod table;
 
@@ -30,6 +32,10 @@ enum Command {
     Allan(allan::AllanArgs),
     /// Test history: recorded runs with their results, and the trend of K, NL and bias.
     History(history::HistoryArgs),
+    /// The self-contained HTML report of a run directory (plots, tables, pass/fail).
+    Report(report::ReportArgs),
+    /// The paper's Table 2 for any runs: K and NL per group and method, deviation between methods.
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +45,8 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(&args),
         Command::Allan(args) => allan::run(&args),
         Command::History(args) => history::run(&args),
+        Command::Report(args) => report::run(&args),
+        Command::Compare(args) => compare::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

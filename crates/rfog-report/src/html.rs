@@ -5,6 +5,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write;
 
 use crate::chart::{FontEmbedding, Size};
+use crate::compare::table_2;
 use crate::escape::escape;
 use crate::font::{font_face_css, FONT_STACK};
 use crate::format::{fixed, or_dash, significant};
@@ -49,9 +50,23 @@ pub fn render_html(model: &ReportModel) -> String {
         Verdict::NoLimits => ("none", "No limits given: nothing checked"),
     };
     let _ = writeln!(h, "<p class=\"verdict {class}\" id=\"verdict\">{text}</p>");
+    if let Some(status) = model
+        .conditions
+        .status
+        .as_deref()
+        .filter(|s| *s != "completed")
+    {
+        let _ = writeln!(
+            h,
+            "<p class=\"verdict fail\" id=\"unfinished\">The run did not complete ({}): \
+             the results are of the steps it recorded.</p>",
+            escape(status)
+        );
+    }
     conditions(&mut h, model);
     results(&mut h, model);
     comparison(&mut h, model);
+    runs_compared(&mut h, model);
     plots(&mut h, model);
     pass_fail(&mut h, &checks);
     plateaus(&mut h, model);
@@ -103,6 +118,8 @@ fn conditions(h: &mut String, model: &ReportModel) {
         ("configuration hash".into(), c.config_hash.clone()),
     ];
     let optional = [
+        ("run", c.run_id.clone()),
+        ("run status", c.status.clone()),
         ("plan hash", c.plan_hash.clone()),
         ("seed", c.seed.map(|s| s.to_string())),
         ("started", c.started_at.clone()),
@@ -292,6 +309,21 @@ fn comparison(h: &mut String, model: &ReportModel) {
             escape(&d.reference_method),
         );
     }
+    h.push_str("</section>\n");
+}
+
+fn runs_compared(h: &mut String, model: &ReportModel) {
+    if model.runs_compared.is_empty() {
+        return;
+    }
+    h.push_str("<section id=\"runs-compared\"><h2>Comparison across runs (Table 2)</h2>");
+    let (header, rows) = table_2(&model.runs_compared);
+    let rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| r.iter().map(|c| escape(c)).collect())
+        .collect();
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    table(h, "table-2-runs", &header, &rows, 2);
     h.push_str("</section>\n");
 }
 

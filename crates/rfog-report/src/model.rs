@@ -28,6 +28,10 @@ pub struct ReportModel {
     /// Pass/fail limits (from the plan); an absent limit is not checked.
     #[serde(default)]
     pub limits: Limits,
+    /// Table 2 of this run beside other runs (the report's comparison across runs); empty for
+    /// none.
+    #[serde(default)]
+    pub runs_compared: Vec<crate::compare::RunComparison>,
 }
 
 /// Conditions of the test: what was tested, with what, and how to reproduce it.
@@ -59,6 +63,12 @@ pub struct Conditions {
     pub started_at: Option<String>,
     /// Unit of the gyro output, e.g. `LSB`.
     pub output_unit: String,
+    /// Identifier of the run (its run directory's name).
+    #[serde(default)]
+    pub run_id: Option<String>,
+    /// How the run ended: `completed`, or why not (a report of an unfinished run says so).
+    #[serde(default)]
+    pub status: Option<String>,
 }
 
 /// One instrument of the bench.

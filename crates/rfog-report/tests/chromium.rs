@@ -6,17 +6,7 @@
 mod common;
 mod webdriver;
 
-use serde_json::Value;
 use webdriver::{browser, Session};
-
-const CHECK: &str = include_str!("check_plots.js");
-
-fn check(session: &Session) -> Value {
-    session.run_async(&format!(
-        "{CHECK}\nconst done = arguments[arguments.length - 1];\n\
-         document.fonts.ready.then(() => done(checkPlots()));"
-    ))
-}
 
 #[test]
 fn the_report_renders_in_chromium() {
@@ -29,21 +19,7 @@ fn the_report_renders_in_chromium() {
 
     let session = Session::start(&chromium, &driver);
     session.open(&format!("file://{}", page.display()));
-    let result = check(&session);
-    let plots = result["plots"].as_array().unwrap();
-    let ids: Vec<&str> = plots.iter().map(|p| p["id"].as_str().unwrap()).collect();
-    assert_eq!(ids, common::PLOT_IDS);
-    for plot in plots {
-        assert_eq!(plot["problems"], Value::Array(vec![]), "{plot}");
-    }
-    assert_eq!(result["fontLoaded"], true, "the embedded font is in use");
-    assert_eq!(result["fetched"], Value::Array(vec![]), "nothing fetched");
-    let errors: Vec<_> = session
-        .console()
-        .into_iter()
-        .filter(|(level, _)| level == "SEVERE" || level == "WARNING")
-        .collect();
-    assert!(errors.is_empty(), "console: {errors:?}");
+    assert_eq!(session.assert_plots_complete(), common::PLOT_IDS);
 
     session.run("document.getElementById('plots').scrollIntoView()");
     let png = session.screenshot_png();
@@ -64,7 +40,7 @@ fn the_report_renders_in_chromium() {
          s.querySelector('g.data').remove();\
          s.querySelectorAll('g.axis.y text.tick-label').forEach((t) => t.remove());",
     );
-    let broken = check(&session);
+    let broken = session.check_plots();
     let fit = &broken["plots"][1];
     let problems = fit["problems"].to_string();
     assert!(problems.contains("no data drawn"), "{fit}");

@@ -224,6 +224,8 @@ pub fn paper_model() -> ReportModel {
             latitude_deg: Some(39.9),
             started_at: Some("2020-03-01T09:00:00Z".into()),
             output_unit: "LSB".into(),
+            run_id: None,
+            status: None,
         },
         sequence,
         methods,
@@ -245,5 +247,6 @@ pub fn paper_model() -> ReportModel {
             max_method_deviation_percent: Some(1.0),
             max_bias_stability_deg_h: Some(1.0),
         },
+        runs_compared: Vec::new(),
     }
 }

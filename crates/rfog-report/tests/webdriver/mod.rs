@@ -9,6 +9,9 @@ use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
+/// Checks every plot of a page as a reader sees it (see the script).
+const CHECK_PLOTS: &str = include_str!("../check_plots.js");
+
 /// Opt-out: set to 1 to skip the browser tests on a machine without Chromium.
 pub const SKIP_VAR: &str = "RFOG_SKIP_BROWSER_TESTS";
 
@@ -193,6 +196,37 @@ impl Session {
                     .collect()
             })
             .unwrap_or_default()
+    }
+
+    /// Runs `check_plots.js` on the open page once its fonts have loaded.
+    pub fn check_plots(&self) -> Value {
+        self.run_async(&format!(
+            "{CHECK_PLOTS}\nconst done = arguments[arguments.length - 1];\n\
+             document.fonts.ready.then(() => done(checkPlots()));"
+        ))
+    }
+
+    /// Asserts that every plot of the open page has a title, axes with tick labels and a
+    /// label with a unit, data and a legend, that the embedded font is in use, that nothing
+    /// was fetched, and that the console has no error or warning; returns the plot ids.
+    pub fn assert_plots_complete(&self) -> Vec<String> {
+        let result = self.check_plots();
+        let plots = result["plots"].as_array().unwrap();
+        for plot in plots {
+            assert_eq!(plot["problems"], Value::Array(vec![]), "{plot}");
+        }
+        assert_eq!(result["fontLoaded"], true, "the embedded font is in use");
+        assert_eq!(result["fetched"], Value::Array(vec![]), "nothing fetched");
+        let errors: Vec<_> = self
+            .console()
+            .into_iter()
+            .filter(|(level, _)| level == "SEVERE" || level == "WARNING")
+            .collect();
+        assert!(errors.is_empty(), "console: {errors:?}");
+        plots
+            .iter()
+            .map(|p| p["id"].as_str().unwrap().to_owned())
+            .collect()
     }
 
     /// A PNG screenshot of the viewport.
