@@ -7,8 +7,10 @@ use clap::{Parser, Subcommand};
 mod allan;
 mod analyze;
 mod common;
+mod compare;
 mod emulate;
 mod history;
+mod report;
 mod run_test;
 mod saw;
 mod simulate;
@@ -39,6 +41,10 @@ enum Command {
     Emulate(emulate::EmulateArgs),
     /// Runs the digital twin at one input (table rate or sawtooth) and summarizes its output.
     Simulate(simulate::SimulateArgs),
+    /// The self-contained HTML report of a run directory (plots, tables, pass/fail).
+    Report(report::ReportArgs),
+    /// The paper's Table 2 for any runs: K and NL per group and method, deviation between methods.
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +57,8 @@ fn main() -> ExitCode {
         Command::Test(args) => run_test::run(&args),
         Command::Emulate(args) => emulate::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Report(args) => report::run(&args),
+        Command::Compare(args) => compare::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
