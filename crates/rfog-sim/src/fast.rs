@@ -173,8 +173,10 @@ pub struct FastOptics {
     shift_hz: [f64; 2],
     samples_per_half: f64,
     laser_sigma_hz: f64,
+    linewidth_hz: f64,
+    period_s: f64,
     /// Detector noise of each direction's demodulated error per period (see
-    /// [`FastOptics::set_detector_sd`]).
+    /// [`FastOptics::set_noise`]).
     detector_sd: [f64; 2],
     rng: NoiseSource,
     fused: bool,
@@ -189,6 +191,8 @@ impl FastOptics {
             shift_hz: [0.0; 2],
             samples_per_half: timing.samples_per_half() as f64,
             laser_sigma_hz: (linewidth_hz / (2.0 * PI * timing.period_s())).sqrt(),
+            linewidth_hz,
+            period_s: timing.period_s(),
             detector_sd: [0.0; 2],
             fused: crate::field::has_fma(),
             rng: NoiseSource::new(seed, "laser frequency noise"),
@@ -238,10 +242,31 @@ impl FastOptics {
         out
     }
 
-    /// Sets the detector noise of the demodulated errors, from [`crate::Gyro`]'s detector at the
-    /// current operating point (refreshed once per output sample).
-    pub fn set_detector_sd(&mut self, sd: [f64; 2]) {
-        self.detector_sd = sd;
+    /// Sets the white noise of the demodulated errors at the current operating point
+    /// (refreshed once per output sample): the detector's (`detector_sd`, from
+    /// [`crate::Gyro`]'s detector) and the laser's frequency noise at the modulation's odd
+    /// harmonics. The latter: with slopes s_up, s_down of the mean intensity against detuning
+    /// in the two halves, the demodulated error picks up (2/T)∫sq(t)·(s̄ + s_d·sq(t))·ν(t)dt of
+    /// frequency noise ν, s̄ = (s_up + s_down)/2. The s_d part is the period's mean frequency
+    /// (drawn in the loop); the s̄ part, zero at the symmetric lock point and growing with the
+    /// detuning, demodulates the noise at f_m, 3f_m, … to DC: variance 2·s̄²·S_ν/T with the
+    /// one-sided S_ν = Δν/π (slopes from the table's half means). What it leaves out, the
+    /// cavity's dynamic response to the noise within each half, leaves the fast engine's
+    /// output noise 13 % (0 °/s) to 30 % (50 °/s) below the field engine's for the paper's
+    /// gyro; its mean output, which tests compare, is unaffected.
+    pub fn set_noise(&mut self, detector_sd: [f64; 2], drive: &PeriodDrive) {
+        let harmonic = (2.0 * self.linewidth_hz / PI / self.period_s).sqrt();
+        for (d, sd) in self.detector_sd.iter_mut().enumerate() {
+            let table = self.spread[d].as_ref().unwrap_or(&self.table);
+            let detuning = drive.laser_hz + self.shift_hz[d] - drive.resonance_hz[d];
+            let h = table.step_hz;
+            let mean = |x: f64| {
+                let [up, down] = table.at(x);
+                0.5 * (up + down)
+            };
+            let s_mean = (mean(detuning + h) - mean(detuning - h)) / (2.0 * h);
+            *sd = detector_sd[d].hypot(harmonic * s_mean);
+        }
     }
 
     #[inline(always)]

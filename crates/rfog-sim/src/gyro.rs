@@ -282,7 +282,7 @@ impl Gyro {
                     resonance_hz: resonance,
                     ramp: None,
                 };
-                fast.set_detector_sd(self.detector.demod_sd(&fast.half_sums(&drive)));
+                fast.set_noise(self.detector.demod_sd(&fast.half_sums(&drive)), &drive);
                 [cw, ccw] = fast.run_steady(&mut self.lock, resonance, k);
                 rate = state.rate_deg_s * k as f64;
                 self.laser_prev_hz = self.lock.laser_hz();
@@ -337,7 +337,7 @@ impl Gyro {
             Optics::Field(f) => self.detector.demodulate(&f.run_period(&drive)),
             Optics::Fast(f) => {
                 if refresh_noise {
-                    f.set_detector_sd(self.detector.demod_sd(&f.half_sums(&drive)));
+                    f.set_noise(self.detector.demod_sd(&f.half_sums(&drive)), &drive);
                 }
                 f.run_period(&drive)
             }
