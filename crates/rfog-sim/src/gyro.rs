@@ -315,7 +315,8 @@ impl Gyro {
         }
     }
 
-    /// Advances one modulation period and returns the [CW, CCW] demodulated errors.
+    /// Advances one modulation period and returns the [CW, CCW] demodulated errors, for
+    /// studies of the loop's dynamics; the output samples continue from the next period.
     pub fn step_period(&mut self) -> [f64; 2] {
         let p = self.period(true);
         [p.cw_error, p.ccw_error]

@@ -1,6 +1,10 @@
 //! The modulation waveforms as phases: the triangle of the DSP and the sawtooth as the signal
 //! generator delivers it (frequency and amplitude errors, ramp direction, finite flyback),
 //! routed to the modulators by the drive configuration.
+//!
+//! The triangle drives both directions with the same sign. The paper wires it with opposite
+//! signs on PM1 and PM2; that only inverts the CCW demodulated sign (absorbed in
+//! `output.gain_counts`) and matters for backscatter, which is not modelled yet.
 
 use std::f64::consts::PI;
 

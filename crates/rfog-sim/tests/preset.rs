@@ -148,6 +148,17 @@ fn run(config: &GyroConfig, engine: Engine, seed: u64, n: usize) -> Vec<Sample> 
 }
 
 #[test]
+fn the_twin_can_run_in_a_thread() {
+    fn send<T: Send + 'static>(_: &T) {}
+    let mut gyro = Gyro::new(&paper(&[]), Engine::Fast, 1).unwrap();
+    send(&gyro);
+    let sample = std::thread::spawn(move || gyro.next_sample())
+        .join()
+        .unwrap();
+    assert_eq!(sample.index, 0);
+}
+
+#[test]
 fn deterministic_for_a_seed() {
     let config = paper(&[]);
     for engine in [Engine::Field, Engine::Fast] {
