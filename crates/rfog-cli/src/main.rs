@@ -4,9 +4,15 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod allan;
+mod analyze;
 mod common;
+mod emulate;
+mod history;
+mod run_test;
 mod saw;
 mod simulate;
+mod table;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
 /// equivalent-rate method beside the rate table, on a digital twin or real instruments.
@@ -23,6 +29,16 @@ enum Command {
     Saw(saw::SawArgs),
     /// Runs the digital twin at one input (table rate or sawtooth) and summarizes its output.
     Simulate(simulate::SimulateArgs),
+    /// Scale factor, nonlinearity (eq. 9/10), asymmetry and repeatability from stepped-rate logs.
+    Analyze(analyze::AnalyzeArgs),
+    /// Allan-family deviations of a rate record, with confidence intervals and noise terms.
+    Allan(allan::AllanArgs),
+    /// Test history: recorded runs with their results, and the trend of K, NL and bias.
+    History(history::HistoryArgs),
+    /// Run a stepped scale-factor test plan (both methods) on the simulated bench or instruments.
+    Test(run_test::TestArgs),
+    /// Emulate the bench's instruments on loopback, driven by the digital twin.
+    Emulate(emulate::EmulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +46,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Saw(args) => saw::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Analyze(args) => analyze::run(&args),
+        Command::Allan(args) => allan::run(&args),
+        Command::History(args) => history::run(&args),
+        Command::Test(args) => run_test::run(&args),
+        Command::Emulate(args) => emulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -367,3 +367,10 @@ fn resonance_hz(coil: &Coil, state: TableState) -> [f64; 2] {
         split / 2.0 + state.jitter_hz,
     ]
 }
+
+impl Gyro {
+    /// The table's present rate, °/s, as its controller reads it back (0 at rest).
+    pub fn table_rate_deg_s(&self) -> f64 {
+        self.table.table_rate_deg_s()
+    }
+}

@@ -1,0 +1,197 @@
+//! `rfog test PLAN`: runs a stepped scale-factor test on the simulated bench or on instruments,
+//! records it in a run directory, analyses it and prints the method comparison.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use rfog_station::plan::{load_plan, BenchKind, LoadedPlan};
+use rfog_station::results::{write_results, MethodResults, RunResults};
+use rfog_station::run_dir::{Phase, StepKind};
+use rfog_station::runner::{new_run, resume_run, stored_plan, RunError};
+use rfog_station::sequencer::{Bench, Progress, StepProgress};
+use rfog_station::{bench_setup, twin};
+
+use crate::common::print_table;
+
+/// Arguments of `rfog test`.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    rfog test examples/paper.toml                       # the paper's study on the simulated bench\n  \
+    rfog test examples/paper.toml --set plan.groups=1   # one group only\n  \
+    rfog test --resume runs/LEI2020-PROTO-20261212T081500\n\n\
+    The plan is the [plan] section of a gyro file, or a file with `gyro = \"gyro.toml\"` and [plan].\n\
+    Ctrl-C stops the run safely (generator off, table stopped); --resume finishes it.")]
+pub struct TestArgs {
+    /// Gyro file with a [plan] section, or a plan file naming its gyro file.
+    #[arg(value_name = "PLAN", required_unless_present = "resume")]
+    plan: Option<PathBuf>,
+    /// Override a configuration or plan value, e.g. --set plan.dwell_s=1 (repeatable).
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    overrides: Vec<String>,
+    /// Finish an interrupted run in this run directory.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["plan", "overrides"])]
+    resume: Option<PathBuf>,
+    /// Where to make the run directory (default: the plan's runs_dir, else ./runs).
+    #[arg(long, value_name = "DIR")]
+    runs_dir: Option<PathBuf>,
+    /// Print only the results.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Prints a line per finished step, and a live status line on a terminal.
+struct ProgressPrinter {
+    quiet: bool,
+    live: bool,
+}
+
+impl Progress for ProgressPrinter {
+    fn update(&mut self, p: &StepProgress<'_>) {
+        if self.quiet {
+            return;
+        }
+        let s = p.step;
+        let what = match s.kind {
+            StepKind::Rate => format!("{:+8.2} °/s", s.rate_deg_s),
+            StepKind::StaticBefore => "static before".to_owned(),
+            StepKind::StaticAfter => "static after ".to_owned(),
+        };
+        let head = format!(
+            "[{:>3}/{}] {:<10} group {} {what}",
+            s.index + 1,
+            p.total_steps,
+            s.method.name(),
+            s.group
+        );
+        if p.done {
+            eprintln!(
+                "{}{head}  mean {:>14.2}  std {:>10.2}  n {:>5}  {:>6.1} s",
+                if self.live { "\r\x1b[2K" } else { "" },
+                p.stats.mean,
+                p.stats.std,
+                p.stats.n,
+                p.elapsed.as_secs_f64()
+            );
+        } else if self.live {
+            let phase = match p.phase {
+                Phase::Transition => "table",
+                Phase::Settle => "settle",
+                Phase::Dwell => "dwell",
+            };
+            eprint!(
+                "\r\x1b[2K{head}  {phase} {}/{}  mean {:.2}",
+                p.samples_done, p.samples_total, p.stats.mean
+            );
+        }
+    }
+}
+
+fn bench_for(plan: &LoadedPlan) -> Result<Bench> {
+    Ok(match plan.plan.bench.kind {
+        BenchKind::Simulated => {
+            let twin = twin::simulated_twin(
+                &plan.config,
+                plan.plan.bench.engine,
+                plan.config.simulation.seed,
+            )?;
+            bench_setup::simulated_bench(plan, twin)
+        }
+        BenchKind::Instruments => bench_setup::instrument_bench(plan)?,
+    })
+}
+
+/// Runs `rfog test`.
+pub fn run(args: &TestArgs) -> Result<()> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("installing the Ctrl-C handler")?;
+    let mut progress = ProgressPrinter {
+        quiet: args.quiet,
+        live: std::io::stderr().is_terminal(),
+    };
+    let outcome = match &args.resume {
+        Some(dir) => {
+            let (plan, _) = stored_plan(dir)?;
+            let mut bench = bench_for(&plan)?;
+            resume_run(dir, &plan, &mut bench, &mut progress, &interrupt).map(|()| dir.clone())
+        }
+        None => {
+            let path = args.plan.as_ref().expect("clap: PLAN unless --resume");
+            let plan = load_plan(path, &args.overrides)?;
+            let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
+            let mut bench = bench_for(&plan)?;
+            new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
+        }
+    };
+    // A stopped run still gets its results analysed from what it recorded.
+    let dir = match &outcome {
+        Ok(dir) => Some(dir.clone()),
+        Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
+        Err(_) => None,
+    };
+    if let Some(dir) = &dir {
+        match write_results(dir) {
+            Ok(results) => print_comparison(&results),
+            Err(e) => eprintln!("rfog: results: {e}"),
+        }
+        println!("run directory: {}", dir.display());
+    }
+    outcome?;
+    Ok(())
+}
+
+/// Prints the paper's Table 2 for this run: K and NL per group and method, the averages, and
+/// the deviation between the methods.
+fn print_comparison(results: &RunResults) {
+    let methods = &results.methods;
+    let groups = methods.iter().map(|m| m.groups.len()).max().unwrap_or(0);
+    let mut header = vec!["group".to_owned()];
+    for m in methods {
+        header.push(format!("{} K", m.method.name()));
+        header.push(format!("{} NL %", m.method.name()));
+    }
+    let cell = |m: &MethodResults, g: usize| match m.groups.get(g) {
+        Some(r) => [
+            format!("{:.1}", r.scale_factor),
+            format!("{:.3}", 100.0 * r.nonlinearity),
+        ],
+        None => [String::new(), String::new()],
+    };
+    let mut rows: Vec<Vec<String>> = (0..groups)
+        .map(|g| {
+            let mut row = vec![(g + 1).to_string()];
+            methods.iter().for_each(|m| row.extend(cell(m, g)));
+            row
+        })
+        .collect();
+    let mut average = vec!["average".to_owned()];
+    for m in methods {
+        average.push(format!("{:.1}", m.average.scale_factor));
+        average.push(format!("{:.3}", 100.0 * m.average.nonlinearity));
+    }
+    rows.push(average);
+    println!();
+    println!(
+        "Scale factor (output per °/s) and nonlinearity (paper eq. 10), {}:",
+        results.status
+    );
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    print_table(&header, &rows);
+    if let Some(c) = &results.comparison {
+        println!(
+            "deviation of K, equivalent vs turntable: {:+.3} %   nonlinearity {:.3} % vs {:.3} %",
+            c.scale_factor_deviation_percent,
+            100.0 * c.nonlinearity_equivalent,
+            100.0 * c.nonlinearity_turntable
+        );
+    }
+    for check in results.checks.iter().filter(|c| !c.pass) {
+        println!("FAIL {}: {:.6} > {}", check.name, check.value, check.limit);
+    }
+    println!("verdict: {}", if results.pass { "PASS" } else { "FAIL" });
+}

@@ -1,0 +1,187 @@
+//! The sequencer, run directory and resume on the in-process bench.
+
+mod common;
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use common::{short_plan, tempdir, LineTwin, Recorder};
+use rfog_station::bench_setup::simulated_bench;
+use rfog_station::plan::Method;
+use rfog_station::run_dir::{read_journal, JournalEvent, StepKind, SAMPLES_FILE};
+use rfog_station::runner::{new_run, recorded_steps, resume_run, stored_plan, RunError};
+use rfog_station::sequencer::step_list;
+
+#[test]
+fn a_run_records_every_step_and_sample() {
+    let plan = short_plan(&[]);
+    let runs = tempdir("seq-run");
+    let mut bench = simulated_bench(&plan, LineTwin::shared());
+    let mut rec = Recorder::default();
+    let dir = new_run(&plan, &mut bench, &runs, &mut rec, &AtomicBool::new(false)).unwrap();
+
+    let steps = step_list(&plan);
+    // 2 methods × (static + 3 rates)
+    assert_eq!(steps.len(), 8);
+    assert_eq!(rec.done.len(), 8);
+    let journal = read_journal(&dir).unwrap();
+    assert!(matches!(
+        journal.last(),
+        Some(JournalEvent::Completed { .. })
+    ));
+
+    let recorded = recorded_steps(&dir).unwrap();
+    assert_eq!(recorded.len(), 8);
+    for s in &recorded {
+        assert_eq!(s.output.len(), 50, "0.5 s at 100 Hz");
+        let mean = s.output.iter().sum::<f64>() / s.output.len() as f64;
+        let want = 141_500.0
+            * if s.kind == StepKind::Rate {
+                s.rate_deg_s
+            } else {
+                0.0
+            }
+            + 1_000.0;
+        // The sawtooth is computed from the coil (815.893 Hz per °/s for the paper's gyro).
+        assert!(
+            (mean - want).abs() < 0.002 * 141_500.0 * 20.0 + 60.0,
+            "{s:?}: {mean} vs {want}"
+        );
+    }
+    // Turntable steps include the table's transition, recorded but not in the dwell.
+    let samples = std::fs::read_to_string(dir.join(SAMPLES_FILE)).unwrap();
+    assert!(samples
+        .lines()
+        .any(|l| l.contains(",turntable,") && l.contains(",transition,")));
+    assert!(recorded.iter().any(|s| s.method == Method::Turntable));
+}
+
+#[test]
+fn interrupted_run_resumes_without_losing_samples() {
+    let plan = short_plan(&[]);
+    let runs = tempdir("seq-resume");
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut rec = Recorder {
+        interrupt_after: Some(3),
+        flag: Some(flag.clone()),
+        ..Recorder::default()
+    };
+    let mut bench = simulated_bench(&plan, LineTwin::shared());
+    let err = new_run(&plan, &mut bench, &runs, &mut rec, &flag).unwrap_err();
+    let RunError::Stopped { dir, .. } = &err else {
+        panic!("{err}")
+    };
+    assert!(
+        err.to_string().contains("interrupted") && err.to_string().contains("--resume"),
+        "{err}"
+    );
+    let journal = read_journal(dir).unwrap();
+    match journal.last() {
+        Some(JournalEvent::Aborted {
+            reason,
+            outputs_off,
+            step,
+            ..
+        }) => {
+            assert!(reason.contains("interrupted"));
+            assert!(*outputs_off);
+            assert_eq!(*step, Some(3));
+        }
+        other => panic!("{other:?}"),
+    }
+    let before = std::fs::read(dir.join(SAMPLES_FILE)).unwrap();
+
+    let (stored, _) = stored_plan(dir).unwrap();
+    let mut bench = simulated_bench(&stored, LineTwin::shared());
+    let mut rec = Recorder::default();
+    resume_run(dir, &stored, &mut bench, &mut rec, &AtomicBool::new(false)).unwrap();
+    assert_eq!(rec.done.len(), 5, "only the steps not done");
+    let after = std::fs::read(dir.join(SAMPLES_FILE)).unwrap();
+    assert_eq!(
+        &after[..before.len()],
+        &before[..],
+        "earlier samples intact"
+    );
+    assert_eq!(recorded_steps(dir).unwrap().len(), 8);
+
+    let again = resume_run(
+        dir,
+        &stored,
+        &mut simulated_bench(&stored, LineTwin::shared()),
+        &mut rec,
+        &AtomicBool::new(false),
+    );
+    assert!(again.unwrap_err().to_string().contains("already complete"));
+}
+
+#[test]
+fn resume_refuses_an_edited_plan() {
+    let plan = short_plan(&[]);
+    let runs = tempdir("seq-edited");
+    let flag = Arc::new(AtomicBool::new(true));
+    let err = new_run(
+        &plan,
+        &mut simulated_bench(&plan, LineTwin::shared()),
+        &runs,
+        &mut Recorder::default(),
+        &flag,
+    )
+    .unwrap_err();
+    let RunError::Stopped { dir, .. } = err else {
+        panic!()
+    };
+    let p = dir.join("plan.toml");
+    let text = std::fs::read_to_string(&p)
+        .unwrap()
+        .replace("dwell_s = 0.5", "dwell_s = 0.6");
+    std::fs::write(&p, text).unwrap();
+    let e = stored_plan(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("edited") && e.contains("refusing to resume"),
+        "{e}"
+    );
+}
+
+#[test]
+fn results_of_a_run() {
+    let plan = short_plan(&["plan.groups=2", "plan.rates_deg_s=[-50, -10, 0, 10, 50]"]);
+    let runs = tempdir("seq-results");
+    let dir = new_run(
+        &plan,
+        &mut simulated_bench(&plan, LineTwin::shared()),
+        &runs,
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let r = rfog_station::results::write_results(&dir).unwrap();
+    assert_eq!(r.status, "completed");
+    assert_eq!(r.methods.len(), 2);
+    for m in &r.methods {
+        assert_eq!(m.groups.len(), 2);
+        for g in &m.groups {
+            // The analytic twin's slope, both for the sawtooth and the table.
+            assert!(
+                (g.scale_factor / 141_500.0 - 1.0).abs() < 1e-4,
+                "{}",
+                g.scale_factor
+            );
+            assert!(g.nonlinearity < 1e-4, "{}", g.nonlinearity);
+            assert_eq!(g.plateaus.len(), 5);
+        }
+        assert!(m.repeatability.is_some());
+        assert_eq!(m.static_readings.len(), 2);
+    }
+    let c = r.comparison.unwrap();
+    assert!(c.scale_factor_deviation_percent.abs() < 0.01, "{c:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    assert!(
+        json["methods"][0]["groups"][0]["scale_factor"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert!(json["comparison"]["scale_factor_deviation_percent"].is_number());
+    assert_eq!(json["pass"], true, "{}", json["checks"]);
+}
