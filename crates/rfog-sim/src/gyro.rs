@@ -282,7 +282,7 @@ impl Gyro {
                     resonance_hz: resonance,
                     ramp: None,
                 };
-                fast.set_detector_sd(self.detector.demod_sd(&fast.half_sums(&drive)));
+                fast.set_noise(self.detector.demod_sd(&fast.half_sums(&drive)), &drive);
                 [cw, ccw] = fast.run_steady(&mut self.lock, resonance, k);
                 rate = state.rate_deg_s * k as f64;
                 self.laser_prev_hz = self.lock.laser_hz();
@@ -315,7 +315,8 @@ impl Gyro {
         }
     }
 
-    /// Advances one modulation period and returns the [CW, CCW] demodulated errors.
+    /// Advances one modulation period and returns the [CW, CCW] demodulated errors, for
+    /// studies of the loop's dynamics; the output samples continue from the next period.
     pub fn step_period(&mut self) -> [f64; 2] {
         let p = self.period(true);
         [p.cw_error, p.ccw_error]
@@ -337,7 +338,7 @@ impl Gyro {
             Optics::Field(f) => self.detector.demodulate(&f.run_period(&drive)),
             Optics::Fast(f) => {
                 if refresh_noise {
-                    f.set_detector_sd(self.detector.demod_sd(&f.half_sums(&drive)));
+                    f.set_noise(self.detector.demod_sd(&f.half_sums(&drive)), &drive);
                 }
                 f.run_period(&drive)
             }
@@ -358,13 +359,6 @@ impl Gyro {
     }
 }
 
-impl Gyro {
-    /// The table's present rate, °/s, as its controller reads it back (0 at rest).
-    pub fn table_rate_deg_s(&self) -> f64 {
-        self.table.table_rate_deg_s()
-    }
-}
-
 /// Resonance frequencies of [CW, CCW] relative to the frame: ∓Δf/2 plus the jitter.
 fn resonance_hz(coil: &Coil, state: TableState) -> [f64; 2] {
     let split = coil.split_hz(state.rate_deg_s);
@@ -372,4 +366,11 @@ fn resonance_hz(coil: &Coil, state: TableState) -> [f64; 2] {
         -split / 2.0 + state.jitter_hz,
         split / 2.0 + state.jitter_hz,
     ]
+}
+
+impl Gyro {
+    /// The table's present rate, °/s, as its controller reads it back (0 at rest).
+    pub fn table_rate_deg_s(&self) -> f64 {
+        self.table.table_rate_deg_s()
+    }
 }
