@@ -2,7 +2,7 @@
 //! records it in a run directory, analyses it and prints the method comparison.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -38,6 +38,10 @@ pub struct TestArgs {
     /// Where to make the run directory (default: the plan's runs_dir, else ./runs).
     #[arg(long, value_name = "DIR")]
     runs_dir: Option<PathBuf>,
+    /// History database to record the run in (default: the plan's history_db, else
+    /// $XDG_DATA_HOME/rfog/history.sqlite or ~/.local/share/rfog/history.sqlite).
+    #[arg(long, value_name = "PATH")]
+    db: Option<PathBuf>,
     /// Print only the results.
     #[arg(long, short)]
     quiet: bool,
@@ -135,14 +139,39 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(_) => None,
     };
     if let Some(dir) = &dir {
-        match write_results(dir) {
-            Ok(results) => print_comparison(&results),
-            Err(e) => eprintln!("rfog: results: {e}"),
-        }
-        println!("run directory: {}", dir.display());
+        finish(dir, args.db.as_deref());
     }
     outcome?;
     Ok(())
+}
+
+/// Whatever the outcome: analyse what was recorded, write the report, record the run in the
+/// history. A failure here is reported but never hides the run's own outcome.
+fn finish(dir: &Path, db: Option<&Path>) {
+    match write_results(dir) {
+        Ok(results) => print_comparison(&results),
+        Err(e) => eprintln!("rfog: results: {e}"),
+    }
+    match rfog_report::write_report(dir, None) {
+        Ok(path) => println!("report: {}", path.display()),
+        Err(e) => eprintln!("rfog: report: {e}"),
+    }
+    let db = db.map(Path::to_path_buf).or_else(|| {
+        let (plan, _) = stored_plan(dir).ok()?;
+        match &plan.plan.history_db {
+            Some(p) if p.is_relative() => Some(plan.base_dir.join(p)),
+            Some(p) => Some(p.clone()),
+            None => rfog_history::default_path(),
+        }
+    });
+    match db {
+        Some(db) => match rfog_station::record::record_run(&db, dir) {
+            Ok(r) => println!("history: {} ({:?})", r.db.display(), r.status),
+            Err(e) => eprintln!("rfog: history: {e}"),
+        },
+        None => eprintln!("rfog: history: no database path (set --db, plan.history_db or HOME)"),
+    }
+    println!("run directory: {}", dir.display());
 }
 
 /// Prints the paper's Table 2 for this run: K and NL per group and method, the averages, and

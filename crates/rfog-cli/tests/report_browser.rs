@@ -65,3 +65,44 @@ fn the_report_of_a_run_renders_in_chromium() {
     std::fs::write(&shot, png).unwrap();
     eprintln!("report: {}\nscreenshot: {}", page.display(), shot.display());
 }
+
+#[test]
+fn the_report_of_the_papers_study_renders_in_chromium() {
+    let Some((chromium, driver)) = browser() else {
+        return;
+    };
+    let runs = scratch("paper-report-browser");
+    let out = rfog(&[
+        "test",
+        "examples/paper.toml",
+        "--quiet",
+        "--runs-dir",
+        runs.to_str().unwrap(),
+        "--db",
+        runs.join("history.sqlite").to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = std::fs::read_dir(&runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.is_dir())
+        .unwrap();
+    let page = dir.join("report.html");
+    assert!(page.exists(), "rfog test writes the report");
+
+    let session = Session::start(&chromium, &driver);
+    session.open(&format!("file://{}", page.display()));
+    let ids = session.assert_plots_complete();
+    // Fig. 4b, Fig. 5, the residuals, and the Allan deviation of each static reading
+    // (two methods × three groups).
+    assert_eq!(&ids[..3], ["plot-time", "plot-fit", "plot-residual"]);
+    assert_eq!(ids.len(), 3 + 6, "{ids:?}");
+    session.run("document.getElementById('plots').scrollIntoView()");
+    let png = session.screenshot_png();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
+    std::fs::write(runs.join("paper-report-plots.png"), png).unwrap();
+}

@@ -12,7 +12,11 @@ fn repo() -> PathBuf {
 
 fn rfog() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
-    c.current_dir(repo());
+    // The runs' history goes to a scratch database, not the user's.
+    c.current_dir(repo()).env(
+        "XDG_DATA_HOME",
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("xdg"),
+    );
     c
 }
 

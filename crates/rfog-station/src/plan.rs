@@ -331,12 +331,23 @@ pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanEr
         None => GyroConfig::from_toml_str(&text, path, overrides)?,
     };
     let plan_table = config.plan.clone().unwrap_or_default();
-    let plan: Plan = plan_table
+    let mut plan: Plan = plan_table
         .try_into()
         .map_err(|e: toml::de::Error| PlanError::File {
             path: path.to_owned(),
             message: format!("[plan]: {}", e.message()),
         })?;
+    // Paths in a plan are relative to the plan file; kept absolute, so the run directory's copy
+    // of the plan names the same files.
+    for p in [&mut plan.runs_dir, &mut plan.history_db]
+        .into_iter()
+        .flatten()
+    {
+        if p.is_relative() {
+            let joined = base_dir.join(&*p);
+            *p = std::path::absolute(&joined).unwrap_or(joined);
+        }
+    }
     let loaded = LoadedPlan {
         config,
         plan,
@@ -532,13 +543,12 @@ impl LoadedPlan {
         sha256_hex(&toml::to_string(&config).expect("a configuration serializes"))
     }
 
-    /// Directory for run directories.
+    /// Directory for run directories: the plan's `runs_dir`, else `./runs`.
     pub fn runs_dir(&self) -> PathBuf {
-        match &self.plan.runs_dir {
-            Some(d) if d.is_absolute() => d.clone(),
-            Some(d) => self.base_dir.join(d),
-            None => PathBuf::from("runs"),
-        }
+        self.plan
+            .runs_dir
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("runs"))
     }
 }
 

@@ -27,8 +27,9 @@ struct CubicGyro {
 }
 
 impl Twin for CubicGyro {
-    fn set_input(&mut self, input: TwinInput) {
+    fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
         self.input = input;
+        Ok(())
     }
 
     fn output_rate_hz(&self) -> f64 {
