@@ -99,7 +99,7 @@ fn compare_prints_table_2_for_several_runs() {
         }
         let d = run["deviations"][0]["deviation_percent"].as_f64().unwrap();
         assert!(
-            (d - 100.0 * TURNTABLE_EXCESS / (1.0 + TURNTABLE_EXCESS)).abs() < 0.02,
+            (d + 100.0 * TURNTABLE_EXCESS / (1.0 + TURNTABLE_EXCESS)).abs() < 0.02,
             "{d}"
         );
     }

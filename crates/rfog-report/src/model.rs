@@ -235,7 +235,8 @@ pub struct MethodDeviation {
     pub method: String,
     /// The reference, e.g. `turntable`.
     pub reference_method: String,
-    /// (K_reference - K_method) / K_reference, % (the paper's 0.77 %), signed.
+    /// (K_method - K_reference) / K_reference, %, signed, as in `results.json` (the paper's
+    /// Table 2: equivalent against turntable, -0.77 %).
     pub deviation_percent: f64,
 }
 

@@ -396,13 +396,11 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
         .map(|m| method_report(m, &steps, sample_interval_s))
         .collect();
     let find = |name: &str| methods.iter().find(|m| m.method == name);
-    let comparison = match (find("equivalent"), find("turntable")) {
-        (Some(e), Some(t)) => vec![MethodDeviation {
+    let comparison = match (find("equivalent"), find("turntable"), &results.comparison) {
+        (Some(e), Some(t), Some(c)) => vec![MethodDeviation {
             method: e.method.clone(),
             reference_method: t.method.clone(),
-            deviation_percent: 100.0
-                * (t.summary.scale_factor_per_deg_s - e.summary.scale_factor_per_deg_s)
-                / t.summary.scale_factor_per_deg_s,
+            deviation_percent: c.scale_factor_deviation_percent,
         }],
         _ => Vec::new(),
     };

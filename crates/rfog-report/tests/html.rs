@@ -30,7 +30,10 @@ fn the_report_is_self_contained_and_complete() {
         assert!(html.contains(&format!("id=\"{id}\"")), "no element {id}");
     }
     assert!(html.contains("PASS"));
-    assert!(html.contains("0.77 %"), "the deviation between methods");
+    assert!(
+        html.contains("\u{2212}0.77 %"),
+        "the deviation between methods"
+    );
     assert!(
         html.contains("141526"),
         "Table 2's average K of the equivalent input"

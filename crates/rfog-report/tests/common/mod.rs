@@ -232,7 +232,7 @@ pub fn paper_model() -> ReportModel {
         comparison: vec![MethodDeviation {
             method: "equivalent".into(),
             reference_method: "turntable".into(),
-            deviation_percent: 0.77,
+            deviation_percent: -0.77,
         }],
         static_readings: vec![
             static_reading("before", 0.01, 0.5, 2.0),
