@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use rfog_station::plan::{load_plan, BenchKind, LoadedPlan};
 use rfog_station::results::{write_results, MethodResults, RunResults};
@@ -24,7 +24,8 @@ use crate::common::print_table;
     rfog test examples/paper.toml --set plan.groups=1   # one group only\n  \
     rfog test --resume runs/LEI2020-PROTO-20261212T081500\n\n\
     The plan is the [plan] section of a gyro file, or a file with `gyro = \"gyro.toml\"` and [plan].\n\
-    Ctrl-C stops the run safely (generator off, table stopped); --resume finishes it.")]
+    Ctrl-C stops the run safely (generator off, table stopped); --resume finishes it.\n\
+    Exit status: 0 when the run completed and passed its [plan.limits], 1 otherwise.")]
 pub struct TestArgs {
     /// Gyro file with a [plan] section, or a plan file naming its gyro file.
     #[arg(value_name = "PLAN", required_unless_present = "resume")]
@@ -138,20 +139,29 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
         Err(_) => None,
     };
-    if let Some(dir) = &dir {
-        finish(dir, args.db.as_deref());
-    }
+    let results = dir.as_deref().and_then(|d| finish(d, args.db.as_deref()));
     outcome?;
-    Ok(())
+    match results {
+        Some(r) if !r.pass => {
+            bail!("the run completed but did not pass its limits (see FAIL above)")
+        }
+        _ => Ok(()),
+    }
 }
 
 /// Whatever the outcome: analyse what was recorded, write the report, record the run in the
 /// history. A failure here is reported but never hides the run's own outcome.
-fn finish(dir: &Path, db: Option<&Path>) {
-    match write_results(dir) {
-        Ok(results) => print_comparison(&results),
-        Err(e) => eprintln!("rfog: results: {e}"),
-    }
+fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
+    let results = match write_results(dir) {
+        Ok(results) => {
+            print_comparison(&results);
+            Some(results)
+        }
+        Err(e) => {
+            eprintln!("rfog: results: {e}");
+            None
+        }
+    };
     match rfog_report::write_report(dir, None) {
         Ok(path) => println!("report: {}", path.display()),
         Err(e) => eprintln!("rfog: report: {e}"),
@@ -172,6 +182,7 @@ fn finish(dir: &Path, db: Option<&Path>) {
         None => eprintln!("rfog: history: no database path (set --db, plan.history_db or HOME)"),
     }
     println!("run directory: {}", dir.display());
+    results
 }
 
 /// Prints the paper's Table 2 for this run: K and NL per group and method, the averages, and

@@ -314,3 +314,27 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
         assert!(started.elapsed() < Duration::from_secs(60));
     }
 }
+
+#[test]
+fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
+    let runs = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.path().to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend(SHORT);
+    args.extend(["--set", "plan.limits.max_nonlinearity=1e-6"]);
+    let out = run(&args);
+    assert!(!out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("FAIL") && stdout.contains("verdict: FAIL"),
+        "{stdout}"
+    );
+    let dir = only_run_dir(runs.path());
+    assert_eq!(results(&dir)["pass"], false);
+    assert!(dir.join("report.html").exists());
+}

@@ -58,13 +58,7 @@ pub fn new_run(
             }
         })
         .collect();
-    let mut dir = runs_dir.join(format!("{safe_serial}-{stamp}"));
-    for n in 2.. {
-        if !dir.exists() {
-            break;
-        }
-        dir = runs_dir.join(format!("{safe_serial}-{stamp}-{n}"));
-    }
+    let dir = claim_run_dir(runs_dir, &format!("{safe_serial}-{stamp}"))?;
     let record = RunRecord {
         run_id: dir
             .file_name()
@@ -91,6 +85,28 @@ pub fn new_run(
         }
     })?;
     Ok(dir)
+}
+
+/// Creates a new, empty run directory `NAME` (or `NAME-2`, `NAME-3`, ...) under `runs_dir`.
+/// Creating it is the claim, so two runs started in the same second never share one.
+fn claim_run_dir(runs_dir: &Path, name: &str) -> Result<PathBuf, RunDirError> {
+    let io = |source| RunDirError::Io {
+        path: runs_dir.to_owned(),
+        source,
+    };
+    std::fs::create_dir_all(runs_dir).map_err(io)?;
+    let mut dir = runs_dir.join(name);
+    let mut n = 1;
+    loop {
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                n += 1;
+                dir = runs_dir.join(format!("{name}-{n}"));
+            }
+            Err(e) => return Err(io(e)),
+        }
+    }
 }
 
 /// The plan stored in a run directory, after checking it against the recorded hash.
