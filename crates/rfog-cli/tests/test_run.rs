@@ -45,6 +45,18 @@ fn journal(dir: &Path) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// `rfog test examples/paper.toml --runs-dir RUNS` and `extra`.
+fn paper_test<'a>(runs: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    args
+}
+
 /// A short plan on the fast engine, for the tests that are about the bench, not the physics.
 const SHORT: [&str; 10] = [
     "--set",
@@ -63,13 +75,7 @@ const SHORT: [&str; 10] = [
 fn the_papers_study_on_the_simulated_bench() {
     // The README's main job, with the field engine: Table 2 for the paper's gyro.
     let runs = tempfile::tempdir().unwrap();
-    let out = run(&[
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.path().to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run(&paper_test(runs.path(), &["--quiet"]));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -105,14 +111,10 @@ fn the_papers_study_on_the_simulated_bench() {
 #[test]
 fn bad_plans_are_refused_before_anything_runs() {
     let runs = tempfile::tempdir().unwrap();
-    let out = run(&[
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.path().to_str().unwrap(),
-        "--set",
-        "plan.rates_deg_s=[-400, 0, 400]",
-    ]);
+    let out = run(&paper_test(
+        runs.path(),
+        &["--set", "plan.rates_deg_s=[-400, 0, 400]"],
+    ));
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -145,13 +147,7 @@ fn wait_for_stderr(child: &mut Child, needle: &str) {
 #[test]
 fn ctrl_c_stops_safely_and_resume_finishes() {
     let runs = tempfile::tempdir().unwrap();
-    let mut args = vec![
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.path().to_str().unwrap(),
-    ];
-    args.extend(SHORT);
+    let mut args = paper_test(runs.path(), &SHORT);
     // Slow enough to be interrupted mid-run: the field engine.
     args.extend(["--set", "plan.bench.engine=\"field\""]);
     let mut child = rfog()
@@ -241,14 +237,8 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
 fn every_dialect_over_loopback_matches_the_in_process_bench() {
     let in_process = {
         let runs = tempfile::tempdir().unwrap();
-        let mut args = vec![
-            "test",
-            "examples/paper.toml",
-            "--runs-dir",
-            runs.path().to_str().unwrap(),
-            "--quiet",
-        ];
-        args.extend(SHORT);
+        let mut args = paper_test(runs.path(), &SHORT);
+        args.push("--quiet");
         let out = run(&args);
         assert!(
             out.status.success(),
@@ -269,14 +259,8 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
             "plan.bench.gyro.transport=\"tcp\"".to_owned(),
             format!("plan.bench.gyro.address=\"{gyro}\""),
         ];
-        let mut args = vec![
-            "test",
-            "examples/paper.toml",
-            "--runs-dir",
-            runs.path().to_str().unwrap(),
-            "--quiet",
-        ];
-        args.extend(SHORT);
+        let mut args = paper_test(runs.path(), &SHORT);
+        args.push("--quiet");
         for s in &sets {
             args.extend(["--set", s.as_str()]);
         }
@@ -318,14 +302,8 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
 #[test]
 fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
     let runs = tempfile::tempdir().unwrap();
-    let mut args = vec![
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.path().to_str().unwrap(),
-        "--quiet",
-    ];
-    args.extend(SHORT);
+    let mut args = paper_test(runs.path(), &SHORT);
+    args.push("--quiet");
     args.extend(["--set", "plan.limits.max_nonlinearity=1e-6"]);
     let out = run(&args);
     assert!(!out.status.success());
