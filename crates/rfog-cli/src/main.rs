@@ -27,24 +27,24 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a stepped scale-factor test plan (both methods) on the simulated bench or instruments.
+    Test(run_test::TestArgs),
     /// Sawtooth calculator: equivalent rate <-> ramp frequency, amplitude and direction.
     Saw(saw::SawArgs),
+    /// Run the digital twin at one input (table rate or sawtooth) and summarize its output.
+    Simulate(simulate::SimulateArgs),
+    /// Emulate the bench's instruments on loopback, driven by the digital twin.
+    Emulate(emulate::EmulateArgs),
     /// Scale factor, nonlinearity (eq. 9/10), asymmetry and repeatability from stepped-rate logs.
     Analyze(analyze::AnalyzeArgs),
     /// Allan-family deviations of a rate record, with confidence intervals and noise terms.
     Allan(allan::AllanArgs),
-    /// Test history: recorded runs with their results, and the trend of K, NL and bias.
-    History(history::HistoryArgs),
-    /// Run a stepped scale-factor test plan (both methods) on the simulated bench or instruments.
-    Test(run_test::TestArgs),
-    /// Emulate the bench's instruments on loopback, driven by the digital twin.
-    Emulate(emulate::EmulateArgs),
-    /// Runs the digital twin at one input (table rate or sawtooth) and summarizes its output.
-    Simulate(simulate::SimulateArgs),
     /// The self-contained HTML report of a run directory (plots, tables, pass/fail).
     Report(report::ReportArgs),
     /// The paper's Table 2 for any runs: K and NL per group and method, deviation between methods.
     Compare(compare::CompareArgs),
+    /// Test history: recorded runs with their results, and the trend of K, NL and bias.
+    History(history::HistoryArgs),
 }
 
 fn main() -> ExitCode {
