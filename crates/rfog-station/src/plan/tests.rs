@@ -1,6 +1,7 @@
 use std::path::{Path, PathBuf};
 
 use super::*;
+use crate::sg::Dialect;
 
 fn paper() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml")
@@ -138,4 +139,13 @@ fn effective_toml_round_trips_and_hashes() {
         sha256_hex("abc"),
         "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
     );
+}
+
+#[test]
+fn the_bench_plan_example_loads() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/bench-plan.toml");
+    let p = load_plan(&path, &[]).unwrap();
+    assert_eq!(p.plan.bench.kind, BenchKind::Instruments);
+    assert_eq!(p.plan.bench.signal_generator.as_ref().unwrap().dialect, Some(Dialect::Keysight));
+    assert_eq!(p.config.gyro.serial, "LEI2020-PROTO");
 }
