@@ -146,6 +146,9 @@ fn the_bench_plan_example_loads() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/bench-plan.toml");
     let p = load_plan(&path, &[]).unwrap();
     assert_eq!(p.plan.bench.kind, BenchKind::Instruments);
-    assert_eq!(p.plan.bench.signal_generator.as_ref().unwrap().dialect, Some(Dialect::Keysight));
+    assert_eq!(
+        p.plan.bench.signal_generator.as_ref().unwrap().dialect,
+        Some(Dialect::Keysight)
+    );
     assert_eq!(p.config.gyro.serial, "LEI2020-PROTO");
 }
