@@ -189,27 +189,87 @@ pub struct Deviation {
     pub n_terms: usize,
 }
 
-/// Block of i values processed for all averaging factors at once: three regions of this many
-/// phase values stay in a 2 MB L2 cache.
+/// Block of i values processed for all small averaging factors at once: three regions of this
+/// many phase values stay in a 2 MB L2 cache.
 const BLOCK: usize = 1 << 15;
 
-/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, in one sweep of blocks: each
-/// block of x is read from memory once for all m below the block size, and the regions at
-/// i+m and i+2m are shared between octave-spaced m. Summing per block also keeps the rounding
-/// error pairwise-small.
+/// Block of i values of the strided sweep for large averaging factors (multiples of it).
+const STRIDED_BLOCK: usize = 1 << 12;
+
+/// Largest ratio of averaging factors sharing one strided sweep: the sweep keeps the last
+/// 2·ratio + 1 blocks of its progression (about 1 MB) in cache.
+const MAX_RATIO: usize = 16;
+
+/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, with few passes over x
+/// (each pass costs a read of the whole record from memory, which bounds the speed).
+///
+/// Small m (and any m not a multiple of [`STRIDED_BLOCK`]): one sweep of blocks, each block
+/// of x read from memory once for all of them, the regions at i+m and i+2m shared between
+/// octave-spaced m. Large m: see [`strided_sweep`], a few m per pass. Summing per block keeps
+/// the rounding error pairwise-small.
 fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
     let len = x.len();
     let mut sums = vec![0.0; ms.len()];
-    let longest = ms.iter().map(|&m| len - 2 * m).max().unwrap_or(0);
+    let strided = |m: usize| m >= BLOCK / 4 && m.is_multiple_of(STRIDED_BLOCK);
+    let longest = ms
+        .iter()
+        .filter(|&&m| !strided(m))
+        .map(|&m| len - 2 * m)
+        .max()
+        .unwrap_or(0);
     for from in (0..longest).step_by(BLOCK) {
         for (s, &m) in sums.iter_mut().zip(ms) {
             let n = len - 2 * m;
-            if from < n {
+            if !strided(m) && from < n {
                 *s += second_difference_sum(x, m, from, (from + BLOCK).min(n));
             }
         }
     }
+    // The strided m, smallest first, grouped: a group's step (in blocks) is its smallest m
+    // over STRIDED_BLOCK, and it takes every multiple of the step up to MAX_RATIO times it.
+    let mut rest: Vec<(usize, usize)> = ms
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, m)| strided(m))
+        .collect();
+    rest.sort_unstable_by_key(|&(_, m)| m);
+    while let Some(&(_, first)) = rest.first() {
+        let step = first / STRIDED_BLOCK;
+        let (group, others): (Vec<_>, Vec<_>) = rest.iter().partition(|&&(_, m)| {
+            let blocks = m / STRIDED_BLOCK;
+            blocks.is_multiple_of(step) && blocks / step <= MAX_RATIO
+        });
+        strided_sweep(x, &group, step, &mut sums);
+        rest = others;
+    }
     sums
+}
+
+/// Adds to `sums[k]` the second-difference sum of each `(k, m)` of `group`, every m a
+/// multiple of `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`] steps).
+///
+/// The term of block b at m = M blocks reads blocks b, b+M and b+2M. Blocks q are visited
+/// along the progressions q ≡ r (mod step); at q the terms whose last block is q are summed,
+/// b = q - 2M for every m of the group. Their other blocks, q - M and q - 2M, were visited at
+/// most 2·MAX_RATIO steps before and are still in cache, so one pass over x serves the group.
+fn strided_sweep(x: &[f64], group: &[(usize, usize)], step: usize, sums: &mut [f64]) {
+    let len = x.len();
+    let blocks = len.div_ceil(STRIDED_BLOCK);
+    for r in 0..step {
+        for q in (r..blocks).step_by(step) {
+            for &(k, m) in group {
+                let lag = 2 * m / STRIDED_BLOCK;
+                let n = len - 2 * m;
+                if q >= lag {
+                    let from = (q - lag) * STRIDED_BLOCK;
+                    if from < n {
+                        sums[k] += second_difference_sum(x, m, from, (from + STRIDED_BLOCK).min(n));
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The sum of squares of `kind` at m over its `n` terms (not for Adev, see above).
@@ -270,6 +330,26 @@ mod tests {
         let y = crate::synthetic::Gaussian::new(2).white(3 * BLOCK + 17, 0.0, 1.0);
         let x = phase(&y);
         let ms = [1, 3, 64, BLOCK - 1, BLOCK, BLOCK + 5, (x.len() - 2) / 2];
+        let all = second_difference_sums(&x, &ms);
+        for (&m, s) in ms.iter().zip(all) {
+            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            assert!(
+                (s - single).abs() <= 1e-12 * single,
+                "m={m}: {s} vs {single}"
+            );
+        }
+    }
+
+    /// The strided sweep of large octave m (several groups, partial last blocks) equals one m
+    /// at a time.
+    #[test]
+    fn strided_sweep_equals_single_sums() {
+        let y = crate::synthetic::Gaussian::new(3).white(41 * STRIDED_BLOCK + 123, 0.0, 1.0);
+        let x = phase(&y);
+        let ms: Vec<usize> = std::iter::successors(Some(1usize), |m| Some(m * 2))
+            .take_while(|&m| m <= (x.len() - 2) / 2)
+            .chain([3 * STRIDED_BLOCK, 5 * STRIDED_BLOCK, 17 * STRIDED_BLOCK])
+            .collect();
         let all = second_difference_sums(&x, &ms);
         for (&m, s) in ms.iter().zip(all) {
             let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
