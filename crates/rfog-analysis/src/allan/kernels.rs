@@ -66,28 +66,47 @@ impl Kind {
 }
 
 /// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`: the hot loop of the Allan
-/// deviation. On x86-64 CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen at
-/// run time); the eight accumulator lanes and the order of operations are the same on every
-/// path, so the result is bit-identical.
+/// deviation, bound by floating-point throughput once the data are in cache. On x86-64 CPUs
+/// with AVX2 and FMA the same code is compiled for 4-wide vectors with fused multiply-adds
+/// (chosen at run time); the eight accumulator lanes are the same on every path, and the
+/// fused path differs from the plain one only by the rounding of the fused operations.
 #[inline]
 fn second_difference_sum(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above; the function has no other
-        // precondition.
-        return unsafe { second_difference_sum_avx2(x, m, from, to) };
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above; the function has no
+        // other precondition.
+        return unsafe { second_difference_sum_fma(x, m, from, to) };
     }
-    second_difference_sum_lanes(x, m, from, to)
+    second_difference_sum_lanes::<false>(x, m, from, to)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn second_difference_sum_avx2(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
-    second_difference_sum_lanes(x, m, from, to)
+#[target_feature(enable = "avx2,fma")]
+unsafe fn second_difference_sum_fma(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+    second_difference_sum_lanes::<true>(x, m, from, to)
+}
+
+/// One term's square added to `acc`: fused (two roundings fewer) only where FMA is an
+/// instruction, since `mul_add` is a slow library call elsewhere.
+#[inline(always)]
+fn add_square<const FUSED: bool>(acc: f64, a: f64, b: f64, c: f64) -> f64 {
+    if FUSED {
+        let d = (-2.0f64).mul_add(b, a + c);
+        d.mul_add(d, acc)
+    } else {
+        let d = c - 2.0 * b + a;
+        acc + d * d
+    }
 }
 
 #[inline(always)]
-fn second_difference_sum_lanes(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+fn second_difference_sum_lanes<const FUSED: bool>(
+    x: &[f64],
+    m: usize,
+    from: usize,
+    to: usize,
+) -> f64 {
     let a = &x[from..to];
     let b = &x[from + m..to + m];
     let c = &x[from + 2 * m..to + 2 * m];
@@ -97,15 +116,13 @@ fn second_difference_sum_lanes(x: &[f64], m: usize, from: usize, to: usize) -> f
     let tail = ac.remainder().len();
     for ((a, b), c) in ac.zip(bc).zip(cc) {
         for k in 0..W {
-            let d = c[k] - 2.0 * b[k] + a[k];
-            acc[k] += d * d;
+            acc[k] = add_square::<FUSED>(acc[k], a[k], b[k], c[k]);
         }
     }
     let n = a.len();
     let mut s: f64 = acc.iter().sum();
     for i in n - tail..n {
-        let d = c[i] - 2.0 * b[i] + a[i];
-        s += d * d;
+        s = add_square::<FUSED>(s, a[i], b[i], c[i]);
     }
     s
 }
@@ -246,28 +263,32 @@ fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
     sums
 }
 
-/// Adds to `sums[k]` the second-difference sum of each `(k, m)` of `group`, every m a
-/// multiple of `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`] steps).
-///
-/// The term of block b at m = M blocks reads blocks b, b+M and b+2M. Blocks q are visited
-/// along the progressions q ≡ r (mod step); at q the terms whose last block is q are summed,
-/// b = q - 2M for every m of the group. Their other blocks, q - M and q - 2M, were visited at
-/// most 2·MAX_RATIO steps before and are still in cache, so one pass over x serves the group.
-fn strided_sweep(x: &[f64], group: &[(usize, usize)], step: usize, sums: &mut [f64]) {
+/// Adds to `sums[k]` the second-difference sum over i in `from..from + size` (cut at each
+/// m's last term) of every `(k, m)` of `group`.
+fn add_block(x: &[f64], group: &[(usize, usize)], from: usize, size: usize, sums: &mut [f64]) {
     let len = x.len();
-    let blocks = len.div_ceil(STRIDED_BLOCK);
+    for &(k, m) in group {
+        let n = len - 2 * m;
+        if from < n {
+            sums[k] += second_difference_sum(x, m, from, (from + size).min(n));
+        }
+    }
+}
+
+/// Adds to `sums[k]` the second-difference sum of each `(k, m)` of `group` (sorted by m),
+/// every m a multiple of `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`]
+/// steps).
+///
+/// The term of block b at m = M blocks reads blocks b, b+M and b+2M. Blocks b are visited
+/// along the progressions b ≡ r (mod step), every m of the group summed at each; the blocks
+/// read at b were read again at most 2·MAX_RATIO steps later and stay in cache meanwhile,
+/// so one pass over x serves the whole group.
+fn strided_sweep(x: &[f64], group: &[(usize, usize)], step: usize, sums: &mut [f64]) {
+    let longest = x.len() - 2 * group[0].1;
+    let blocks = longest.div_ceil(STRIDED_BLOCK);
     for r in 0..step {
-        for q in (r..blocks).step_by(step) {
-            for &(k, m) in group {
-                let lag = 2 * m / STRIDED_BLOCK;
-                let n = len - 2 * m;
-                if q >= lag {
-                    let from = (q - lag) * STRIDED_BLOCK;
-                    if from < n {
-                        sums[k] += second_difference_sum(x, m, from, (from + STRIDED_BLOCK).min(n));
-                    }
-                }
-            }
+        for b in (r..blocks).step_by(step) {
+            add_block(x, group, b * STRIDED_BLOCK, STRIDED_BLOCK, sums);
         }
     }
 }
