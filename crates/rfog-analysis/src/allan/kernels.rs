@@ -217,30 +217,58 @@ const STRIDED_BLOCK: usize = 1 << 12;
 /// 2·ratio + 1 blocks of its progression (about 1 MB) in cache.
 const MAX_RATIO: usize = 16;
 
-/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, with few passes over x
-/// (each pass costs a read of the whole record from memory, which bounds the speed).
+/// Records with fewer terms than this are summed in one part.
+const SPLIT_MIN: usize = 1 << 20;
+
+/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, with few passes over x.
+///
+/// Long records are split at a block boundary into two halves of i, summed on two threads
+/// where the machine has two cores (the work is bound by floating-point throughput and
+/// memory bandwidth, both per core), and the halves added: the split depends only on the
+/// record, so the result does not depend on the number of cores.
+fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
+    let longest = ms.iter().map(|&m| x.len() - 2 * m).max().unwrap_or(0);
+    if longest < SPLIT_MIN {
+        return range_sums(x, ms, 0, longest);
+    }
+    let split = (longest / 2).next_multiple_of(BLOCK);
+    let parallel = std::thread::available_parallelism().is_ok_and(|n| n.get() > 1);
+    let (first, second) = if parallel {
+        std::thread::scope(|scope| {
+            let second = scope.spawn(|| range_sums(x, ms, split, longest));
+            let first = range_sums(x, ms, 0, split);
+            let second = second
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first, second)
+        })
+    } else {
+        (
+            range_sums(x, ms, 0, split),
+            range_sums(x, ms, split, longest),
+        )
+    };
+    first.iter().zip(second).map(|(a, b)| a + b).collect()
+}
+
+/// The terms i in `lo..hi` (`lo` a multiple of [`BLOCK`]) of [`second_difference_sums`],
+/// in few passes over x (each pass costs a read of that part of the record from memory).
 ///
 /// Small m (and any m not a multiple of [`STRIDED_BLOCK`]): one sweep of blocks, each block
 /// of x read from memory once for all of them, the regions at i+m and i+2m shared between
 /// octave-spaced m. Large m: see [`strided_sweep`], a few m per pass. Summing per block keeps
 /// the rounding error pairwise-small.
-fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
-    let len = x.len();
+fn range_sums(x: &[f64], ms: &[usize], lo: usize, hi: usize) -> Vec<f64> {
     let mut sums = vec![0.0; ms.len()];
     let strided = |m: usize| m >= BLOCK / 4 && m.is_multiple_of(STRIDED_BLOCK);
-    let longest = ms
+    let small: Vec<(usize, usize)> = ms
         .iter()
-        .filter(|&&m| !strided(m))
-        .map(|&m| len - 2 * m)
-        .max()
-        .unwrap_or(0);
-    for from in (0..longest).step_by(BLOCK) {
-        for (s, &m) in sums.iter_mut().zip(ms) {
-            let n = len - 2 * m;
-            if !strided(m) && from < n {
-                *s += second_difference_sum(x, m, from, (from + BLOCK).min(n));
-            }
-        }
+        .copied()
+        .enumerate()
+        .filter(|&(_, m)| !strided(m))
+        .collect();
+    for from in (lo..hi).step_by(BLOCK) {
+        add_block(x, &small, from, BLOCK.min(hi - from), &mut sums);
     }
     // The strided m, smallest first, grouped: a group's step (in blocks) is its smallest m
     // over STRIDED_BLOCK, and it takes every multiple of the step up to MAX_RATIO times it.
@@ -257,7 +285,7 @@ fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
             let blocks = m / STRIDED_BLOCK;
             blocks.is_multiple_of(step) && blocks / step <= MAX_RATIO
         });
-        strided_sweep(x, &group, step, &mut sums);
+        strided_sweep(x, &group, step, lo, hi, &mut sums);
         rest = others;
     }
     sums
@@ -275,20 +303,28 @@ fn add_block(x: &[f64], group: &[(usize, usize)], from: usize, size: usize, sums
     }
 }
 
-/// Adds to `sums[k]` the second-difference sum of each `(k, m)` of `group` (sorted by m),
-/// every m a multiple of `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`]
-/// steps).
+/// Adds to `sums[k]` the terms i in `lo..hi` (`lo` a multiple of [`STRIDED_BLOCK`]) of the
+/// second-difference sum of each `(k, m)` of `group` (sorted by m), every m a multiple of
+/// `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`] steps).
 ///
 /// The term of block b at m = M blocks reads blocks b, b+M and b+2M. Blocks b are visited
 /// along the progressions b ≡ r (mod step), every m of the group summed at each; the blocks
 /// read at b were read again at most 2·MAX_RATIO steps later and stay in cache meanwhile,
 /// so one pass over x serves the whole group.
-fn strided_sweep(x: &[f64], group: &[(usize, usize)], step: usize, sums: &mut [f64]) {
-    let longest = x.len() - 2 * group[0].1;
-    let blocks = longest.div_ceil(STRIDED_BLOCK);
+fn strided_sweep(
+    x: &[f64],
+    group: &[(usize, usize)],
+    step: usize,
+    lo: usize,
+    hi: usize,
+    sums: &mut [f64],
+) {
+    let hi = hi.min(x.len() - 2 * group[0].1);
+    let (first, blocks) = (lo / STRIDED_BLOCK, hi.div_ceil(STRIDED_BLOCK));
     for r in 0..step {
-        for b in (r..blocks).step_by(step) {
-            add_block(x, group, b * STRIDED_BLOCK, STRIDED_BLOCK, sums);
+        for b in (first + r..blocks).step_by(step) {
+            let from = b * STRIDED_BLOCK;
+            add_block(x, group, from, STRIDED_BLOCK.min(hi - from), sums);
         }
     }
 }
@@ -371,6 +407,32 @@ mod tests {
             .take_while(|&m| m <= (x.len() - 2) / 2)
             .chain([3 * STRIDED_BLOCK, 5 * STRIDED_BLOCK, 17 * STRIDED_BLOCK])
             .collect();
+        let all = second_difference_sums(&x, &ms);
+        for (&m, s) in ms.iter().zip(all) {
+            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            assert!(
+                (s - single).abs() <= 1e-12 * single,
+                "m={m}: {s} vs {single}"
+            );
+        }
+    }
+
+    /// A record long enough to be split in halves gives the sums of one m at a time.
+    #[test]
+    fn split_record_equals_single_sums() {
+        let y = crate::synthetic::Gaussian::new(4).white(SPLIT_MIN + 3 * BLOCK + 7, 0.0, 1.0);
+        let x = phase(&y);
+        let ms = [
+            1,
+            2,
+            7,
+            1024,
+            BLOCK / 4,
+            BLOCK,
+            2 * BLOCK,
+            3 * BLOCK + 1,
+            16 * BLOCK,
+        ];
         let all = second_difference_sums(&x, &ms);
         for (&m, s) in ms.iter().zip(all) {
             let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
