@@ -4,6 +4,10 @@
 //!
 //! Memory: the only buffer the size of the input is the phase ([`Phase`]); estimators, noise
 //! identification and EDF work on it in place.
+//!
+//! Threads: the overlapping Allan deviation of a long record (a million terms or more) sums
+//! the two halves of the record on two scoped threads where two cores are available; the
+//! split does not depend on the core count, so neither does the result.
 
 mod chi2;
 mod edf;
