@@ -66,28 +66,47 @@ impl Kind {
 }
 
 /// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`: the hot loop of the Allan
-/// deviation. On x86-64 CPUs with AVX2 the same code is compiled for 4-wide vectors (chosen at
-/// run time); the eight accumulator lanes and the order of operations are the same on every
-/// path, so the result is bit-identical.
+/// deviation, bound by floating-point throughput once the data are in cache. On x86-64 CPUs
+/// with AVX2 and FMA the same code is compiled for 4-wide vectors with fused multiply-adds
+/// (chosen at run time); the eight accumulator lanes are the same on every path, and the
+/// fused path differs from the plain one only by the rounding of the fused operations.
 #[inline]
 fn second_difference_sum(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above; the function has no other
-        // precondition.
-        return unsafe { second_difference_sum_avx2(x, m, from, to) };
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above; the function has no
+        // other precondition.
+        return unsafe { second_difference_sum_fma(x, m, from, to) };
     }
-    second_difference_sum_lanes(x, m, from, to)
+    second_difference_sum_lanes::<false>(x, m, from, to)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn second_difference_sum_avx2(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
-    second_difference_sum_lanes(x, m, from, to)
+#[target_feature(enable = "avx2,fma")]
+unsafe fn second_difference_sum_fma(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+    second_difference_sum_lanes::<true>(x, m, from, to)
+}
+
+/// One term's square added to `acc`: fused (two roundings fewer) only where FMA is an
+/// instruction, since `mul_add` is a slow library call elsewhere.
+#[inline(always)]
+fn add_square<const FUSED: bool>(acc: f64, a: f64, b: f64, c: f64) -> f64 {
+    if FUSED {
+        let d = (-2.0f64).mul_add(b, a + c);
+        d.mul_add(d, acc)
+    } else {
+        let d = c - 2.0 * b + a;
+        acc + d * d
+    }
 }
 
 #[inline(always)]
-fn second_difference_sum_lanes(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
+fn second_difference_sum_lanes<const FUSED: bool>(
+    x: &[f64],
+    m: usize,
+    from: usize,
+    to: usize,
+) -> f64 {
     let a = &x[from..to];
     let b = &x[from + m..to + m];
     let c = &x[from + 2 * m..to + 2 * m];
@@ -97,15 +116,13 @@ fn second_difference_sum_lanes(x: &[f64], m: usize, from: usize, to: usize) -> f
     let tail = ac.remainder().len();
     for ((a, b), c) in ac.zip(bc).zip(cc) {
         for k in 0..W {
-            let d = c[k] - 2.0 * b[k] + a[k];
-            acc[k] += d * d;
+            acc[k] = add_square::<FUSED>(acc[k], a[k], b[k], c[k]);
         }
     }
     let n = a.len();
     let mut s: f64 = acc.iter().sum();
     for i in n - tail..n {
-        let d = c[i] - 2.0 * b[i] + a[i];
-        s += d * d;
+        s = add_square::<FUSED>(s, a[i], b[i], c[i]);
     }
     s
 }
@@ -189,27 +206,127 @@ pub struct Deviation {
     pub n_terms: usize,
 }
 
-/// Block of i values processed for all averaging factors at once: three regions of this many
-/// phase values stay in a 2 MB L2 cache.
+/// Block of i values processed for all small averaging factors at once: three regions of this
+/// many phase values stay in a 2 MB L2 cache.
 const BLOCK: usize = 1 << 15;
 
-/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, in one sweep of blocks: each
-/// block of x is read from memory once for all m below the block size, and the regions at
-/// i+m and i+2m are shared between octave-spaced m. Summing per block also keeps the rounding
-/// error pairwise-small.
+/// Block of i values of the strided sweep for large averaging factors (multiples of it).
+const STRIDED_BLOCK: usize = 1 << 12;
+
+/// Largest ratio of averaging factors sharing one strided sweep: the sweep keeps the last
+/// 2·ratio + 1 blocks of its progression (about 1 MB) in cache.
+const MAX_RATIO: usize = 16;
+
+/// Records with fewer terms than this are summed in one part.
+const SPLIT_MIN: usize = 1 << 20;
+
+/// Σ_i (x[i+2m] - 2x[i+m] + x[i])² over all i for every m in `ms`, with few passes over x.
+///
+/// Long records are split at a block boundary into two halves of i, summed on two threads
+/// where the machine has two cores (the work is bound by floating-point throughput and
+/// memory bandwidth, both per core), and the halves added: the split depends only on the
+/// record, so the result does not depend on the number of cores.
 fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
-    let len = x.len();
+    let longest = ms.iter().map(|&m| x.len() - 2 * m).max().unwrap_or(0);
+    if longest < SPLIT_MIN {
+        return range_sums(x, ms, 0, longest);
+    }
+    let split = (longest / 2).next_multiple_of(BLOCK);
+    let parallel = std::thread::available_parallelism().is_ok_and(|n| n.get() > 1);
+    let (first, second) = if parallel {
+        std::thread::scope(|scope| {
+            let second = scope.spawn(|| range_sums(x, ms, split, longest));
+            let first = range_sums(x, ms, 0, split);
+            let second = second
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first, second)
+        })
+    } else {
+        (
+            range_sums(x, ms, 0, split),
+            range_sums(x, ms, split, longest),
+        )
+    };
+    first.iter().zip(second).map(|(a, b)| a + b).collect()
+}
+
+/// The terms i in `lo..hi` (`lo` a multiple of [`BLOCK`]) of [`second_difference_sums`],
+/// in few passes over x (each pass costs a read of that part of the record from memory).
+///
+/// Small m (and any m not a multiple of [`STRIDED_BLOCK`]): one sweep of blocks, each block
+/// of x read from memory once for all of them, the regions at i+m and i+2m shared between
+/// octave-spaced m. Large m: see [`strided_sweep`], a few m per pass. Summing per block keeps
+/// the rounding error pairwise-small.
+fn range_sums(x: &[f64], ms: &[usize], lo: usize, hi: usize) -> Vec<f64> {
     let mut sums = vec![0.0; ms.len()];
-    let longest = ms.iter().map(|&m| len - 2 * m).max().unwrap_or(0);
-    for from in (0..longest).step_by(BLOCK) {
-        for (s, &m) in sums.iter_mut().zip(ms) {
-            let n = len - 2 * m;
-            if from < n {
-                *s += second_difference_sum(x, m, from, (from + BLOCK).min(n));
-            }
-        }
+    let strided = |m: usize| m >= BLOCK / 4 && m.is_multiple_of(STRIDED_BLOCK);
+    let small: Vec<(usize, usize)> = ms
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, m)| !strided(m))
+        .collect();
+    for from in (lo..hi).step_by(BLOCK) {
+        add_block(x, &small, from, BLOCK.min(hi - from), &mut sums);
+    }
+    // The strided m, smallest first, grouped: a group's step (in blocks) is its smallest m
+    // over STRIDED_BLOCK, and it takes every multiple of the step up to MAX_RATIO times it.
+    let mut rest: Vec<(usize, usize)> = ms
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, m)| strided(m))
+        .collect();
+    rest.sort_unstable_by_key(|&(_, m)| m);
+    while let Some(&(_, first)) = rest.first() {
+        let step = first / STRIDED_BLOCK;
+        let (group, others): (Vec<_>, Vec<_>) = rest.iter().partition(|&&(_, m)| {
+            let blocks = m / STRIDED_BLOCK;
+            blocks.is_multiple_of(step) && blocks / step <= MAX_RATIO
+        });
+        strided_sweep(x, &group, step, lo, hi, &mut sums);
+        rest = others;
     }
     sums
+}
+
+/// Adds to `sums[k]` the second-difference sum over i in `from..from + size` (cut at each
+/// m's last term) of every `(k, m)` of `group`.
+fn add_block(x: &[f64], group: &[(usize, usize)], from: usize, size: usize, sums: &mut [f64]) {
+    let len = x.len();
+    for &(k, m) in group {
+        let n = len - 2 * m;
+        if from < n {
+            sums[k] += second_difference_sum(x, m, from, (from + size).min(n));
+        }
+    }
+}
+
+/// Adds to `sums[k]` the terms i in `lo..hi` (`lo` a multiple of [`STRIDED_BLOCK`]) of the
+/// second-difference sum of each `(k, m)` of `group` (sorted by m), every m a multiple of
+/// `step` blocks of [`STRIDED_BLOCK`] values (at most [`MAX_RATIO`] steps).
+///
+/// The term of block b at m = M blocks reads blocks b, b+M and b+2M. Blocks b are visited
+/// along the progressions b ≡ r (mod step), every m of the group summed at each; the blocks
+/// read at b were read again at most 2·MAX_RATIO steps later and stay in cache meanwhile,
+/// so one pass over x serves the whole group.
+fn strided_sweep(
+    x: &[f64],
+    group: &[(usize, usize)],
+    step: usize,
+    lo: usize,
+    hi: usize,
+    sums: &mut [f64],
+) {
+    let hi = hi.min(x.len() - 2 * group[0].1);
+    let (first, blocks) = (lo / STRIDED_BLOCK, hi.div_ceil(STRIDED_BLOCK));
+    for r in 0..step {
+        for b in (first + r..blocks).step_by(step) {
+            let from = b * STRIDED_BLOCK;
+            add_block(x, group, from, STRIDED_BLOCK.min(hi - from), sums);
+        }
+    }
 }
 
 /// The sum of squares of `kind` at m over its `n` terms (not for Adev, see above).
@@ -270,6 +387,52 @@ mod tests {
         let y = crate::synthetic::Gaussian::new(2).white(3 * BLOCK + 17, 0.0, 1.0);
         let x = phase(&y);
         let ms = [1, 3, 64, BLOCK - 1, BLOCK, BLOCK + 5, (x.len() - 2) / 2];
+        let all = second_difference_sums(&x, &ms);
+        for (&m, s) in ms.iter().zip(all) {
+            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            assert!(
+                (s - single).abs() <= 1e-12 * single,
+                "m={m}: {s} vs {single}"
+            );
+        }
+    }
+
+    /// The strided sweep of large octave m (several groups, partial last blocks) equals one m
+    /// at a time.
+    #[test]
+    fn strided_sweep_equals_single_sums() {
+        let y = crate::synthetic::Gaussian::new(3).white(41 * STRIDED_BLOCK + 123, 0.0, 1.0);
+        let x = phase(&y);
+        let ms: Vec<usize> = std::iter::successors(Some(1usize), |m| Some(m * 2))
+            .take_while(|&m| m <= (x.len() - 2) / 2)
+            .chain([3 * STRIDED_BLOCK, 5 * STRIDED_BLOCK, 17 * STRIDED_BLOCK])
+            .collect();
+        let all = second_difference_sums(&x, &ms);
+        for (&m, s) in ms.iter().zip(all) {
+            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            assert!(
+                (s - single).abs() <= 1e-12 * single,
+                "m={m}: {s} vs {single}"
+            );
+        }
+    }
+
+    /// A record long enough to be split in halves gives the sums of one m at a time.
+    #[test]
+    fn split_record_equals_single_sums() {
+        let y = crate::synthetic::Gaussian::new(4).white(SPLIT_MIN + 3 * BLOCK + 7, 0.0, 1.0);
+        let x = phase(&y);
+        let ms = [
+            1,
+            2,
+            7,
+            1024,
+            BLOCK / 4,
+            BLOCK,
+            2 * BLOCK,
+            3 * BLOCK + 1,
+            16 * BLOCK,
+        ];
         let all = second_difference_sums(&x, &ms);
         for (&m, s) in ms.iter().zip(all) {
             let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
