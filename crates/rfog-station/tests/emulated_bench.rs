@@ -340,3 +340,61 @@ fn gyro_link_lost_mid_run_then_resumed() {
         "{journal:?}"
     );
 }
+
+#[test]
+fn a_repeated_rate_keeps_its_sawtooth() {
+    // The table is stopped before every equivalent step; stopping a stopped table must not
+    // take the sawtooth off the twin (the generator sends nothing new for a repeated setting).
+    let twin = LineTwin::shared();
+    let (_running, plan) = emulate(twin, &Setup::default());
+    let mut overrides = vec![
+        "plan.order=\"as_given\"".to_string(),
+        "plan.rates_deg_s=[20, 20, -20, -20, 0]".to_string(),
+        "plan.static_before_s=0".to_string(),
+    ];
+    for (k, v) in [
+        (
+            "plan.bench.signal_generator.address",
+            plan.plan
+                .bench
+                .signal_generator
+                .as_ref()
+                .unwrap()
+                .address
+                .clone(),
+        ),
+        (
+            "plan.bench.turntable.address",
+            plan.plan.bench.turntable.as_ref().unwrap().address.clone(),
+        ),
+        (
+            "plan.bench.gyro.address",
+            plan.plan.bench.gyro.as_ref().unwrap().address.clone(),
+        ),
+    ] {
+        overrides.push(format!("{k}=\"{v}\""));
+    }
+    overrides.extend(
+        [
+            "plan.bench.kind=\"instruments\"",
+            "plan.bench.signal_generator.dialect=\"keysight\"",
+            "plan.bench.turntable.protocol=\"acutronic\"",
+            "plan.bench.gyro.transport=\"tcp\"",
+        ]
+        .map(String::from),
+    );
+    let plan = rfog_station::plan::load_plan(&common::paper(), &overrides).unwrap();
+    let mut bench = instrument_bench(&plan).unwrap();
+    let dir = new_run(
+        &plan,
+        &mut bench,
+        &tempdir("repeat"),
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    for (rate, m) in means(&dir) {
+        let want = 141_500.0 * rate + 1_000.0;
+        assert!((m - want).abs() < 2_000.0, "{rate}: {m} vs {want}");
+    }
+}

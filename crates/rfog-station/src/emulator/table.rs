@@ -18,6 +18,7 @@ pub struct EmulatedTable {
     dialect: TableDialect,
     twin: SharedTwin,
     rate_mode: bool,
+    commanded_deg_s: f64,
     wrong_readback: bool,
 }
 
@@ -28,12 +29,18 @@ impl EmulatedTable {
             dialect,
             twin,
             rate_mode: false,
+            commanded_deg_s: 0.0,
             wrong_readback: false,
         }
     }
 
+    /// Passes a new rate demand to the twin. A demand the table already has changes nothing,
+    /// so stopping a stopped table leaves the twin's other input (the sawtooth) alone.
     fn drive(&mut self, rate_deg_s: f64) {
-        drive(&self.twin, TwinInput::Turntable { rate_deg_s });
+        if rate_deg_s != self.commanded_deg_s {
+            self.commanded_deg_s = rate_deg_s;
+            drive(&self.twin, TwinInput::Turntable { rate_deg_s });
+        }
     }
 
     fn measured(&mut self) -> f64 {
