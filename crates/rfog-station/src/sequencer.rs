@@ -304,11 +304,15 @@ fn run_step(
 
     // Samples that arrived while the instruments were being set predate the input: keep them,
     // as transition, out of the settle count.
-    buffer.clear();
-    bench.gyro.drain(&mut buffer).map_err(station)?;
-    run.record(&tag, &buffer, rate_hz)?;
+    let drain = |bench: &mut Bench, run: &mut RunDir| -> Result<(), SequenceError> {
+        let mut stale = Vec::new();
+        bench.gyro.drain(&mut stale).map_err(station)?;
+        Ok(run.record(&tag, &stale, rate_hz)?)
+    };
+    drain(bench, run)?;
 
-    // Turntable: read (and keep) samples until the table is at rate.
+    // Turntable: read (and keep) samples until the table is at rate; what piled up while
+    // waiting for its answers predates the rate, so it is drained too.
     if step.method == Method::Turntable {
         let target = step.rate_deg_s;
         let limit = plan.samples_in(plan.plan.table_timeout_s);
@@ -322,6 +326,7 @@ fn run_step(
             let at_rate = (table.read_rate().map_err(station)? - target).abs()
                 <= plan.plan.table_tolerance_deg_s;
             if at_rate {
+                drain(bench, run)?;
                 break;
             }
             if waited >= limit {
