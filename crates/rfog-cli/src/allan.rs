@@ -63,9 +63,9 @@ enum Units {
     Rates are converted to °/s before the analysis. The record must be evenly sampled and\n\
     complete: a NaN or empty cell, or (with a time column) a step over 1.5 times the median\n\
     step, is an error naming its line. The sample rate is --sample-rate-hz or 1/median step.\n\
-    The noise terms are always read from the overlapping Allan deviation (computed as well\n\
-    when --kind is another): ARW from the -1/2 slope read at τ = 1 s, bias instability\n\
-    σ_min/0.664, RRW from the +1/2 slope read at τ = 3 s, each with its τ range.\n\
+    The noise terms are read from the overlapping Allan deviation, or from the total deviation\n\
+    with --kind totdev (the Allan deviation is computed as well for the other kinds): ARW\n\
+    from the -1/2 slope read at τ = 1 s, bias instability σ_min/0.664, RRW from the +1/2 slope read at τ = 3 s, each with its τ range.\n\
     A .npy file is streamed (two passes), so only the integrated record is held in memory.")]
 pub struct AllanArgs {
     /// Rate record: CSV or whitespace text (see `rfog analyze --help`), or a .npy array.

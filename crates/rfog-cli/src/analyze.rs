@@ -425,6 +425,9 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
 
 /// Runs `rfog analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    if let Some(lat) = args.latitude_deg.filter(|l| !(-90.0..=90.0).contains(l)) {
+        bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
+    }
     let groups = args
         .files
         .iter()

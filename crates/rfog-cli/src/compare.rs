@@ -16,7 +16,7 @@ use crate::report::{load_model, run_label};
     rfog compare runs/SN-0001-20250101T120000\n  \
     rfog compare runs/* --format json\n\n\
     K is output per °/s, NL the paper's eq. (10) in %, and the deviation\n\
-    (K_turntable - K_equivalent) / K_turntable in % (the paper's 0.77 %).\n\
+    (K_equivalent - K_turntable) / K_turntable in % (the paper: -0.77 %).\n\
     A run without results.json (or with one older than its journal) is analysed first.")]
 pub struct CompareArgs {
     /// Run directories (made by `rfog test`).

@@ -112,7 +112,12 @@ struct Common {
 #[derive(Debug, Args)]
 struct GyroLinkArgs {
     /// Stream frames to TCP clients on this address.
-    #[arg(long = "listen-gyro", alias = "gyro", value_name = "HOST:PORT")]
+    #[arg(
+        long = "listen-gyro",
+        visible_alias = "listen",
+        alias = "gyro",
+        value_name = "HOST:PORT"
+    )]
     listen: Option<String>,
     /// Send frames as UDP datagrams to this address.
     #[arg(long, value_name = "HOST:PORT")]

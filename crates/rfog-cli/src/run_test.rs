@@ -24,7 +24,8 @@ use crate::common::print_table;
     rfog test examples/paper.toml --set plan.groups=1   # one group only\n  \
     rfog test --resume runs/LEI2020-PROTO-20261212T081500\n\n\
     The plan is the [plan] section of a gyro file, or a file with `gyro = \"gyro.toml\"` and [plan].\n\
-    Ctrl-C stops the run safely (generator off, table stopped); --resume finishes it.\n\
+    Ctrl-C (or SIGTERM, SIGHUP) stops the run safely (generator off, table stopped); --resume\n\
+    finishes it.\n\
     Exit status: 0 when the run completed and passed its [plan.limits], 1 otherwise.")]
 pub struct TestArgs {
     /// Gyro file with a [plan] section, or a plan file naming its gyro file.
@@ -142,10 +143,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
     let results = dir.as_deref().and_then(|d| finish(d, args.db.as_deref()));
     outcome?;
     match results {
-        Some(r) if !r.pass => {
-            bail!("the run completed but did not pass its limits (see FAIL above)")
-        }
-        _ => Ok(()),
+        Some(r) if r.pass => Ok(()),
+        Some(_) => bail!("the run completed but did not pass its limits (see FAIL above)"),
+        None => bail!("the run completed but could not be analysed (see above)"),
     }
 }
 

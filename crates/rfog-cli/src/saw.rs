@@ -75,6 +75,14 @@ pub fn run(args: &SawArgs) -> Result<()> {
     if !(amplitude_vpp.is_finite() && amplitude_vpp > 0.0) {
         bail!("--amplitude-vpp {amplitude_vpp}: must be a positive number");
     }
+    if let Some(bad) = args
+        .rates
+        .iter()
+        .chain(&args.frequencies_hz)
+        .find(|v| !v.is_finite())
+    {
+        bail!("{bad} is not a number: --rates and --frequencies-hz take finite values");
+    }
     let settings: Vec<SawtoothSetting> = if args.frequencies_hz.is_empty() {
         args.rates
             .iter()

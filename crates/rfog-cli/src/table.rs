@@ -262,10 +262,12 @@ impl Npy {
                 .with_context(|| format!("{shown}: .npy header has no `{k}`: {header}"))
         };
         let descr = field("descr")?.trim_matches(|c| c == '\'' || c == '"');
-        let (little, code) = match descr.split_at(1) {
-            ("<" | "|", c) => (true, c),
-            (">", c) => (false, c),
-            _ => (true, descr),
+        let (little, code) = if let Some(c) = descr.strip_prefix(['<', '|']) {
+            (true, c)
+        } else if let Some(c) = descr.strip_prefix('>') {
+            (false, c)
+        } else {
+            (true, descr)
         };
         let dtype = match code {
             "f8" => Dtype::F8,
@@ -292,6 +294,15 @@ impl Npy {
         };
         if field("fortran_order")? != "False" && cols > 1 {
             bail!("{shown}: Fortran-ordered 2-D .npy arrays are not supported");
+        }
+        // The header's shape must fit the file, before anything is sized by it.
+        let data_bytes = rows
+            .checked_mul(cols)
+            .and_then(|n| n.checked_mul(dtype.size()))
+            .with_context(|| format!("{shown}: .npy shape {shape:?} is too large"))?;
+        let file_bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(u64::MAX);
+        if data_bytes as u64 > file_bytes {
+            bail!("{shown}: .npy shape {shape:?} needs {data_bytes} bytes, but the file has {file_bytes}");
         }
         Ok(Self {
             reader,

@@ -5,7 +5,7 @@ mod common;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use common::{error, json, rfog, scratch, write_npy};
+use common::{error, json, rfog, scratch, write_npy, write_npy_raw};
 use rfog_analysis::synthetic::Gaussian;
 
 fn allan(file: &Path, extra: &[&str]) -> serde_json::Value {
@@ -222,4 +222,33 @@ fn each_defect_has_its_message() {
         "10",
     ]));
     assert!(e.contains("not a .npy file"), "{e}");
+}
+
+#[test]
+fn malformed_npy_headers_are_errors_not_panics() {
+    let dir = scratch("allan-bad-npy");
+    for (name, dict, want) in [
+        (
+            "empty-descr.npy",
+            "{'descr': '', 'fortran_order': False, 'shape': (10,), }",
+            "not supported",
+        ),
+        (
+            "huge.npy",
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (100000000000000000,), }",
+            "needs",
+        ),
+        (
+            "overflow.npy",
+            "{'descr': '<f8', 'fortran_order': False, 'shape': (4611686018427387904, 4), }",
+            "too large",
+        ),
+    ] {
+        let path = dir.join(name);
+        write_npy_raw(&path, dict, &[0; 80]);
+        let out = rfog(&["allan", path.to_str().unwrap(), "--sample-rate-hz", "100"]);
+        let err = error(&out);
+        assert!(err.contains(name) && err.contains(want), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
 }

@@ -57,9 +57,11 @@ fn report_of_a_run_directory() {
     ] {
         assert!(html.contains(text), "no {text:?}");
     }
-    // The deviation between methods: (K_t - K_e)/K_t of the twin.
+    // The deviation between methods: (K_e - K_t)/K_t of the twin, negative, printed with a
+    // real minus sign right after the colon (so a lost sign fails).
     let deviation = 100.0 * TURNTABLE_EXCESS / (1.0 + TURNTABLE_EXCESS);
-    assert!(html.contains(&format!("{deviation:.2} %")), "{deviation}");
+    let shown = format!(": \u{2212}{deviation:.2} %");
+    assert!(html.contains(&shown), "no {shown:?}");
 
     // --out writes elsewhere; a second report reads the results.json now present.
     let other = runs.join("elsewhere.html");

@@ -304,8 +304,8 @@ fn comparison(h: &mut String, model: &ReportModel) {
             escape(&d.method),
             escape(&d.reference_method),
             fixed(d.deviation_percent, 2),
-            escape(&d.reference_method),
             escape(&d.method),
+            escape(&d.reference_method),
             escape(&d.reference_method),
         );
     }
@@ -475,7 +475,7 @@ fn definitions(h: &mut String) {
          rates; asymmetry = |K+ − K−| / K̄.</dd>\
          <dt>Repeatability</dt><dd>Sample standard deviation of K over the groups, relative to \
          the mean, ppm.</dd>\
-         <dt>Deviation between methods</dt><dd>(K<sub>reference</sub> − K<sub>method</sub>) / \
+         <dt>Deviation between methods</dt><dd>(K<sub>method</sub> − K<sub>reference</sub>) / \
          K<sub>reference</sub>, %, of the mean scale factors.</dd>\
          <dt>Bias stability, noise terms</dt><dd>Bias stability: standard deviation of the static \
          output averaged over the stated time. From the overlapping Allan deviation σ(τ): angle \

@@ -452,7 +452,8 @@ impl FrameDecoder {
                 read_field(&frame[f.offset..f.offset + f.kind.size()], f.kind, f.endian)
             };
             let output = field(&self.output) * self.output.scale;
-            let counter = self.counter.as_ref().map(|f| field(f) as u64);
+            // A signed counter's bit pattern, as the gyro counts it (masked below).
+            let counter = self.counter.as_ref().map(|f| field(f) as i64 as u64);
             let mut missing_before = 0;
             if let (Some(now), Some(f)) = (counter, &self.counter) {
                 if let Some(last) = self.last_counter {

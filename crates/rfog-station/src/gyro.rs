@@ -5,7 +5,7 @@ use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use crate::error::StationError;
-use crate::frame::{FrameDecoder, FrameSpec, LinkStats};
+use crate::frame::{DecodedFrame, FrameDecoder, FrameSpec, LinkStats};
 
 /// One gyro output sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,7 +77,8 @@ pub struct FramedGyro<R: TimedRead> {
     sample_rate_hz: f64,
     timeout: Duration,
     poll: Duration,
-    received: u64,
+    /// The last sample's counter, extended to 64 bits.
+    counter: Option<u64>,
     buffer: Vec<u8>,
 }
 
@@ -105,9 +106,26 @@ impl<R: TimedRead> FramedGyro<R> {
             decoder: FrameDecoder::new(spec)?,
             sample_rate_hz,
             timeout,
-            received: 0,
+            counter: None,
             buffer: vec![0; 8192],
         })
+    }
+}
+
+impl<R: TimedRead> FramedGyro<R> {
+    /// The sample of a decoded frame. The gyro's counter (often 8 or 16 bits) is extended to a
+    /// 64-bit count that never wraps: the previous count plus one plus the samples the frame's
+    /// counter says are missing. Without a counter field, samples are counted as they come.
+    fn sample(&mut self, frame: &DecodedFrame) -> GyroSample {
+        let counter = match self.counter {
+            None => frame.counter.unwrap_or(0),
+            Some(last) => last + 1 + frame.missing_before,
+        };
+        self.counter = Some(counter);
+        GyroSample {
+            counter,
+            output: frame.output,
+        }
     }
 }
 
@@ -125,11 +143,7 @@ impl<R: TimedRead> GyroSource for FramedGyro<R> {
         let mut last_frame = Instant::now();
         while got < n {
             if let Some(frame) = self.decoder.next_frame() {
-                self.received += 1;
-                out.push(GyroSample {
-                    counter: frame.counter.unwrap_or(self.received),
-                    output: frame.output,
-                });
+                out.push(self.sample(&frame));
                 got += 1;
                 last_frame = Instant::now();
                 continue;
@@ -201,11 +215,7 @@ impl<R: TimedRead> GyroSource for FramedGyro<R> {
             source: e,
         })?;
         while let Some(frame) = self.decoder.next_frame() {
-            self.received += 1;
-            out.push(GyroSample {
-                counter: frame.counter.unwrap_or(self.received),
-                output: frame.output,
-            });
+            out.push(self.sample(&frame));
         }
         Ok(())
     }

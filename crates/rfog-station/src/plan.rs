@@ -322,7 +322,13 @@ pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanEr
                     message: format!("unknown top-level key `{extra}` in a plan file (expected `gyro` and `[plan]`)"),
                 });
             }
-            let mut config = GyroConfig::load(&base_dir.join(gyro_file), overrides)?;
+            // `plan.*` overrides are for this file's plan, the rest for the gyro file.
+            let gyro_overrides: Vec<String> = overrides
+                .iter()
+                .filter(|o| !o.trim_start().starts_with("plan."))
+                .cloned()
+                .collect();
+            let mut config = GyroConfig::load(&base_dir.join(gyro_file), &gyro_overrides)?;
             let plan_table = top.get("plan").and_then(|p| p.as_table()).cloned();
             config.plan = Some(plan_table.unwrap_or_default());
             apply_plan_overrides(&mut config, path, overrides)?;
@@ -420,6 +426,20 @@ impl LoadedPlan {
         ] {
             if !(v.is_finite() && v >= min) {
                 return Err(self.invalid(key, format!("{v} must be zero or positive")));
+            }
+        }
+        for (key, v, max) in [
+            ("settle_s", p.settle_s, 1e6),
+            ("dwell_s", p.dwell_s, 1e6),
+            ("static_before_s", p.static_before_s, 1e6),
+            ("static_after_s", p.static_after_s, 1e6),
+            ("table_timeout_s", p.table_timeout_s, 86_400.0),
+            ("bench.timeout_s", p.bench.timeout_s, 3_600.0),
+        ] {
+            if v > max {
+                return Err(
+                    self.invalid(key, format!("{v} s is more than the {max} s this allows"))
+                );
             }
         }
         for (key, v) in [

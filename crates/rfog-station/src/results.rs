@@ -166,12 +166,11 @@ pub fn analyse_run(
         if of_method.is_empty() {
             continue;
         }
-        methods.push(analyse_method(
-            method,
-            &of_method,
-            earth_rate_deg_s,
-            rate_hz,
-        )?);
+        let results = analyse_method(method, &of_method, earth_rate_deg_s, rate_hz)?;
+        // A method none of whose groups has enough points for a fit has no results to show.
+        if !results.groups.is_empty() {
+            methods.push(results);
+        }
     }
     let find = |m: Method| methods.iter().find(|r| r.method == m);
     let comparison = match (find(Method::Equivalent), find(Method::Turntable)) {

@@ -239,17 +239,7 @@ impl RunDir {
 
     /// Opens an existing run directory to append (resume), checking the plan's hash.
     pub fn reopen(path: &Path) -> Result<(Self, RunRecord, String), RunDirError> {
-        let plan_path = path.join(PLAN_FILE);
-        let plan = std::fs::read_to_string(&plan_path).map_err(io(&plan_path))?;
-        let record = read_record(path)?;
-        let found = sha256_hex(&plan);
-        if found != record.plan_sha256 {
-            return Err(RunDirError::PlanChanged {
-                path: plan_path,
-                expected: record.plan_sha256,
-                found,
-            });
-        }
+        let (record, plan) = read_checked_plan(path)?;
         repair_torn_tail(&path.join(JOURNAL_FILE))?;
         repair_torn_tail(&path.join(SAMPLES_FILE))?;
         Ok((Self::open_files(path)?, record, plan))
@@ -325,6 +315,23 @@ impl RunDir {
         self.journal.write_all(line.as_bytes()).map_err(io(&path))?;
         self.journal.sync_data().map_err(io(&path))
     }
+}
+
+/// Reads the run record and the stored plan, checking the plan against the recorded hash.
+/// Changes nothing: safe on a run another process is still writing.
+pub fn read_checked_plan(path: &Path) -> Result<(RunRecord, String), RunDirError> {
+    let plan_path = path.join(PLAN_FILE);
+    let plan = std::fs::read_to_string(&plan_path).map_err(io(&plan_path))?;
+    let record = read_record(path)?;
+    let found = sha256_hex(&plan);
+    if found != record.plan_sha256 {
+        return Err(RunDirError::PlanChanged {
+            path: plan_path,
+            expected: record.plan_sha256,
+            found,
+        });
+    }
+    Ok((record, plan))
 }
 
 /// Cuts a line torn by a crash mid-write, so appended lines start on a line of their own.
@@ -437,14 +444,29 @@ impl SampleRow {
 pub fn read_samples(dir: &Path, mut each: impl FnMut(&SampleRow)) -> Result<(), RunDirError> {
     let path = dir.join(SAMPLES_FILE);
     let file = File::open(&path).map_err(io(&path))?;
-    for (i, line) in BufReader::new(file).lines().enumerate().skip(1) {
-        let line = line.map_err(io(&path))?;
-        let row = SampleRow::parse(&line).map_err(|message| RunDirError::Corrupt {
-            path: path.clone(),
-            line: i + 1,
-            message,
-        })?;
-        each(&row);
+    let mut reader = BufReader::new(file);
+    let mut line = String::new();
+    for number in 1.. {
+        line.clear();
+        if reader.read_line(&mut line).map_err(io(&path))? == 0 {
+            break;
+        }
+        if number == 1 {
+            continue; // header
+        }
+        match SampleRow::parse(line.trim_end_matches(['\r', '\n'])) {
+            Ok(row) => each(&row),
+            // A last line without its newline is one a writer has not finished (or a crash
+            // tore): not a sample yet.
+            Err(_) if !line.ends_with('\n') => break,
+            Err(message) => {
+                return Err(RunDirError::Corrupt {
+                    path,
+                    line: number,
+                    message,
+                })
+            }
+        }
     }
     Ok(())
 }

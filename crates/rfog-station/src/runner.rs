@@ -8,8 +8,8 @@ use std::sync::atomic::AtomicBool;
 use crate::error::StationError;
 use crate::plan::{load_plan, sha256_hex, LoadedPlan, Method, PlanError};
 use crate::run_dir::{
-    read_journal, read_samples, utc_now, JournalEvent, Phase, RunDir, RunDirError, RunRecord,
-    StepKind, PLAN_FILE,
+    read_checked_plan, read_journal, read_samples, utc_now, JournalEvent, Phase, RunDir,
+    RunDirError, RunRecord, StepKind, PLAN_FILE,
 };
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 
@@ -111,7 +111,7 @@ fn claim_run_dir(runs_dir: &Path, name: &str) -> Result<PathBuf, RunDirError> {
 
 /// The plan stored in a run directory, after checking it against the recorded hash.
 pub fn stored_plan(dir: &Path) -> Result<(LoadedPlan, RunRecord), RunError> {
-    let (_, record, _) = RunDir::reopen(dir)?;
+    let (record, _) = read_checked_plan(dir)?;
     Ok((load_plan(&dir.join(PLAN_FILE), &[])?, record))
 }
 

@@ -168,6 +168,9 @@ pub enum SequenceError {
     /// Ctrl-C (SIGINT) or an interrupt request.
     #[error("step {step}: interrupted")]
     Interrupted { step: usize },
+    /// At the end, the generator did not confirm its output off or the table its stop.
+    #[error("the generator did not confirm output off or the table its stop: check the bench")]
+    NotSafe,
 }
 
 /// Runs the steps not yet done (`done` holds completed step indices), journaling each.
@@ -203,6 +206,10 @@ pub fn run_steps(
         }
     }
     let outputs_off = bench.safe_off();
+    if result.is_ok() && !outputs_off {
+        // Every step done, but the bench did not confirm it is at rest: that is a fault.
+        result = Err(SequenceError::NotSafe);
+    }
     match &result {
         Ok(()) => run.journal(&JournalEvent::Completed { utc: utc_now() })?,
         Err(e) => run.journal(&JournalEvent::Aborted {
@@ -275,6 +282,8 @@ fn run_step(
         attempt,
         utc: utc_now(),
     })?;
+    // An interrupt that came between steps must not switch the next input on.
+    check_interrupt(interrupt, step)?;
     set_input(plan, bench, step).map_err(station)?;
 
     let rate_hz = bench.gyro.sample_rate_hz();

@@ -185,3 +185,33 @@ fn results_of_a_run() {
     assert!(json["comparison"]["scale_factor_deviation_percent"].is_number());
     assert_eq!(json["pass"], true, "{}", json["checks"]);
 }
+
+#[test]
+fn reading_a_run_never_changes_it() {
+    // A run still being written ends in a half line; analysing it must leave it as it is.
+    let plan = short_plan(&[]);
+    let runs = tempdir("seq-readonly");
+    let dir = new_run(
+        &plan,
+        &mut simulated_bench(&plan, LineTwin::shared()),
+        &runs,
+        &mut Recorder::default(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let samples = dir.join(SAMPLES_FILE);
+    let mut bytes = std::fs::read(&samples).unwrap();
+    bytes.extend_from_slice(b"7,turntable,1,20,dwe");
+    std::fs::write(&samples, &bytes).unwrap();
+    let journal = std::fs::read(dir.join("journal.jsonl")).unwrap();
+
+    stored_plan(&dir).unwrap();
+    assert_eq!(recorded_steps(&dir).unwrap().len(), 8);
+    rfog_station::results::write_results(&dir).unwrap();
+    assert_eq!(
+        std::fs::read(&samples).unwrap(),
+        bytes,
+        "samples.csv untouched"
+    );
+    assert_eq!(std::fs::read(dir.join("journal.jsonl")).unwrap(), journal);
+}

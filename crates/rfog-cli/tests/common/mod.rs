@@ -56,16 +56,24 @@ pub fn write_npy(path: &Path, data: &[f64], cols: usize) {
     } else {
         format!("({rows}, {cols})")
     };
-    let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}");
-    while (10 + header.len() + 1) % 64 != 0 {
+    let payload: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    write_npy_raw(
+        path,
+        &format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}"),
+        &payload,
+    );
+}
+
+/// Writes a `.npy` file with this header dictionary, as written, and these data bytes.
+pub fn write_npy_raw(path: &Path, dict: &str, payload: &[u8]) {
+    let mut header = dict.to_owned();
+    while !(10 + header.len() + 1).is_multiple_of(64) {
         header.push(' ');
     }
     header.push('\n');
     let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
     bytes.extend((header.len() as u16).to_le_bytes());
     bytes.extend(header.as_bytes());
-    for v in data {
-        bytes.extend(v.to_le_bytes());
-    }
+    bytes.extend(payload);
     std::fs::write(path, bytes).unwrap();
 }

@@ -117,9 +117,11 @@ impl LineTable {
 /// The rate in a table's answer: for Aerosmith `P=..,V=..` the V field, else the first number.
 fn parse_rate(protocol: &TableProtocol, answer: &str) -> Option<f64> {
     if *protocol == TableProtocol::Aerosmith {
-        if let Some(v) = answer.split(',').find_map(|p| p.trim().strip_prefix("V=")) {
-            return number(v);
-        }
+        // Only the V field is the rate; P is the position.
+        return answer
+            .split(',')
+            .find_map(|p| p.trim().strip_prefix("V="))
+            .and_then(number);
     }
     answer
         .split(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
@@ -182,6 +184,11 @@ mod tests {
         assert_eq!(
             parse_rate(&TableProtocol::Aerosmith, "P=123.4,V=10.002"),
             Some(10.002)
+        );
+        assert_eq!(
+            parse_rate(&TableProtocol::Aerosmith, "P=123.4"),
+            None,
+            "P is not a rate"
         );
         let t = TableProtocol::Template(TableProtocol::Acutronic.template());
         assert_eq!(parse_rate(&t, "RATE 1.5E+01 DEG/S"), Some(15.0));
