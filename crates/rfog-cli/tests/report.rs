@@ -155,6 +155,11 @@ fn an_interrupted_run_is_reported_as_such() {
     assert!(html.contains("(not run)"));
     assert!(html.contains("id=\"plateaus-equivalent-1\""));
     assert!(!html.contains("id=\"plateaus-equivalent-2\""));
+    assert!(
+        html.contains("NOT PASSED: the run did not complete"),
+        "an incomplete run never shows PASS"
+    );
+    assert!(!html.contains("PASS: every result is within its limit"));
 }
 
 #[test]

@@ -44,7 +44,17 @@ pub fn render_html(model: &ReportModel) -> String {
          <h1>{title}</h1>\n",
         font_face_css()
     );
+    let incomplete = model
+        .conditions
+        .status
+        .as_deref()
+        .is_some_and(|s| s != "completed");
     let (class, text) = match verdict {
+        // A run that did not finish has not passed, whatever its finished groups show.
+        Verdict::Pass if incomplete => (
+            "fail",
+            "NOT PASSED: the run did not complete (its recorded groups are within their limits)",
+        ),
         Verdict::Pass => ("pass", "PASS: every result is within its limit"),
         Verdict::Fail => ("fail", "FAIL: a result is beyond its limit (see Pass/fail)"),
         Verdict::NoLimits => ("none", "No limits given: nothing checked"),

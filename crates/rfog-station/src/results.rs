@@ -315,13 +315,14 @@ fn limit_checks(
                     limit,
                 );
             }
-            if let (Some(nominal), Some(tol)) = (l.scale_factor_nominal, l.scale_factor_tolerance) {
-                check(
-                    format!("{what}: |K - K_nominal|/K_nominal"),
-                    relative_deviation(g.scale_factor, nominal).abs(),
-                    tol,
-                );
-            }
+        }
+        // The unit's scale factor is the mean over the groups (as the report judges it).
+        if let (Some(nominal), Some(tol)) = (l.scale_factor_nominal, l.scale_factor_tolerance) {
+            check(
+                format!("{}: |K - K_nominal|/K_nominal", m.method.name()),
+                relative_deviation(m.average.scale_factor, nominal).abs(),
+                tol,
+            );
         }
     }
     if let (Some(c), Some(limit)) = (comparison, l.max_method_deviation) {
