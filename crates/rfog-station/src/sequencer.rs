@@ -188,6 +188,8 @@ pub fn run_steps(
     let started = Instant::now();
     let mut current = None;
     let mut result: Result<(), SequenceError> = Ok(());
+    // Every run starts (and every abort ends) with the table stopped.
+    let mut table_demand_deg_s = 0.0;
     for step in steps.iter().filter(|s| !done.contains(&s.index)) {
         current = Some(step.index);
         result = run_step(
@@ -200,6 +202,7 @@ pub fn run_steps(
             started,
             progress,
             interrupt,
+            &mut table_demand_deg_s,
         );
         if result.is_err() {
             break;
@@ -268,6 +271,7 @@ fn run_step(
     started: Instant,
     progress: &mut dyn Progress,
     interrupt: &AtomicBool,
+    table_demand_deg_s: &mut f64,
 ) -> Result<(), SequenceError> {
     let station = |source| SequenceError::Station {
         step: step.index,
@@ -284,7 +288,17 @@ fn run_step(
     })?;
     // An interrupt that came between steps must not switch the next input on.
     check_interrupt(interrupt, step)?;
-    set_input(plan, bench, step).map_err(station)?;
+    let rate = if step.kind == StepKind::Rate {
+        step.rate_deg_s
+    } else {
+        0.0
+    };
+    // The other method's instrument at rest first: the turntable method has no sawtooth.
+    if step.method == Method::Turntable {
+        if let Some(g) = bench.generator.as_mut() {
+            g.output_off().map_err(station)?;
+        }
+    }
 
     let rate_hz = bench.gyro.sample_rate_hz();
     let chunk = plan.samples_in(0.1).max(1);
@@ -320,20 +334,31 @@ fn run_step(
     };
     drain(bench, run)?;
 
-    // Turntable: read (and keep) samples until the table is at rate; what piled up while
-    // waiting for its answers predates the rate, so it is drained too.
-    if step.method == Method::Turntable {
-        let target = step.rate_deg_s;
+    // The table to its rate (the equivalent method: to rest, if it is not), its demand moved
+    // at most by the acceleration limit per chunk; samples are read (and kept) until it is at
+    // rate, and what piled up while waiting for its answers predates the rate, so it is
+    // drained too.
+    let table_target_deg_s = match step.method {
+        Method::Turntable => rate,
+        Method::Equivalent => 0.0,
+    };
+    let needs_table = step.method == Method::Turntable || *table_demand_deg_s != table_target_deg_s;
+    if let (true, Some(_)) = (needs_table, bench.table.as_ref()) {
         let limit = plan.samples_in(plan.plan.table_timeout_s);
+        let demand_step_deg_s =
+            plan.config.turntable.max_acceleration_deg_s2 * chunk as f64 / rate_hz;
         let mut waited = 0;
         loop {
             check_interrupt(interrupt, step)?;
-            let table = bench
-                .table
-                .as_mut()
-                .expect("validated: turntable method has a table");
-            let at_rate = (table.read_rate().map_err(station)? - target).abs()
-                <= plan.plan.table_tolerance_deg_s;
+            let table = bench.table.as_mut().expect("checked above");
+            let next = approach(*table_demand_deg_s, table_target_deg_s, demand_step_deg_s);
+            if next != *table_demand_deg_s || waited == 0 {
+                table.command_rate(next).map_err(station)?;
+                *table_demand_deg_s = next;
+            }
+            let at_rate = next == table_target_deg_s
+                && (table.read_rate().map_err(station)? - table_target_deg_s).abs()
+                    <= plan.plan.table_tolerance_deg_s;
             if at_rate {
                 drain(bench, run)?;
                 break;
@@ -342,7 +367,7 @@ fn run_step(
                 return Err(station(StationError::Timeout {
                     address: "turntable".into(),
                     command: format!(
-                        "reach {target} °/s within ±{} °/s",
+                        "reach {table_target_deg_s} °/s within ±{} °/s",
                         plan.plan.table_tolerance_deg_s
                     ),
                     timeout: Duration::from_secs_f64(plan.plan.table_timeout_s),
@@ -361,6 +386,14 @@ fn run_step(
                 progress,
             );
         }
+    }
+    if step.method == Method::Equivalent {
+        let g = bench
+            .generator
+            .as_mut()
+            .expect("validated: equivalent method has a generator");
+        g.apply(&plan.sawtooth_for(rate)).map_err(station)?;
+        drain(bench, run)?;
     }
 
     for (phase, seconds) in [(Phase::Settle, step.settle_s), (Phase::Dwell, step.dwell_s)] {
@@ -404,33 +437,11 @@ fn check_interrupt(interrupt: &AtomicBool, step: &StepPlan) -> Result<(), Sequen
     }
 }
 
-/// Applies a step's input with the other method's instrument at rest.
-fn set_input(plan: &LoadedPlan, bench: &mut Bench, step: &StepPlan) -> Result<(), StationError> {
-    let rate = if step.kind == StepKind::Rate {
-        step.rate_deg_s
+/// `from` moved toward `to` by at most `max_step` (exactly `to` once within reach).
+fn approach(from: f64, to: f64, max_step: f64) -> f64 {
+    if (to - from).abs() <= max_step {
+        to
     } else {
-        0.0
-    };
-    match step.method {
-        Method::Equivalent => {
-            if let Some(t) = bench.table.as_mut() {
-                t.stop()?;
-            }
-            let g = bench
-                .generator
-                .as_mut()
-                .expect("validated: equivalent method has a generator");
-            g.apply(&plan.sawtooth_for(rate))
-        }
-        Method::Turntable => {
-            if let Some(g) = bench.generator.as_mut() {
-                g.output_off()?;
-            }
-            let t = bench
-                .table
-                .as_mut()
-                .expect("validated: turntable method has a table");
-            t.command_rate(rate)
-        }
+        from + max_step.copysign(to - from)
     }
 }

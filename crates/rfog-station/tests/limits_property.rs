@@ -194,13 +194,23 @@ fn check_one(
                 );
             }
         }
-        for line in running.turntable.as_ref().unwrap().received() {
+        // Rates within the limit, and each demand within the acceleration limit of the last
+        // (0.1 s of gyro time apart at 100 °/s²: 10 °/s), but for the stop on the way out.
+        let table_lines = running.turntable.as_ref().unwrap().received();
+        let mut last_demand = 0.0f64;
+        for (i, line) in table_lines.iter().enumerate() {
             if let Some(rest) = line.strip_prefix(":demand:rate 1,") {
                 let r: f64 = rest.parse().unwrap();
                 prop_assert!(
                     r.abs() <= max_table_rate,
                     "{line} beyond {max_table_rate} °/s"
                 );
+                let stop = r == 0.0 && table_lines.get(i + 1).is_some_and(|l| l == ":mode:off 1");
+                prop_assert!(
+                    stop || (r - last_demand).abs() <= 10.0 + 1e-9,
+                    "{line} after a demand of {last_demand} °/s: beyond 100 °/s² over 0.1 s"
+                );
+                last_demand = r;
             }
         }
     }
