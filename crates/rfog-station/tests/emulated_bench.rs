@@ -18,7 +18,7 @@ use rfog_station::plan::LoadedPlan;
 use rfog_station::run_dir::{read_journal, JournalEvent};
 use rfog_station::runner::{new_run, recorded_steps, resume_run, stored_plan, RunError};
 use rfog_station::sg::Dialect;
-use rfog_station::twin::{lock, SharedTwin};
+use rfog_station::twin::SharedTwin;
 
 const LIMITS: RampLimits = RampLimits {
     max_amplitude_vpp: 20.0,
@@ -149,8 +149,7 @@ fn every_dialect_and_link_gives_the_in_process_results() {
 /// Runs until the fault stops it, checks the journal and that the generator ended off, then
 /// resumes to completion.
 fn fault_then_resume(setup: Setup, expect: &str) {
-    let twin = LineTwin::shared();
-    let (running, plan) = emulate(twin.clone(), &setup);
+    let (running, plan) = emulate(LineTwin::shared(), &setup);
     let mut bench = instrument_bench(&plan).unwrap();
     let err = new_run(
         &plan,
@@ -199,7 +198,6 @@ fn fault_then_resume(setup: Setup, expect: &str) {
     let steps = recorded_steps(dir).unwrap();
     assert_eq!(steps.len(), 8);
     assert!(done_before < 8);
-    drop(twin);
 }
 
 #[test]
@@ -304,8 +302,7 @@ fn corrupt_and_missing_gyro_frames_are_counted_and_survived() {
 }
 
 #[test]
-fn gyro_link_lost_mid_run_then_resumed() {
-    let twin = LineTwin::shared();
+fn gyro_link_lost_mid_run_aborts_safely_keeping_its_samples() {
     let setup = Setup {
         gyro_faults: StreamFaults {
             stop_after: Some(300),
@@ -313,7 +310,7 @@ fn gyro_link_lost_mid_run_then_resumed() {
         },
         ..Setup::default()
     };
-    let (_running, plan) = emulate(twin.clone(), &setup);
+    let (_running, plan) = emulate(LineTwin::shared(), &setup);
     let mut bench = instrument_bench(&plan).unwrap();
     let err = new_run(
         &plan,
@@ -327,7 +324,8 @@ fn gyro_link_lost_mid_run_then_resumed() {
         panic!("{err}")
     };
     assert!(err.to_string().contains("gyro frame"), "{err}");
-    assert!(lock(&twin).output_rate_hz() > 0.0);
+    // The steps completed before the link went quiet are all there.
+    assert!(!recorded_steps(dir).unwrap().is_empty());
     let journal = read_journal(dir).unwrap();
     assert!(
         matches!(

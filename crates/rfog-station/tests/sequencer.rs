@@ -5,7 +5,7 @@ mod common;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use common::{short_plan, tempdir, LineTwin, Recorder};
+use common::{completed_run, short_plan, tempdir, LineTwin, Recorder};
 use rfog_station::bench_setup::simulated_bench;
 use rfog_station::plan::Method;
 use rfog_station::run_dir::{read_journal, JournalEvent, StepKind, SAMPLES_FILE};
@@ -145,15 +145,7 @@ fn resume_refuses_an_edited_plan() {
 #[test]
 fn results_of_a_run() {
     let plan = short_plan(&["plan.groups=2", "plan.rates_deg_s=[-50, -10, 0, 10, 50]"]);
-    let runs = tempdir("seq-results");
-    let dir = new_run(
-        &plan,
-        &mut simulated_bench(&plan, LineTwin::shared()),
-        &runs,
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let dir = completed_run(&plan, "seq-results");
     let r = rfog_station::results::write_results(&dir).unwrap();
     assert_eq!(r.status, "completed");
     assert_eq!(r.methods.len(), 2);
@@ -190,15 +182,7 @@ fn results_of_a_run() {
 fn reading_a_run_never_changes_it() {
     // A run still being written ends in a half line; analysing it must leave it as it is.
     let plan = short_plan(&[]);
-    let runs = tempdir("seq-readonly");
-    let dir = new_run(
-        &plan,
-        &mut simulated_bench(&plan, LineTwin::shared()),
-        &runs,
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let dir = completed_run(&plan, "seq-readonly");
     let samples = dir.join(SAMPLES_FILE);
     let mut bytes = std::fs::read(&samples).unwrap();
     bytes.extend_from_slice(b"7,turntable,1,20,dwe");

@@ -154,3 +154,16 @@ pub fn instrument_overrides(
         ),
     ]
 }
+
+/// A completed run of `plan` on the in-process bench around a fresh analytic twin.
+pub fn completed_run(plan: &LoadedPlan, tag: &str) -> PathBuf {
+    let mut bench = rfog_station::bench_setup::simulated_bench(plan, LineTwin::shared());
+    rfog_station::runner::new_run(
+        plan,
+        &mut bench,
+        &tempdir(tag),
+        &mut Recorder::default(),
+        &std::sync::atomic::AtomicBool::new(false),
+    )
+    .unwrap()
+}
