@@ -387,14 +387,7 @@ mod tests {
         let y = crate::synthetic::Gaussian::new(2).white(3 * BLOCK + 17, 0.0, 1.0);
         let x = phase(&y);
         let ms = [1, 3, 64, BLOCK - 1, BLOCK, BLOCK + 5, (x.len() - 2) / 2];
-        let all = second_difference_sums(&x, &ms);
-        for (&m, s) in ms.iter().zip(all) {
-            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
-            assert!(
-                (s - single).abs() <= 1e-12 * single,
-                "m={m}: {s} vs {single}"
-            );
-        }
+        assert_sweep_matches_singles(&x, &ms);
     }
 
     /// The strided sweep of large octave m (several groups, partial last blocks) equals one m
@@ -407,14 +400,7 @@ mod tests {
             .take_while(|&m| m <= (x.len() - 2) / 2)
             .chain([3 * STRIDED_BLOCK, 5 * STRIDED_BLOCK, 17 * STRIDED_BLOCK])
             .collect();
-        let all = second_difference_sums(&x, &ms);
-        for (&m, s) in ms.iter().zip(all) {
-            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
-            assert!(
-                (s - single).abs() <= 1e-12 * single,
-                "m={m}: {s} vs {single}"
-            );
-        }
+        assert_sweep_matches_singles(&x, &ms);
     }
 
     /// A record long enough to be split in halves gives the sums of one m at a time.
@@ -433,9 +419,14 @@ mod tests {
             3 * BLOCK + 1,
             16 * BLOCK,
         ];
-        let all = second_difference_sums(&x, &ms);
+        assert_sweep_matches_singles(&x, &ms);
+    }
+
+    /// The sweep over all `ms` gives, for each m, the sum of one m at a time (to 1e-12).
+    fn assert_sweep_matches_singles(x: &[f64], ms: &[usize]) {
+        let all = second_difference_sums(x, ms);
         for (&m, s) in ms.iter().zip(all) {
-            let single = second_difference_sum(&x, m, 0, x.len() - 2 * m);
+            let single = second_difference_sum(x, m, 0, x.len() - 2 * m);
             assert!(
                 (s - single).abs() <= 1e-12 * single,
                 "m={m}: {s} vs {single}"
