@@ -74,14 +74,8 @@ fn step_traces(
 ) -> Result<BTreeMap<usize, StepTrace>, RunDirError> {
     let mut done: BTreeMap<usize, (u32, StepKind)> = BTreeMap::new();
     for e in events {
-        if let JournalEvent::StepDone {
-            step,
-            kind,
-            attempt,
-            ..
-        } = e
-        {
-            done.insert(*step, (*attempt, *kind));
+        if let JournalEvent::StepDone { id, attempt, .. } = e {
+            done.insert(id.step, (*attempt, id.kind));
         }
     }
     let mut attempts: BTreeMap<(usize, u32), StepTrace> = BTreeMap::new();
@@ -299,7 +293,7 @@ fn sequence(plan: &LoadedPlan, events: &[JournalEvent]) -> Vec<SequenceStep> {
     let done: Vec<usize> = events
         .iter()
         .filter_map(|e| match e {
-            JournalEvent::StepDone { step, .. } => Some(*step),
+            JournalEvent::StepDone { id, .. } => Some(id.step),
             _ => None,
         })
         .collect();

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use rfog_history::{History, HistoryError, MethodResult, NewRun, Point, RunId, RunStatus};
 
 use crate::results::{current_results, MethodResults, RunResults};
-use crate::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepKind};
+use crate::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepId, StepKind};
 use crate::runner::stored_plan;
 
 /// Why a run could not be recorded.
@@ -77,11 +77,14 @@ fn journal_points(events: &[JournalEvent]) -> Vec<Point> {
     let mut done = BTreeMap::new();
     for e in events {
         if let JournalEvent::StepDone {
-            step,
-            method,
-            group,
-            kind: StepKind::Rate,
-            rate_deg_s,
+            id:
+                StepId {
+                    step,
+                    method,
+                    group,
+                    kind: StepKind::Rate,
+                    rate_deg_s,
+                },
             stats,
             ..
         } = e

@@ -147,6 +147,21 @@ pub struct StepStats {
     pub last_counter: u64,
 }
 
+/// Which step a journal event is about.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepId {
+    /// Step index in the run (0-based).
+    pub step: usize,
+    /// Method.
+    pub method: Method,
+    /// Group (1-based).
+    pub group: u32,
+    /// Static or rate.
+    pub kind: StepKind,
+    /// Commanded rate, °/s (0 for static steps).
+    pub rate_deg_s: f64,
+}
+
 /// One journal event.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
@@ -155,21 +170,15 @@ pub enum JournalEvent {
     RunStarted { attempt: u32, utc: String },
     /// A step started.
     StepStarted {
-        step: usize,
-        method: Method,
-        group: u32,
-        kind: StepKind,
-        rate_deg_s: f64,
+        #[serde(flatten)]
+        id: StepId,
         attempt: u32,
         utc: String,
     },
     /// A step's dwell completed.
     StepDone {
-        step: usize,
-        method: Method,
-        group: u32,
-        kind: StepKind,
-        rate_deg_s: f64,
+        #[serde(flatten)]
+        id: StepId,
         attempt: u32,
         stats: StepStats,
         /// Gyro link statistics at the end of the step (cumulative for the connection).

@@ -9,7 +9,7 @@ use crate::error::StationError;
 use crate::plan::{load_plan, sha256_hex, LoadedPlan, Method, PlanError};
 use crate::run_dir::{
     read_checked_plan, read_journal, read_samples, utc_now, JournalEvent, Phase, RunDir,
-    RunDirError, RunRecord, StepKind, PLAN_FILE,
+    RunDirError, RunRecord, StepId, StepKind, PLAN_FILE,
 };
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 
@@ -152,7 +152,7 @@ pub fn resume_run(
     let done: Vec<usize> = events
         .iter()
         .filter_map(|e| match e {
-            JournalEvent::StepDone { step, .. } => Some(*step),
+            JournalEvent::StepDone { id, .. } => Some(id.step),
             _ => None,
         })
         .collect();
@@ -192,11 +192,14 @@ pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
     let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
     for e in read_journal(dir)? {
         if let JournalEvent::StepDone {
-            step,
-            method,
-            group,
-            kind,
-            rate_deg_s,
+            id:
+                StepId {
+                    step,
+                    method,
+                    group,
+                    kind,
+                    rate_deg_s,
+                },
             attempt,
             ..
         } = e

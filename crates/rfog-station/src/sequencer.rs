@@ -8,7 +8,8 @@ use crate::error::StationError;
 use crate::gyro::{GyroSample, GyroSource};
 use crate::plan::{LoadedPlan, Method};
 use crate::run_dir::{
-    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepKind, StepStats,
+    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepId, StepKind,
+    StepStats,
 };
 use crate::sg::RampSource;
 use crate::table::RateTable;
@@ -96,6 +97,19 @@ pub struct StepPlan {
     pub settle_s: f64,
     /// Dwell, s of gyro time.
     pub dwell_s: f64,
+}
+
+impl StepPlan {
+    /// The step as the journal names it.
+    pub fn id(&self) -> StepId {
+        StepId {
+            step: self.index,
+            method: self.method,
+            group: self.group,
+            kind: self.kind,
+            rate_deg_s: self.rate_deg_s,
+        }
+    }
 }
 
 /// Every step of a plan, in the order they run.
@@ -278,11 +292,7 @@ fn run_step(
         source,
     };
     run.journal(&JournalEvent::StepStarted {
-        step: step.index,
-        method: step.method,
-        group: step.group,
-        kind: step.kind,
-        rate_deg_s: step.rate_deg_s,
+        id: step.id(),
         attempt,
         utc: utc_now(),
     })?;
@@ -414,11 +424,7 @@ fn run_step(
         }
     }
     run.journal(&JournalEvent::StepDone {
-        step: step.index,
-        method: step.method,
-        group: step.group,
-        kind: step.kind,
-        rate_deg_s: step.rate_deg_s,
+        id: step.id(),
         attempt,
         stats: running.stats(),
         link: bench.gyro.link_stats(),
