@@ -28,7 +28,7 @@ use crate::common::print_table;
     finishes it.\n\
     Exit status: 0 when the run completed and passed its [plan.limits], 1 otherwise.")]
 pub struct TestArgs {
-    /// Gyro file with a [plan] section, or a plan file naming its gyro file.
+    /// Gyro file with a `[plan]` section, or a plan file naming its gyro file.
     #[arg(value_name = "PLAN", required_unless_present = "resume")]
     plan: Option<PathBuf>,
     /// Override a configuration or plan value, e.g. --set plan.dwell_s=1 (repeatable).

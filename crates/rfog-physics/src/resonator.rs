@@ -108,15 +108,6 @@ impl Resonator {
     }
 }
 
-/// Square-wave FM deviation ±Φ·f_m/π of a triangle phase of peak-to-peak Φ (rad) at f_m.
-pub fn triangle_fm_deviation_hz(phase_pp_rad: f64, frequency_hz: f64) -> f64 {
-    phase_pp_rad * frequency_hz / PI
-}
-
-/// Triangle phase peak-to-peak, rad, that gives an FM deviation at f_m.
-pub fn triangle_phase_pp_rad(deviation_hz: f64, frequency_hz: f64) -> f64 {
-    deviation_hz * PI / frequency_hz
-}
 
 #[cfg(test)]
 mod tests {
@@ -188,12 +179,5 @@ mod tests {
         let p = ring.square_fm_demod_periodic(0.1 * w, 0.4 * w, 103);
         let m = ring.square_fm_demod_periodic(-0.1 * w, 0.4 * w, 103);
         assert!((p + m).abs() < 1e-12 && m > 0.0, "{p} {m}");
-    }
-
-    #[test]
-    fn triangle_deviation() {
-        // Φ = π rad at 50 kHz gives ±50 kHz.
-        assert!((triangle_fm_deviation_hz(PI, 50e3) - 50e3).abs() < 1e-9);
-        assert!((triangle_phase_pp_rad(50e3, 50e3) - PI).abs() < 1e-12);
     }
 }

@@ -6,9 +6,9 @@
 //! interleaved sub-grids (offsets τ/M, 2τ/M, … τ) do not talk to each other: each is a
 //! recursion of step τ, so the engine runs M of them, each through the whole period.
 //!
-//! Speed comes from a co-rotating frame: with E_in = e^{iΦ[k]} (all phases of the light:
-//! laser tuning, phase noise, triangle, sawtooth) the field G[k] = E[k]·e^{-iΦ[k]} obeys
-//! `G[k] = κ1 + R·e^{i(ψ - ΔΦ[k])}·G[k-1]` with ΔΦ[k] the light's phase advance over the
+//! Speed comes from a co-rotating frame: with `E_in = e^{iΦ[k]}` (all phases of the light:
+//! laser tuning, phase noise, triangle, sawtooth) the field `G[k] = E[k]·e^{-iΦ[k]}` obeys
+//! `G[k] = κ1 + R·e^{i(ψ - ΔΦ[k])}·G[k-1]` with `ΔΦ[k]` the light's phase advance over the
 //! round trip ending at step k, and |G| = |E|. All deterministic phases are piecewise linear,
 //! so ΔΦ is constant over runs of steps: the multiplier is one sin/cos per run, and a step is a
 //! complex multiply-add and a squared modulus, no trigonometry. A step whose round trip holds a
@@ -70,7 +70,7 @@ pub enum PhaseNoise {
     Off,
     /// One random realization per step (the twin in time).
     Sampled,
-    /// The ensemble average: the recursion run on the field's mean E[G] and mean intensity
+    /// The ensemble average: the recursion run on the field's mean `E[G]` and mean intensity
     /// E[|G|²], which obey `E[G] ← m·(1 - σ²/2)·E[G] + κ1` and
     /// `E|G|² ← R²·(1 + E[d⁴]/4)·E|G|² + 2κ1·Re(m·(1 - σ²/2)·E[G]) + κ1²` for the rotation
     /// (1 - d²/2, -d) of an increment d of variance σ² independent of the past. This is how the

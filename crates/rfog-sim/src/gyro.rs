@@ -241,7 +241,7 @@ impl Gyro {
         }
     }
 
-    /// The analog noise per ADC sample with no light, LSB (see [`Detector::dither_lsb`]).
+    /// The analog noise per ADC sample with no light, LSB.
     pub fn adc_dither_lsb(&self) -> f64 {
         self.detector.dither_lsb()
     }

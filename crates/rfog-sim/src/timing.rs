@@ -82,9 +82,4 @@ impl Timing {
     pub fn adc_rate_hz(&self) -> f64 {
         self.substeps as f64 / self.round_trip_s
     }
-
-    /// Field steps per simulated second, both sub-grids counted (per direction).
-    pub fn steps_per_second(&self) -> f64 {
-        self.adc_rate_hz()
-    }
 }
