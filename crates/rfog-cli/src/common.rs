@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 
 /// The gyro configuration file and its overrides.
 #[derive(Debug, Args)]

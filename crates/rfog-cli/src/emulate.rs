@@ -183,7 +183,7 @@ impl GyroLinkArgs {
     }
 }
 
-fn dialect(arg: Option<DialectArg>, config: &rfog_physics::GyroConfig) -> Result<Dialect> {
+fn dialect(arg: Option<DialectArg>, config: &rfog_config::GyroConfig) -> Result<Dialect> {
     Ok(match arg {
         Some(DialectArg::Keysight) => Dialect::Keysight,
         Some(DialectArg::Rigol) => Dialect::Rigol,

@@ -3,8 +3,9 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
+use rfog_config::GyroConfig;
 use rfog_physics::sawtooth::serrodyne_order_power;
-use rfog_physics::{GyroConfig, Ramp, SawtoothSetting};
+use rfog_physics::{Ramp, SawtoothSetting};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};

@@ -108,7 +108,6 @@ impl Resonator {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 use rfog_sim::{Engine, Gyro, Input, Sample};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -15,7 +15,7 @@
 //! The demodulated value is normalized to the resonance's peak signal: a fixed digital gain set
 //! from the nominal optical power, so power fluctuations reach the output as they would.
 
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 
 use crate::field::HalfSums;
 use crate::noise::NoiseSource;

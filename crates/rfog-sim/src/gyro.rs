@@ -1,8 +1,9 @@
 //! The digital twin as the test station sees it: a gyro on its bench (signal generator and
 //! rate table), producing output samples.
 
+use rfog_config::GyroConfig;
 use rfog_physics::sawtooth::SawtoothCalculator;
-use rfog_physics::{Coil, GyroConfig, LockLoop, SawtoothSetting};
+use rfog_physics::{Coil, LockLoop, SawtoothSetting};
 
 use crate::detector::Detector;
 use crate::fast::{DiscriminantTable, FastOptics};

@@ -8,7 +8,7 @@
 //! advances one modulation period at a time from a table the field engine computes.
 //!
 //! ```no_run
-//! # use rfog_physics::GyroConfig;
+//! # use rfog_config::GyroConfig;
 //! # use rfog_sim::{Engine, Gyro, Input};
 //! let config = GyroConfig::load("examples/paper.toml".as_ref(), &[]).unwrap();
 //! let mut gyro = Gyro::new(&config, Engine::Field, config.simulation.seed).unwrap();

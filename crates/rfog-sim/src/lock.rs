@@ -1,7 +1,8 @@
 //! The laser lock: digital accumulation filter 1/(1+τs) and PI controller Kp(1+τ1·s)/(τ1·s)
 //! driving the laser current, updated once per modulation period from the CW demodulated error.
 
-use rfog_physics::{GyroConfig, LockLoop};
+use rfog_config::GyroConfig;
+use rfog_physics::LockLoop;
 
 /// State of the lock loop.
 #[derive(Debug, Clone)]

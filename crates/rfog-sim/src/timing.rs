@@ -9,7 +9,7 @@
 //! so its phase excursion is Φ = π·deviation/f_m'. The output sample is a whole number K of
 //! modulation periods, so the output rate is f_m'/K, close to the configured one.
 
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 
 use crate::SimError;
 

@@ -10,8 +10,8 @@
 
 use std::f64::consts::PI;
 
+use rfog_config::GyroConfig;
 use rfog_physics::units::earth_rate_vertical_deg_s;
-use rfog_physics::GyroConfig;
 
 /// What the table imposes on the gyro during one period.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -8,8 +8,9 @@
 
 use std::f64::consts::PI;
 
+use rfog_config::GyroConfig;
 use rfog_physics::serrodyne::RampWaveform;
-use rfog_physics::{Direction, Drive, GyroConfig, Ramp, SawtoothSetting};
+use rfog_physics::{Direction, Drive, Ramp, SawtoothSetting};
 
 use crate::SimError;
 

@@ -44,7 +44,7 @@ fn lock_acquires_from_a_cold_start() {
 /// Per-period CW filtered error and CCW error after an input step at t = 0, relative to the
 /// settled values before the step.
 fn step(
-    config: &rfog_physics::GyroConfig,
+    config: &rfog_config::GyroConfig,
     input: Input,
     periods: usize,
 ) -> (f64, Vec<(f64, f64, f64)>) {

@@ -20,7 +20,7 @@ fn halves(optics: &mut FieldOptics, timing: &Timing, detuning_hz: f64) -> [f64; 
     [s[0] / n, s[1] / n]
 }
 
-fn optics(config: &rfog_physics::GyroConfig, deviation_hz: f64) -> (FieldOptics, Timing) {
+fn optics(config: &rfog_config::GyroConfig, deviation_hz: f64) -> (FieldOptics, Timing) {
     let timing = Timing::new(config).unwrap();
     let r = config.resonator().round_trip_amplitude;
     let o = FieldOptics::new(timing, r, deviation_hz, (0.0, PhaseNoise::Off), 0.0, 0);

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 use rfog_sim::{Engine, Gyro, Input, Sample};
 
 fn equivalent(config: &GyroConfig, rate: f64) -> Input {

@@ -21,7 +21,7 @@ fn setting(f: f64) -> SawtoothSetting {
 /// Equivalent detuning (Hz) of a sawtooth at f in a configuration: the pure-tone detuning that
 /// gives the same mean CCW error.
 fn equivalent(
-    config: &rfog_physics::GyroConfig,
+    config: &rfog_config::GyroConfig,
     table: &rfog_sim::fast::DiscriminantTable,
     f: f64,
     guess: f64,

@@ -10,7 +10,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use rfog_physics::{GyroConfig, SawtoothSetting};
+use rfog_config::GyroConfig;
+use rfog_physics::SawtoothSetting;
 
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
@@ -276,7 +277,7 @@ fn default_table_timeout() -> f64 {
 pub enum PlanError {
     /// The gyro configuration (or the plan file) could not be read.
     #[error(transparent)]
-    Config(#[from] rfog_physics::ConfigError),
+    Config(#[from] rfog_config::ConfigError),
     /// The plan file could not be read or parsed.
     #[error("{path}: {message}")]
     File { path: PathBuf, message: String },
@@ -384,7 +385,7 @@ fn apply_plan_overrides(
         toml::Value::Table(config.plan.clone().unwrap_or_default()),
     );
     let text = toml::to_string(&wrapper).expect("a TOML table serializes");
-    let edited = rfog_physics::config::apply_overrides(&text, path, &plan_overrides)?;
+    let edited = rfog_config::apply_overrides(&text, path, &plan_overrides)?;
     let table: toml::Table = toml::from_str(&edited).expect("edited TOML parses");
     config.plan = table.get("plan").and_then(|p| p.as_table()).cloned();
     Ok(())

@@ -3,7 +3,8 @@
 
 use std::sync::{Arc, Mutex};
 
-use rfog_physics::{GyroConfig, SawtoothSetting};
+use rfog_config::GyroConfig;
+use rfog_physics::SawtoothSetting;
 
 use crate::plan::SimEngine;
 

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 use rfog_sim::fast::DiscriminantTable;
 use rfog_sim::{Engine, Gyro, Input};
 

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::resonator::Resonator;
-use crate::sagnac::Coil;
-use crate::sawtooth::{Drive, SawtoothCalculator};
-use crate::signal_generator::{RampLimits, SignalGeneratorModel};
+use rfog_physics::resonator::Resonator;
+use rfog_physics::sagnac::Coil;
+use rfog_physics::sawtooth::{Drive, SawtoothCalculator};
+use rfog_physics::signal_generator::{RampLimits, SignalGeneratorModel};
 
 mod sections;
 mod validate;

@@ -1,7 +1,7 @@
 //! Physical plausibility of a configuration: each rule names the key it checks.
 
 use super::GyroConfig;
-use crate::signal_generator::SignalGeneratorModel;
+use rfog_physics::signal_generator::SignalGeneratorModel;
 
 /// A rule a value broke.
 pub(super) struct Violation {
