@@ -24,6 +24,24 @@ impl ConfigArgs {
     }
 }
 
+/// The twin's physics engine on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EngineArg {
+    /// Round-trip field recursion (the reference).
+    Field,
+    /// One step per modulation period from a field-computed table.
+    Fast,
+}
+
+impl From<EngineArg> for rfog_sim::Engine {
+    fn from(engine: EngineArg) -> Self {
+        match engine {
+            EngineArg::Field => rfog_sim::Engine::Field,
+            EngineArg::Fast => rfog_sim::Engine::Fast,
+        }
+    }
+}
+
 /// Output format of tabular results.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Format {

@@ -13,11 +13,10 @@ use rfog_station::emulator::gyro::StreamFaults;
 use rfog_station::emulator::table::TableDialect;
 use rfog_station::emulator::Faults;
 use rfog_station::frame::FrameSpec;
-use rfog_station::plan::SimEngine;
 use rfog_station::sg::Dialect;
 use rfog_station::twin;
 
-use crate::common::ConfigArgs;
+use crate::common::{ConfigArgs, EngineArg};
 
 /// Arguments of `rfog emulate`.
 #[derive(Debug, Args)]
@@ -152,12 +151,6 @@ enum TableArg {
     Aerosmith,
 }
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum EngineArg {
-    Field,
-    Fast,
-}
-
 impl GyroLinkArgs {
     fn emulator(&self) -> Result<Option<GyroEmulator>> {
         let link = match (&self.listen, &self.udp_to, self.pty) {
@@ -286,14 +279,11 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
         check_address(address)?;
     }
     let config = common.config.load()?;
-    let engine = match common.engine {
-        EngineArg::Field => SimEngine::Field,
-        EngineArg::Fast => SimEngine::Fast,
-    };
+    let engine = rfog_sim::Engine::from(common.engine);
     let seed = common.seed.unwrap_or(config.simulation.seed);
     eprintln!(
         "rfog emulate: preparing the digital twin ({} engine, seed {seed})",
-        engine_name(engine)
+        engine.name()
     );
     let twin = twin::simulated_twin(&config, engine, seed)?;
     let running =
@@ -316,11 +306,4 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
     }
     eprintln!("rfog emulate: stopped");
     Ok(())
-}
-
-fn engine_name(engine: SimEngine) -> &'static str {
-    match engine {
-        SimEngine::Field => "field",
-        SimEngine::Fast => "fast",
-    }
 }

@@ -70,7 +70,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     write_model(&model, &out)?;
     println!("report: {}", out.display());
     if let Some(db) = &args.db {
-        let recorded = rfog_station::record::record_run(db, &args.run_dir)
+        let recorded = rfog_history::record_run(db, &args.run_dir)
             .with_context(|| format!("recording {} into the history", args.run_dir.display()))?;
         println!(
             "history: run {} recorded as {} ({} plateaus, {} results) in {}",

@@ -8,10 +8,12 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rfog_station::plan::{load_plan, BenchKind, LoadedPlan};
-use rfog_station::results::{write_results, MethodResults, RunResults};
-use rfog_station::run_dir::{Phase, StepKind};
-use rfog_station::runner::{new_run, resume_run, stored_plan, RunError};
+use rfog_run::plan::{load_plan, LoadedPlan};
+use rfog_run::results::{write_results, MethodResults, RunResults};
+use rfog_run::run_dir::{Phase, StepKind};
+use rfog_run::stored_plan;
+use rfog_station::bench_spec::{BenchKind, BenchSpec};
+use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sequencer::{Bench, Progress, StepProgress};
 use rfog_station::{bench_setup, twin};
 
@@ -97,16 +99,14 @@ impl Progress for ProgressPrinter {
 }
 
 fn bench_for(plan: &LoadedPlan) -> Result<Bench> {
-    Ok(match plan.plan.bench.kind {
+    let spec = BenchSpec::of(plan)?;
+    Ok(match spec.kind {
         BenchKind::Simulated => {
-            let twin = twin::simulated_twin(
-                &plan.config,
-                plan.plan.bench.engine,
-                plan.config.simulation.seed,
-            )?;
-            bench_setup::simulated_bench(plan, twin)
+            let twin =
+                twin::simulated_twin(&plan.config, spec.engine, plan.config.simulation.seed)?;
+            bench_setup::simulated_bench(plan, &spec, twin)
         }
-        BenchKind::Instruments => bench_setup::instrument_bench(plan)?,
+        BenchKind::Instruments => bench_setup::instrument_bench(plan, &spec)?,
     })
 }
 
@@ -175,7 +175,7 @@ fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
         }
     });
     match db {
-        Some(db) => match rfog_station::record::record_run(&db, dir) {
+        Some(db) => match rfog_history::record_run(&db, dir) {
             Ok(r) => println!("history: {} ({:?})", r.db.display(), r.status),
             Err(e) => eprintln!("rfog: history: {e}"),
         },

@@ -133,28 +133,10 @@ pub(crate) fn check_limits(config: &GyroConfig, settings: &[SawtoothSetting]) ->
     let limits = config.ramp_limits();
     let model = config.signal_generator_model().name();
     let mut problems = Vec::new();
-    for s in settings.iter().filter(|s| s.ramp != Ramp::Off) {
-        if s.amplitude_vpp > limits.max_amplitude_vpp {
-            problems.push(format!(
-                "amplitude {:.3} Vpp is above the {model}'s limit of {} Vpp into high-Z \
-                 (signal_generator.max_amplitude_vpp)",
-                s.amplitude_vpp, limits.max_amplitude_vpp
-            ));
-        }
-        if s.frequency_hz > limits.max_frequency_hz {
-            problems.push(format!(
-                "{:.1} Hz ({:.2} °/s) is above the {model}'s ramp limit of {} Hz \
-                 (signal_generator.max_frequency_hz)",
-                s.frequency_hz,
-                config.sawtooth().rate_for_setting(s),
-                limits.max_frequency_hz
-            ));
-        }
-        if s.frequency_hz < limits.min_frequency_hz {
-            problems.push(format!(
-                "{} Hz is below the {model}'s lowest ramp frequency of {} Hz",
-                s.frequency_hz, limits.min_frequency_hz
-            ));
+    for s in settings {
+        if let Err(e) = limits.check(s) {
+            let rate_deg_s = config.sawtooth().rate_for_setting(s);
+            problems.push(format!("{rate_deg_s:.2} °/s: {model}: {e}"));
         }
     }
     problems.dedup();

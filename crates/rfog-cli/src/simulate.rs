@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use rfog_sim::{Engine, Gyro, Input, Sample};
 use serde::Serialize;
 
-use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};
+use crate::common::{print_csv, print_json, print_table, ConfigArgs, EngineArg, Format};
 use crate::saw::check_limits;
 
 /// Arguments of `rfog simulate`.
@@ -59,14 +59,6 @@ enum InputKind {
     Turntable,
     /// Sawtooth on the modulators (the biased-sawtooth method).
     Equivalent,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum EngineArg {
-    /// Round-trip field recursion (the reference).
-    Field,
-    /// One step per modulation period from a field-computed table.
-    Fast,
 }
 
 #[derive(Debug, Serialize)]
@@ -139,10 +131,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             (Input::Sawtooth(setting), "equivalent")
         }
     };
-    let engine = match args.engine {
-        EngineArg::Field => Engine::Field,
-        EngineArg::Fast => Engine::Fast,
-    };
+    let engine = Engine::from(args.engine);
     let seed = args.seed.unwrap_or(config.simulation.seed);
     let settle_s = match args.settle_s {
         Some(s) if s.is_finite() && s >= 0.0 => s,

@@ -25,8 +25,8 @@ fn report_of_a_run_directory() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        dir.join("results.json").is_file(),
-        "analysed first when results.json is missing"
+        !dir.join("results.json").exists(),
+        "analysed for the report, but reading a run writes nothing into it"
     );
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     for id in [

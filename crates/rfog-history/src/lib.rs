@@ -12,11 +12,14 @@ use std::time::Duration;
 
 use rusqlite::{params, Connection, OptionalExtension, TransactionBehavior};
 
+mod from_run;
 mod records;
 mod schema;
 mod trend;
 
-pub use records::{MethodResult, NewRun, Point, RunId, RunRecord, RunStatus};
+pub use from_run::{record_run, result_rows, RecordError, Recorded};
+pub use records::{MethodResult, NewRun, Point, RunId, RunRecord};
+pub use rfog_run::RunStatus;
 pub use schema::SCHEMA_VERSION;
 pub use trend::{Trend, TrendPoint};
 

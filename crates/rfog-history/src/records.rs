@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use rfog_run::RunStatus;
+
 /// Row id of a run in the database.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(transparent)]
@@ -10,44 +12,6 @@ pub struct RunId(pub i64);
 impl std::fmt::Display for RunId {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         self.0.fmt(f)
-    }
-}
-
-/// Where a run stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RunStatus {
-    /// Begun and not finished: still going, or its writer died.
-    Running,
-    /// Every step done and analysed.
-    Completed,
-    /// Stopped by an error.
-    Failed,
-    /// Stopped on purpose (Ctrl-C, operator).
-    Aborted,
-}
-
-impl RunStatus {
-    /// The name stored in the database and shown to users.
-    pub fn name(self) -> &'static str {
-        match self {
-            RunStatus::Running => "running",
-            RunStatus::Completed => "completed",
-            RunStatus::Failed => "failed",
-            RunStatus::Aborted => "aborted",
-        }
-    }
-
-    /// The status of a stored name.
-    pub fn from_name(name: &str) -> Option<Self> {
-        [
-            RunStatus::Running,
-            RunStatus::Completed,
-            RunStatus::Failed,
-            RunStatus::Aborted,
-        ]
-        .into_iter()
-        .find(|s| s.name() == name)
     }
 }
 

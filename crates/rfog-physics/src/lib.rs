@@ -14,3 +14,4 @@ pub mod units;
 pub use lock_loop::LockLoop;
 pub use sagnac::Coil;
 pub use sawtooth::{Direction, Drive, Ramp, SawtoothSetting};
+pub use signal_generator::{RampLimitError, RampLimits};

@@ -2,22 +2,21 @@
 //! of the plan, the results (`results.json`, analysed first when missing or older than the
 //! journal), the output against time from `samples.csv`, and the plan's limits.
 //!
-//! The adapter lives here, above the station, because the report is what needs it: the station
-//! knows nothing of reports, and the CLI stays thin (`rfog report`, `rfog compare` and
+//! The adapter lives here, above the run format (`rfog-run`), because the report is what needs
+//! it: neither the run format nor the station knows of reports, and the CLI stays thin (`rfog report`, `rfog compare` and
 //! `rfog test` all call [`model_from_run`] or [`write_report`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rfog_physics::Ramp;
-use rfog_station::plan::{LoadedPlan, Method, PassLimits};
-use rfog_station::record::journal_status;
-use rfog_station::results::{current_results, GroupResults, MethodResults, RunResults};
-use rfog_station::run_dir::{
+use rfog_run::plan::{LoadedPlan, Method, PassLimits};
+use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
+use rfog_run::run_dir::{
     read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord, StepKind, RUN_FILE,
 };
-use rfog_station::runner::{stored_plan, RunError};
-use rfog_station::sequencer::step_list;
+use rfog_run::step_list;
+use rfog_run::{journal_status, stored_plan, ReadError};
 
 use crate::model::{
     AllanPoint, Conditions, FitResult, GroupReport, Instrument, Limits, MethodDeviation,
@@ -43,7 +42,7 @@ pub enum ReportError {
     },
     /// The plan or the analysis of the run failed.
     #[error(transparent)]
-    Run(#[from] RunError),
+    Run(#[from] ReadError),
     /// A file of the run directory is unreadable or corrupt.
     #[error(transparent)]
     RunDir(#[from] RunDirError),

@@ -18,10 +18,12 @@ use crate::SimError;
 /// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
 pub const FAST_TABLE_POINTS: usize = 8192;
 
-/// Which physics advances the twin.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which physics advances the twin (as written in plans: `plan.bench.engine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Engine {
     /// Round-trip field recursion of both directions (the reference).
+    #[default]
     Field,
     /// One step per modulation period from a table the field engine computes.
     Fast,

@@ -7,7 +7,9 @@ use std::time::Duration;
 use crate::error::StationError;
 use crate::frame::FrameSpec;
 use crate::gyro::{FramedGyro, GyroSource, UdpStream};
-use crate::plan::{BenchKind, GyroTransport, LoadedPlan, Method};
+use rfog_run::{LoadedPlan, Method};
+
+use crate::bench_spec::{BenchKind, BenchSpec, GyroTransport};
 use crate::sequencer::Bench;
 use crate::sg::{Dialect, ScpiGenerator};
 use crate::sim_bench::{SimGenerator, SimGyro, SimTable};
@@ -22,9 +24,10 @@ pub fn table_limits(plan: &LoadedPlan) -> TableLimits {
 }
 
 /// The in-process simulated bench around `twin`.
-pub fn simulated_bench(plan: &LoadedPlan, twin: SharedTwin) -> Bench {
+pub fn simulated_bench(plan: &LoadedPlan, spec: &BenchSpec, twin: SharedTwin) -> Bench {
     let methods = &plan.plan.methods;
     Bench {
+        spec: spec.clone(),
         generator: methods
             .contains(&Method::Equivalent)
             .then(|| Box::new(SimGenerator::new(twin.clone(), plan.config.ramp_limits())) as _),
@@ -36,8 +39,7 @@ pub fn simulated_bench(plan: &LoadedPlan, twin: SharedTwin) -> Bench {
 }
 
 /// Connects to the instruments of an `instruments` bench.
-pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
-    let spec = &plan.plan.bench;
+pub fn instrument_bench(plan: &LoadedPlan, spec: &BenchSpec) -> Result<Bench, StationError> {
     debug_assert_eq!(spec.kind, BenchKind::Instruments);
     let timeout = Duration::from_secs_f64(spec.timeout_s);
     let methods = &plan.plan.methods;
@@ -128,6 +130,7 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
         }
     };
     Ok(Bench {
+        spec: spec.clone(),
         generator,
         table,
         gyro,

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use rfog_run::LinkStats;
+
 use crate::error::StationError;
 
 /// Byte order of a field or checksum.
@@ -356,21 +358,6 @@ fn mask(bits: u32) -> u64 {
     } else {
         (1u64 << bits) - 1
     }
-}
-
-/// Link statistics of a decoder.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct LinkStats {
-    /// Frames decoded and accepted.
-    pub frames: u64,
-    /// Candidate frames whose checksum did not match.
-    pub checksum_errors: u64,
-    /// Bytes dropped while searching for sync.
-    pub bytes_dropped: u64,
-    /// Samples missing according to the gyro's counter.
-    pub missing_samples: u64,
-    /// Number of jumps in the gyro's counter.
-    pub sequence_gaps: u64,
 }
 
 /// One decoded frame.

@@ -5,16 +5,9 @@ use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use crate::error::StationError;
-use crate::frame::{DecodedFrame, FrameDecoder, FrameSpec, LinkStats};
+use rfog_run::{GyroSample, LinkStats};
 
-/// One gyro output sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GyroSample {
-    /// The gyro's own sample counter (or the count received, if frames carry none).
-    pub counter: u64,
-    /// Rate output, counts (or the frame's engineering unit).
-    pub output: f64,
-}
+use crate::frame::{DecodedFrame, FrameDecoder, FrameSpec};
 
 /// The role of the gyro in a test: a stream of samples.
 pub trait GyroSource: Send {

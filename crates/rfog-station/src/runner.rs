@@ -1,17 +1,14 @@
 //! A whole run: create (or reopen) the run directory, identify the instruments, run the steps,
 //! and read the recorded steps back for analysis.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use crate::error::StationError;
-use crate::plan::{load_plan, sha256_hex, LoadedPlan, Method, PlanError};
-use crate::run_dir::{
-    read_checked_plan, read_journal, read_samples, utc_now, JournalEvent, Phase, RunDir,
-    RunDirError, RunRecord, StepId, StepKind, PLAN_FILE,
-};
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
+use rfog_run::plan::{sha256_hex, PlanError};
+use rfog_run::run_dir::{read_journal, utc_now, JournalEvent, RunDir, RunDirError, RunRecord};
+use rfog_run::LoadedPlan;
 
 /// Why a run could not start, or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -44,7 +41,7 @@ pub fn new_run(
     progress: &mut dyn Progress,
     interrupt: &AtomicBool,
 ) -> Result<PathBuf, RunError> {
-    let instruments = bench.identify(plan)?;
+    let instruments = bench.identify()?;
     let plan_toml = plan.effective_toml();
     let serial = plan.config.gyro.serial.clone();
     let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S").to_string();
@@ -69,7 +66,7 @@ pub fn new_run(
         started_utc: utc_now(),
         plan_sha256: sha256_hex(&plan_toml),
         seed: plan.config.simulation.seed,
-        bench: format!("{:?}", plan.plan.bench.kind).to_lowercase(),
+        bench: bench.spec.kind.name().to_owned(),
         sample_rate_hz: bench.gyro.sample_rate_hz(),
         instruments,
     };
@@ -109,12 +106,6 @@ fn claim_run_dir(runs_dir: &Path, name: &str) -> Result<PathBuf, RunDirError> {
     }
 }
 
-/// The plan stored in a run directory, after checking it against the recorded hash.
-pub fn stored_plan(dir: &Path) -> Result<(LoadedPlan, RunRecord), RunError> {
-    let (record, _) = read_checked_plan(dir)?;
-    Ok((load_plan(&dir.join(PLAN_FILE), &[])?, record))
-}
-
 /// Finishes an interrupted run: same plan (hash checked), same instruments (identities
 /// checked), only the steps not yet done.
 pub fn resume_run(
@@ -135,7 +126,7 @@ pub fn resume_run(
             message: "the run is already complete".into(),
         });
     }
-    let found = bench.identify(plan)?;
+    let found = bench.identify()?;
     if found != record.instruments {
         return Err(RunError::Resume {
             dir: dir.to_owned(),
@@ -166,68 +157,4 @@ pub fn resume_run(
             source: Box::new(source),
         }
     })
-}
-
-/// A completed step's dwell samples, read back from the run directory.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordedStep {
-    /// Step index.
-    pub step: usize,
-    /// Method.
-    pub method: Method,
-    /// Group (1-based).
-    pub group: u32,
-    /// Static or rate.
-    pub kind: StepKind,
-    /// Commanded rate, °/s.
-    pub rate_deg_s: f64,
-    /// Gyro time of each dwell sample, s.
-    pub time_s: Vec<f64>,
-    /// Dwell outputs.
-    pub output: Vec<f64>,
-}
-
-/// Every completed step's dwell samples (from the attempt that completed it), in step order.
-pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
-    let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
-    for e in read_journal(dir)? {
-        if let JournalEvent::StepDone {
-            id:
-                StepId {
-                    step,
-                    method,
-                    group,
-                    kind,
-                    rate_deg_s,
-                },
-            attempt,
-            ..
-        } = e
-        {
-            let s = RecordedStep {
-                step,
-                method,
-                group,
-                kind,
-                rate_deg_s,
-                time_s: Vec::new(),
-                output: Vec::new(),
-            };
-            steps.insert(step, (attempt, s));
-        }
-    }
-    read_samples(dir, |row| {
-        if row.tag.phase != Phase::Dwell {
-            return;
-        }
-        if let Some((want, s)) = steps.get_mut(&row.tag.step) {
-            if *want == row.tag.attempt {
-                s.time_s.push(row.time_s);
-                s.output.push(row.output);
-            }
-        }
-    })?;
-    let mut out: Vec<RecordedStep> = steps.into_values().map(|(_, s)| s).collect();
-    out.sort_by_key(|s| s.step);
-    Ok(out)
 }

@@ -4,15 +4,16 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::bench_spec::BenchSpec;
 use crate::error::StationError;
-use crate::gyro::{GyroSample, GyroSource};
-use crate::plan::{LoadedPlan, Method};
-use crate::run_dir::{
-    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepId, StepKind,
-    StepStats,
-};
+use crate::gyro::GyroSource;
 use crate::sg::RampSource;
 use crate::table::RateTable;
+use rfog_run::run_dir::{
+    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepKind, StepStats,
+};
+use rfog_run::steps::{step_list, StepPlan};
+use rfog_run::{GyroSample, LoadedPlan, Method};
 
 /// The instruments a run drives.
 pub struct Bench {
@@ -22,6 +23,8 @@ pub struct Bench {
     pub table: Option<Box<dyn RateTable>>,
     /// Gyro data.
     pub gyro: Box<dyn GyroSource>,
+    /// What the bench is (the plan's `[plan.bench]`): kind, addresses, expected identities.
+    pub spec: BenchSpec,
 }
 
 impl Bench {
@@ -36,8 +39,8 @@ impl Bench {
     }
 
     /// Reads every instrument's identity and checks it against the plan's expectations.
-    pub fn identify(&mut self, plan: &LoadedPlan) -> Result<Identities, StationError> {
-        let bench = &plan.plan.bench;
+    pub fn identify(&mut self) -> Result<Identities, StationError> {
+        let bench = &self.spec;
         let check = |found: String, expect: Option<&String>, address: Option<&String>| match expect
         {
             Some(e) if !found.contains(e.as_str()) => Err(StationError::Identity {
@@ -78,69 +81,6 @@ impl Drop for Bench {
     fn drop(&mut self) {
         self.safe_off();
     }
-}
-
-/// One planned step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepPlan {
-    /// Index in the run (0-based).
-    pub index: usize,
-    /// Method.
-    pub method: Method,
-    /// Group (1-based).
-    pub group: u32,
-    /// Static or rate.
-    pub kind: StepKind,
-    /// Commanded rate, °/s (0 for static steps).
-    pub rate_deg_s: f64,
-    /// Settle, s of gyro time.
-    pub settle_s: f64,
-    /// Dwell, s of gyro time.
-    pub dwell_s: f64,
-}
-
-impl StepPlan {
-    /// The step as the journal names it.
-    pub fn id(&self) -> StepId {
-        StepId {
-            step: self.index,
-            method: self.method,
-            group: self.group,
-            kind: self.kind,
-            rate_deg_s: self.rate_deg_s,
-        }
-    }
-}
-
-/// Every step of a plan, in the order they run.
-pub fn step_list(plan: &LoadedPlan) -> Vec<StepPlan> {
-    let p = &plan.plan;
-    let mut steps = Vec::new();
-    for &method in &p.methods {
-        for group in 1..=p.groups {
-            let mut push = |kind, rate_deg_s, settle_s, dwell_s| {
-                steps.push(StepPlan {
-                    index: steps.len(),
-                    method,
-                    group,
-                    kind,
-                    rate_deg_s,
-                    settle_s,
-                    dwell_s,
-                })
-            };
-            if p.static_before_s > 0.0 {
-                push(StepKind::StaticBefore, 0.0, p.settle_s, p.static_before_s);
-            }
-            for rate in plan.group_rates(group) {
-                push(StepKind::Rate, rate, p.settle_s, p.dwell_s);
-            }
-            if p.static_after_s > 0.0 {
-                push(StepKind::StaticAfter, 0.0, p.settle_s, p.static_after_s);
-            }
-        }
-    }
-    steps
 }
 
 /// What the progress display is told.

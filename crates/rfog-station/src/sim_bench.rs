@@ -4,8 +4,9 @@ use rfog_physics::signal_generator::RampLimits;
 use rfog_physics::SawtoothSetting;
 
 use crate::error::StationError;
-use crate::frame::LinkStats;
-use crate::gyro::{GyroSample, GyroSource};
+use rfog_run::{GyroSample, LinkStats};
+
+use crate::gyro::GyroSource;
 use crate::sg::{check_ramp_limits, RampSource};
 use crate::table::{check_rate_limit, RateTable, TableLimits};
 use crate::twin::{lock, SharedTwin, TwinInput};

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use rfog_config::GyroConfig;
 use rfog_physics::SawtoothSetting;
 
-use crate::plan::SimEngine;
+use rfog_sim::Engine;
 
 /// An input applied to the gyro.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,13 +78,9 @@ impl Twin for rfog_sim::Gyro {
 /// instruments of a simulated or emulated bench.
 pub fn simulated_twin(
     config: &GyroConfig,
-    engine: SimEngine,
+    engine: Engine,
     seed: u64,
 ) -> Result<SharedTwin, rfog_sim::SimError> {
-    let engine = match engine {
-        SimEngine::Field => rfog_sim::Engine::Field,
-        SimEngine::Fast => rfog_sim::Engine::Fast,
-    };
     Ok(Arc::new(Mutex::new(rfog_sim::Gyro::new(
         config, engine, seed,
     )?)))

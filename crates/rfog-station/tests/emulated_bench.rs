@@ -6,7 +6,11 @@ use std::sync::atomic::AtomicBool;
 
 use common::{instrument_overrides, short_plan, tempdir, LineTwin, Recorder};
 use rfog_physics::signal_generator::RampLimits;
+use rfog_run::plan::LoadedPlan;
+use rfog_run::run_dir::{read_journal, JournalEvent};
+use rfog_run::{recorded_steps, stored_plan};
 use rfog_station::bench_setup::{instrument_bench, simulated_bench};
+use rfog_station::bench_spec::BenchSpec;
 use rfog_station::emulator::bench::{
     start_bench, BenchEmulator, GyroEmulator, GyroLink, RunningBench,
 };
@@ -14,9 +18,7 @@ use rfog_station::emulator::gyro::StreamFaults;
 use rfog_station::emulator::table::TableDialect;
 use rfog_station::emulator::Faults;
 use rfog_station::frame::FrameSpec;
-use rfog_station::plan::LoadedPlan;
-use rfog_station::run_dir::{read_journal, JournalEvent};
-use rfog_station::runner::{new_run, recorded_steps, resume_run, stored_plan, RunError};
+use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sg::Dialect;
 use rfog_station::twin::SharedTwin;
 
@@ -96,7 +98,11 @@ fn every_dialect_and_link_gives_the_in_process_results() {
         let plan = short_plan(&[]);
         let dir = new_run(
             &plan,
-            &mut simulated_bench(&plan, LineTwin::shared()),
+            &mut simulated_bench(
+                &plan,
+                &rfog_station::bench_spec::BenchSpec::default(),
+                LineTwin::shared(),
+            ),
             &tempdir("e2e-ref"),
             &mut Recorder::default(),
             &AtomicBool::new(false),
@@ -118,7 +124,11 @@ fn every_dialect_and_link_gives_the_in_process_results() {
                 ..Setup::default()
             },
         );
-        let mut bench = instrument_bench(&plan).unwrap();
+        let mut bench = instrument_bench(
+            &plan,
+            &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+        )
+        .unwrap();
         let dir = new_run(
             &plan,
             &mut bench,
@@ -150,7 +160,11 @@ fn every_dialect_and_link_gives_the_in_process_results() {
 /// resumes to completion.
 fn fault_then_resume(setup: Setup, expect: &str) {
     let (running, plan) = emulate(LineTwin::shared(), &setup);
-    let mut bench = instrument_bench(&plan).unwrap();
+    let mut bench = instrument_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+    )
+    .unwrap();
     let err = new_run(
         &plan,
         &mut bench,
@@ -186,7 +200,11 @@ fn fault_then_resume(setup: Setup, expect: &str) {
     drop(bench);
 
     let (stored, _) = stored_plan(dir).unwrap();
-    let mut bench = instrument_bench(&stored).unwrap();
+    let mut bench = instrument_bench(
+        &stored,
+        &rfog_station::bench_spec::BenchSpec::of(&stored).unwrap(),
+    )
+    .unwrap();
     resume_run(
         dir,
         &stored,
@@ -270,7 +288,11 @@ fn corrupt_and_missing_gyro_frames_are_counted_and_survived() {
         ..Setup::default()
     };
     let (_running, plan) = emulate(twin, &setup);
-    let mut bench = instrument_bench(&plan).unwrap();
+    let mut bench = instrument_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+    )
+    .unwrap();
     let dir = new_run(
         &plan,
         &mut bench,
@@ -311,7 +333,11 @@ fn gyro_link_lost_mid_run_aborts_safely_keeping_its_samples() {
         ..Setup::default()
     };
     let (_running, plan) = emulate(LineTwin::shared(), &setup);
-    let mut bench = instrument_bench(&plan).unwrap();
+    let mut bench = instrument_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+    )
+    .unwrap();
     let err = new_run(
         &plan,
         &mut bench,
@@ -350,24 +376,19 @@ fn a_repeated_rate_keeps_its_sawtooth() {
         "plan.rates_deg_s=[20, 20, -20, -20, 0]".to_string(),
         "plan.static_before_s=0".to_string(),
     ];
+    let spec = BenchSpec::of(&plan).unwrap();
     for (k, v) in [
         (
             "plan.bench.signal_generator.address",
-            plan.plan
-                .bench
-                .signal_generator
-                .as_ref()
-                .unwrap()
-                .address
-                .clone(),
+            spec.signal_generator.as_ref().unwrap().address.clone(),
         ),
         (
             "plan.bench.turntable.address",
-            plan.plan.bench.turntable.as_ref().unwrap().address.clone(),
+            spec.turntable.as_ref().unwrap().address.clone(),
         ),
         (
             "plan.bench.gyro.address",
-            plan.plan.bench.gyro.as_ref().unwrap().address.clone(),
+            spec.gyro.as_ref().unwrap().address.clone(),
         ),
     ] {
         overrides.push(format!("{k}=\"{v}\""));
@@ -381,8 +402,12 @@ fn a_repeated_rate_keeps_its_sawtooth() {
         ]
         .map(String::from),
     );
-    let plan = rfog_station::plan::load_plan(&common::paper(), &overrides).unwrap();
-    let mut bench = instrument_bench(&plan).unwrap();
+    let plan = rfog_run::plan::load_plan(&common::paper(), &overrides).unwrap();
+    let mut bench = instrument_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+    )
+    .unwrap();
     let dir = new_run(
         &plan,
         &mut bench,

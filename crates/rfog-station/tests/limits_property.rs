@@ -9,13 +9,13 @@ use std::sync::atomic::AtomicBool;
 use common::{instrument_overrides, tempdir, LineTwin, Recorder};
 use proptest::prelude::*;
 use rfog_physics::signal_generator::RampLimits;
+use rfog_run::plan::load_plan;
 use rfog_station::bench_setup::instrument_bench;
 use rfog_station::emulator::bench::{start_bench, BenchEmulator, GyroEmulator, GyroLink};
 use rfog_station::emulator::gyro::StreamFaults;
 use rfog_station::emulator::table::TableDialect;
 use rfog_station::emulator::Faults;
 use rfog_station::frame::FrameSpec;
-use rfog_station::plan::load_plan;
 use rfog_station::runner::new_run;
 use rfog_station::sg::Dialect;
 
@@ -150,7 +150,11 @@ fn check_one(
             }
         };
         ran.fetch_add(1, Relaxed);
-        let mut bench = instrument_bench(&plan).unwrap();
+        let mut bench = instrument_bench(
+            &plan,
+            &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+        )
+        .unwrap();
         // The run may still fail (a table too slow for the timeout); limits must hold regardless.
         let _ = new_run(
             &plan,

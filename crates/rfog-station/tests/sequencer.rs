@@ -6,17 +6,22 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use common::{completed_run, short_plan, tempdir, LineTwin, Recorder};
+use rfog_run::plan::Method;
+use rfog_run::run_dir::{read_journal, JournalEvent, StepKind, SAMPLES_FILE};
+use rfog_run::step_list;
+use rfog_run::{recorded_steps, stored_plan};
 use rfog_station::bench_setup::simulated_bench;
-use rfog_station::plan::Method;
-use rfog_station::run_dir::{read_journal, JournalEvent, StepKind, SAMPLES_FILE};
-use rfog_station::runner::{new_run, recorded_steps, resume_run, stored_plan, RunError};
-use rfog_station::sequencer::step_list;
+use rfog_station::runner::{new_run, resume_run, RunError};
 
 #[test]
 fn a_run_records_every_step_and_sample() {
     let plan = short_plan(&[]);
     let runs = tempdir("seq-run");
-    let mut bench = simulated_bench(&plan, LineTwin::shared());
+    let mut bench = simulated_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::default(),
+        LineTwin::shared(),
+    );
     let mut rec = Recorder::default();
     let dir = new_run(&plan, &mut bench, &runs, &mut rec, &AtomicBool::new(false)).unwrap();
 
@@ -66,7 +71,11 @@ fn interrupted_run_resumes_without_losing_samples() {
         flag: Some(flag.clone()),
         ..Recorder::default()
     };
-    let mut bench = simulated_bench(&plan, LineTwin::shared());
+    let mut bench = simulated_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::default(),
+        LineTwin::shared(),
+    );
     let err = new_run(&plan, &mut bench, &runs, &mut rec, &flag).unwrap_err();
     let RunError::Stopped { dir, .. } = &err else {
         panic!("{err}")
@@ -92,7 +101,11 @@ fn interrupted_run_resumes_without_losing_samples() {
     let before = std::fs::read(dir.join(SAMPLES_FILE)).unwrap();
 
     let (stored, _) = stored_plan(dir).unwrap();
-    let mut bench = simulated_bench(&stored, LineTwin::shared());
+    let mut bench = simulated_bench(
+        &stored,
+        &rfog_station::bench_spec::BenchSpec::default(),
+        LineTwin::shared(),
+    );
     let mut rec = Recorder::default();
     resume_run(dir, &stored, &mut bench, &mut rec, &AtomicBool::new(false)).unwrap();
     assert_eq!(rec.done.len(), 5, "only the steps not done");
@@ -107,7 +120,11 @@ fn interrupted_run_resumes_without_losing_samples() {
     let again = resume_run(
         dir,
         &stored,
-        &mut simulated_bench(&stored, LineTwin::shared()),
+        &mut simulated_bench(
+            &stored,
+            &rfog_station::bench_spec::BenchSpec::default(),
+            LineTwin::shared(),
+        ),
         &mut rec,
         &AtomicBool::new(false),
     );
@@ -121,7 +138,11 @@ fn resume_refuses_an_edited_plan() {
     let flag = Arc::new(AtomicBool::new(true));
     let err = new_run(
         &plan,
-        &mut simulated_bench(&plan, LineTwin::shared()),
+        &mut simulated_bench(
+            &plan,
+            &rfog_station::bench_spec::BenchSpec::default(),
+            LineTwin::shared(),
+        ),
         &runs,
         &mut Recorder::default(),
         &flag,
@@ -146,7 +167,7 @@ fn resume_refuses_an_edited_plan() {
 fn results_of_a_run() {
     let plan = short_plan(&["plan.groups=2", "plan.rates_deg_s=[-50, -10, 0, 10, 50]"]);
     let dir = completed_run(&plan, "seq-results");
-    let r = rfog_station::results::write_results(&dir).unwrap();
+    let r = rfog_run::results::write_results(&dir).unwrap();
     assert_eq!(r.status, "completed");
     assert_eq!(r.methods.len(), 2);
     for m in &r.methods {
@@ -191,7 +212,7 @@ fn reading_a_run_never_changes_it() {
 
     stored_plan(&dir).unwrap();
     assert_eq!(recorded_steps(&dir).unwrap().len(), 8);
-    rfog_station::results::write_results(&dir).unwrap();
+    rfog_run::results::write_results(&dir).unwrap();
     assert_eq!(
         std::fs::read(&samples).unwrap(),
         bytes,

@@ -125,7 +125,11 @@ fn an_unexpected_identity_refuses_to_run() {
         "plan.bench.gyro.transport=\"tcp\"",
         &format!("plan.bench.gyro.address=\"{}\"", gyro.local_addr().unwrap()),
     ]);
-    let mut bench = rfog_station::bench_setup::instrument_bench(&plan).unwrap();
+    let mut bench = rfog_station::bench_setup::instrument_bench(
+        &plan,
+        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
+    )
+    .unwrap();
     let runs = tempdir("idn");
     let e = new_run(
         &plan,

@@ -6,8 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use rfog_physics::Ramp;
+use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_station::bench_setup::simulated_bench;
-use rfog_station::plan::{load_plan, LoadedPlan};
 use rfog_station::runner::{new_run, RunError};
 use rfog_station::sequencer::{Progress, StepProgress};
 use rfog_station::twin::{Twin, TwinInput};
@@ -109,7 +109,11 @@ pub fn make_run(plan: &LoadedPlan, runs: &Path, seed: u64, stop_after: Option<us
         input: TwinInput::None,
         noise: seed.max(1),
     };
-    let mut bench = simulated_bench(plan, Arc::new(Mutex::new(twin)));
+    let mut bench = simulated_bench(
+        plan,
+        &rfog_station::bench_spec::BenchSpec::default(),
+        Arc::new(Mutex::new(twin)),
+    );
     let flag = Arc::new(AtomicBool::new(false));
     let mut progress = StopAfter {
         steps: stop_after,

@@ -7,7 +7,7 @@ pub use dialect::{number as dialect_number, Dialect, RampState};
 use std::time::Duration;
 
 use rfog_physics::signal_generator::RampLimits;
-use rfog_physics::{Ramp, SawtoothSetting};
+use rfog_physics::SawtoothSetting;
 
 use crate::error::StationError;
 use crate::transport::LineClient;
@@ -28,28 +28,9 @@ pub fn check_ramp_limits(
     setting: &SawtoothSetting,
     limits: &RampLimits,
 ) -> Result<(), StationError> {
-    if setting.ramp == Ramp::Off {
-        return Ok(());
-    }
-    let ok = setting.amplitude_vpp.is_finite()
-        && setting.amplitude_vpp > 0.0
-        && setting.amplitude_vpp <= limits.max_amplitude_vpp
-        && setting.frequency_hz.is_finite()
-        && setting.frequency_hz >= limits.min_frequency_hz
-        && setting.frequency_hz <= limits.max_frequency_hz;
-    if ok {
-        Ok(())
-    } else {
-        Err(StationError::Limit(format!(
-            "sawtooth {:.3} Hz at {:.3} Vpp is outside the generator's limits \
-             ({}..{} Hz, at most {} Vpp into high-Z)",
-            setting.frequency_hz,
-            setting.amplitude_vpp,
-            limits.min_frequency_hz,
-            limits.max_frequency_hz,
-            limits.max_amplitude_vpp
-        )))
-    }
+    limits
+        .check(setting)
+        .map_err(|e| StationError::Limit(format!("sawtooth refused: {e}")))
 }
 
 /// A signal generator over raw SCPI/TCP in one of the supported dialects.

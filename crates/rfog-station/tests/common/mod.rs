@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use rfog_physics::Ramp;
+use rfog_run::plan::{load_plan, LoadedPlan};
+use rfog_run::run_dir::StepStats;
 use rfog_station::emulator::bench::RunningBench;
-use rfog_station::plan::{load_plan, LoadedPlan};
-use rfog_station::run_dir::StepStats;
 use rfog_station::sequencer::{Progress, StepProgress};
 use rfog_station::sg::Dialect;
 use rfog_station::twin::{SharedTwin, Twin, TwinInput};
@@ -157,7 +157,11 @@ pub fn instrument_overrides(
 
 /// A completed run of `plan` on the in-process bench around a fresh analytic twin.
 pub fn completed_run(plan: &LoadedPlan, tag: &str) -> PathBuf {
-    let mut bench = rfog_station::bench_setup::simulated_bench(plan, LineTwin::shared());
+    let mut bench = rfog_station::bench_setup::simulated_bench(
+        plan,
+        &rfog_station::bench_spec::BenchSpec::default(),
+        LineTwin::shared(),
+    );
     rfog_station::runner::new_run(
         plan,
         &mut bench,

@@ -9,11 +9,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rfog_history::{History, HistoryError, MethodResult, NewRun, Point, RunId, RunStatus};
+use rfog_run::results::{current_results, MethodResults, RunResults};
+use rfog_run::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepId, StepKind};
+use rfog_run::{journal_status, stored_plan, RunStatus};
 
-use crate::results::{current_results, MethodResults, RunResults};
-use crate::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepId, StepKind};
-use crate::runner::stored_plan;
+use crate::{History, HistoryError, MethodResult, NewRun, Point, RunId};
 
 /// Why a run could not be recorded.
 #[derive(Debug, thiserror::Error)]
@@ -41,34 +41,6 @@ pub struct Recorded {
     pub points: usize,
     /// Result rows recorded (per method: the average and each group).
     pub results: usize,
-}
-
-/// How the run ended, from the last start or end event of its journal: the status and, unless
-/// it completed, why (the abort reason, or that the journal has no end).
-pub fn journal_status(events: &[JournalEvent]) -> (RunStatus, Option<String>) {
-    let last = events.iter().rev().find(|e| {
-        matches!(
-            e,
-            JournalEvent::RunStarted { .. }
-                | JournalEvent::Aborted { .. }
-                | JournalEvent::Completed { .. }
-        )
-    });
-    match last {
-        Some(JournalEvent::Completed { .. }) => (RunStatus::Completed, None),
-        Some(JournalEvent::Aborted { reason, .. }) => {
-            let status = if reason.ends_with("interrupted") {
-                RunStatus::Aborted
-            } else {
-                RunStatus::Failed
-            };
-            (status, Some(reason.clone()))
-        }
-        _ => (
-            RunStatus::Running,
-            Some("the journal has no end: the run is still going, or its writer died".into()),
-        ),
-    }
 }
 
 /// The plateaus of the journal's completed rate steps (the last attempt of each), numbered
@@ -216,46 +188,4 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
         points: points.len(),
         results: results.len(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn started(attempt: u32) -> JournalEvent {
-        JournalEvent::RunStarted {
-            attempt,
-            utc: String::new(),
-        }
-    }
-
-    fn aborted(reason: &str) -> JournalEvent {
-        JournalEvent::Aborted {
-            step: Some(3),
-            reason: reason.into(),
-            outputs_off: true,
-            utc: String::new(),
-        }
-    }
-
-    #[test]
-    fn the_last_start_or_end_decides_the_status() {
-        let completed = JournalEvent::Completed { utc: String::new() };
-        assert_eq!(journal_status(&[]).0, RunStatus::Running);
-        assert_eq!(journal_status(&[started(1)]).0, RunStatus::Running);
-        assert_eq!(
-            journal_status(&[started(1), aborted("step 3: interrupted")]),
-            (RunStatus::Aborted, Some("step 3: interrupted".into()))
-        );
-        assert_eq!(
-            journal_status(&[started(1), aborted("step 3: 127.0.0.1:5025: timeout")]).0,
-            RunStatus::Failed
-        );
-        let resumed = [started(1), aborted("x"), started(2), completed];
-        assert_eq!(journal_status(&resumed), (RunStatus::Completed, None));
-        assert_eq!(
-            journal_status(&[started(1), aborted("x"), started(2)]).0,
-            RunStatus::Running
-        );
-    }
 }

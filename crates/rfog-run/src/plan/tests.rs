@@ -1,7 +1,6 @@
 use std::path::{Path, PathBuf};
 
 use super::*;
-use crate::sg::Dialect;
 
 fn paper() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml")
@@ -25,7 +24,11 @@ fn paper_plan_loads() {
     assert_eq!(p.plan.methods, vec![Method::Equivalent, Method::Turntable]);
     assert_eq!(p.plan.groups, 3);
     assert_eq!(p.group_rates(1).first(), Some(&-50.0));
-    assert_eq!(p.plan.bench.kind, BenchKind::Simulated);
+    assert_eq!(
+        p.plan.bench.get("kind").and_then(|k| k.as_str()),
+        Some("simulated"),
+        "kept as written, for the station"
+    );
 }
 
 #[test]
@@ -87,10 +90,6 @@ fn bad_plans_name_file_and_key() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("turntable.max_rate_deg_s"), "{e}");
-    let e = load_plan(&paper(), &["plan.bench.kind=\"instruments\"".into()])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("plan.bench.gyro"), "{e}");
 }
 
 #[test]
@@ -139,16 +138,4 @@ fn effective_toml_round_trips_and_hashes() {
         sha256_hex("abc"),
         "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
     );
-}
-
-#[test]
-fn the_bench_plan_example_loads() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/bench-plan.toml");
-    let p = load_plan(&path, &[]).unwrap();
-    assert_eq!(p.plan.bench.kind, BenchKind::Instruments);
-    assert_eq!(
-        p.plan.bench.signal_generator.as_ref().unwrap().dialect,
-        Some(Dialect::Keysight)
-    );
-    assert_eq!(p.config.gyro.serial, "LEI2020-PROTO");
 }

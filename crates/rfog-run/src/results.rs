@@ -15,14 +15,17 @@ use rfog_physics::units::earth_rate_vertical_deg_s;
 
 use crate::plan::{LoadedPlan, Method};
 use crate::run_dir::{read_journal, JournalEvent, RunRecord, StepKind};
-use crate::runner::{recorded_steps, RecordedStep};
+use crate::stored::{recorded_steps, stored_plan, RecordedStep};
 
-/// What went wrong analysing a run.
+/// What went wrong reading or analysing a run.
 #[derive(Debug, thiserror::Error)]
-pub enum ResultsError {
+pub enum ReadError {
     /// The run directory could not be read.
     #[error(transparent)]
     RunDir(#[from] crate::run_dir::RunDirError),
+    /// The run's stored plan could not be loaded.
+    #[error(transparent)]
+    Plan(#[from] crate::plan::PlanError),
     /// The data do not allow the analysis.
     #[error("{method} group {group}: {source}")]
     Analysis {
@@ -149,11 +152,7 @@ pub struct RunResults {
 }
 
 /// Analyses the run in `dir` (complete or not: what was recorded is analysed).
-pub fn analyse_run(
-    dir: &Path,
-    plan: &LoadedPlan,
-    run: RunRecord,
-) -> Result<RunResults, ResultsError> {
+pub fn analyse_run(dir: &Path, plan: &LoadedPlan, run: RunRecord) -> Result<RunResults, ReadError> {
     let complete = read_journal(dir)?
         .iter()
         .any(|e| matches!(e, JournalEvent::Completed { .. }));
@@ -200,7 +199,7 @@ fn analyse_method(
     steps: &[&RecordedStep],
     earth_rate_deg_s: f64,
     rate_hz: f64,
-) -> Result<MethodResults, ResultsError> {
+) -> Result<MethodResults, ReadError> {
     let mut groups = Vec::new();
     let mut statics = Vec::new();
     // The recorded dwell already follows the step's settle: nothing more to drop.
@@ -208,7 +207,7 @@ fn analyse_method(
     let mut group_ids: Vec<u32> = steps.iter().map(|s| s.group).collect();
     group_ids.dedup();
     for group in group_ids {
-        let err = |source| ResultsError::Analysis {
+        let err = |source| ReadError::Analysis {
             method: method.name(),
             group,
             source,
@@ -351,13 +350,16 @@ pub fn read_results(dir: &Path) -> Result<RunResults, crate::run_dir::RunDirErro
     })
 }
 
-/// Analyses the run in `dir` with its stored plan and writes `results.json`.
-pub fn write_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> {
-    let (plan, record) = crate::runner::stored_plan(dir)?;
-    let results = analyse_run(dir, &plan, record).map_err(|e| crate::runner::RunError::Resume {
-        dir: dir.to_owned(),
-        message: e.to_string(),
-    })?;
+/// Analyses the run in `dir` with its stored plan.
+pub fn analyse_stored(dir: &Path) -> Result<RunResults, ReadError> {
+    let (plan, record) = stored_plan(dir)?;
+    analyse_run(dir, &plan, record)
+}
+
+/// Analyses the run in `dir` with its stored plan and writes `results.json` (the station does,
+/// at the end of a run; reading a run never does).
+pub fn write_results(dir: &Path) -> Result<RunResults, ReadError> {
+    let results = analyse_stored(dir)?;
     let path = dir.join(crate::run_dir::RESULTS_FILE);
     let json = serde_json::to_string_pretty(&results).expect("results serialize");
     std::fs::write(&path, json)
@@ -366,8 +368,8 @@ pub fn write_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> 
 }
 
 /// The results of the run in `dir`: `results.json` when it is at least as new as the journal,
-/// else a fresh analysis, written to `results.json`.
-pub fn current_results(dir: &Path) -> Result<RunResults, crate::runner::RunError> {
+/// else a fresh analysis (not written: reading a run changes none of its files).
+pub fn current_results(dir: &Path) -> Result<RunResults, ReadError> {
     let modified = |name: &str| {
         std::fs::metadata(dir.join(name))
             .and_then(|m| m.modified())
@@ -378,6 +380,6 @@ pub fn current_results(dir: &Path) -> Result<RunResults, crate::runner::RunError
         modified(crate::run_dir::JOURNAL_FILE),
     ) {
         (Some(results), Some(journal)) if results >= journal => Ok(read_results(dir)?),
-        _ => write_results(dir),
+        _ => analyse_stored(dir),
     }
 }

@@ -13,10 +13,6 @@ use sha2::{Digest, Sha256};
 use rfog_config::GyroConfig;
 use rfog_physics::SawtoothSetting;
 
-use crate::frame::FrameSpec;
-use crate::sg::Dialect;
-use crate::table::TableProtocol;
-
 /// How the input rate is applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -75,128 +71,6 @@ pub struct PassLimits {
     pub max_method_deviation: Option<f64>,
 }
 
-/// Which engine the simulated bench runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SimEngine {
-    /// Field-level reference engine.
-    #[default]
-    Field,
-    /// Per-modulation-period engine from a discriminant table.
-    Fast,
-}
-
-/// What the sequencer drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum BenchKind {
-    /// The digital twin in-process.
-    #[default]
-    Simulated,
-    /// Instruments at the addresses below (real, or our emulators).
-    Instruments,
-}
-
-/// A signal generator on the network.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GeneratorSpec {
-    /// `host:port` (raw SCPI; Keysight and Siglent 5025, Rigol 5555).
-    pub address: String,
-    /// SCPI dialect; default from `signal_generator.model`.
-    #[serde(default)]
-    pub dialect: Option<Dialect>,
-    /// Text `*IDN?` must contain, else the run is refused.
-    #[serde(default)]
-    pub expect_idn: Option<String>,
-}
-
-/// A rate table on the network.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TableSpec {
-    /// `host:port`.
-    pub address: String,
-    /// Protocol.
-    pub protocol: TableProtocol,
-    /// Text the identity must contain, else the run is refused.
-    #[serde(default)]
-    pub expect_idn: Option<String>,
-}
-
-/// How gyro frames arrive.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GyroTransport {
-    /// Connect to `host:port`.
-    Tcp,
-    /// Bind `host:port` and receive datagrams.
-    Udp,
-    /// Open a serial device path.
-    Serial,
-}
-
-/// The gyro's data link.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GyroLinkSpec {
-    /// Transport.
-    pub transport: GyroTransport,
-    /// `host:port` or a device path.
-    pub address: String,
-    /// Serial baud rate.
-    #[serde(default = "default_baud")]
-    pub baud_rate: u32,
-    /// Frame format; default: the rfog emulator's frame.
-    #[serde(default)]
-    pub frame: Option<FrameSpec>,
-}
-
-fn default_baud() -> u32 {
-    921_600
-}
-
-/// The bench of a plan.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BenchSpec {
-    /// Simulated (default) or instruments.
-    #[serde(default)]
-    pub kind: BenchKind,
-    /// Engine of the simulated bench.
-    #[serde(default)]
-    pub engine: SimEngine,
-    /// Seconds to wait for any instrument answer or gyro frame.
-    #[serde(default = "default_timeout")]
-    pub timeout_s: f64,
-    /// Signal generator (instruments bench, equivalent method).
-    #[serde(default)]
-    pub signal_generator: Option<GeneratorSpec>,
-    /// Rate table (instruments bench, turntable method).
-    #[serde(default)]
-    pub turntable: Option<TableSpec>,
-    /// Gyro data link (instruments bench).
-    #[serde(default)]
-    pub gyro: Option<GyroLinkSpec>,
-}
-
-fn default_timeout() -> f64 {
-    2.0
-}
-
-impl Default for BenchSpec {
-    fn default() -> Self {
-        Self {
-            kind: BenchKind::default(),
-            engine: SimEngine::default(),
-            timeout_s: default_timeout(),
-            signal_generator: None,
-            turntable: None,
-            gyro: None,
-        }
-    }
-}
-
 /// A test plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -243,9 +117,10 @@ pub struct Plan {
     /// Pass/fail limits.
     #[serde(default)]
     pub limits: PassLimits,
-    /// The bench.
-    #[serde(default)]
-    pub bench: BenchSpec,
+    /// The bench (`[plan.bench]`): kept as TOML here and interpreted by the test station
+    /// (`rfog-station`), so that reading a run needs no instrument code. Empty: the simulated bench.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub bench: toml::Table,
 }
 
 fn default_methods() -> Vec<Method> {
@@ -435,7 +310,6 @@ impl LoadedPlan {
             ("static_before_s", p.static_before_s, 1e6),
             ("static_after_s", p.static_after_s, 1e6),
             ("table_timeout_s", p.table_timeout_s, 86_400.0),
-            ("bench.timeout_s", p.bench.timeout_s, 3_600.0),
         ] {
             if v > max {
                 return Err(
@@ -447,7 +321,6 @@ impl LoadedPlan {
             ("dwell_s", p.dwell_s),
             ("table_tolerance_deg_s", p.table_tolerance_deg_s),
             ("table_timeout_s", p.table_timeout_s),
-            ("bench.timeout_s", p.bench.timeout_s),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(self.invalid(key, format!("{v} must be positive")));
@@ -470,7 +343,7 @@ impl LoadedPlan {
             let limits = self.config.ramp_limits();
             for &rate in &p.rates_deg_s {
                 let s = self.sawtooth_for(rate);
-                if let Err(e) = crate::sg::check_ramp_limits(&s, &limits) {
+                if let Err(e) = limits.check(&s) {
                     return Err(self.invalid(
                         "rates_deg_s",
                         format!("{rate} °/s: {e} (signal_generator.max_*)"),
@@ -485,31 +358,6 @@ impl LoadedPlan {
                     "rates_deg_s",
                     format!("{r} °/s is beyond turntable.max_rate_deg_s = {max}"),
                 ));
-            }
-        }
-        if p.bench.kind == BenchKind::Instruments {
-            if p.bench.gyro.is_none() {
-                return Err(self.invalid(
-                    "bench.gyro",
-                    "an instruments bench needs the gyro's data link".into(),
-                ));
-            }
-            if p.methods.contains(&Method::Equivalent) && p.bench.signal_generator.is_none() {
-                return Err(self.invalid(
-                    "bench.signal_generator",
-                    "the equivalent method needs a signal generator".into(),
-                ));
-            }
-            if p.methods.contains(&Method::Turntable) && p.bench.turntable.is_none() {
-                return Err(self.invalid(
-                    "bench.turntable",
-                    "the turntable method needs a rate table".into(),
-                ));
-            }
-            if let Some(frame) = p.bench.gyro.as_ref().and_then(|g| g.frame.as_ref()) {
-                frame
-                    .validate()
-                    .map_err(|e| self.invalid("bench.gyro.frame", e.to_string()))?;
             }
         }
         Ok(())

@@ -7,8 +7,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::frame::LinkStats;
-use crate::gyro::GyroSample;
 use crate::plan::{sha256_hex, Method};
 
 /// Files inside a run directory.
@@ -54,6 +52,30 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
         path: path.to_owned(),
         source,
     }
+}
+
+/// One gyro output sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroSample {
+    /// The gyro's own sample counter (or the count received, if frames carry none).
+    pub counter: u64,
+    /// Rate output, counts (or the frame's engineering unit).
+    pub output: f64,
+}
+
+/// Link statistics of the gyro's data link (a frame decoder's counters).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkStats {
+    /// Frames decoded and accepted.
+    pub frames: u64,
+    /// Candidate frames whose checksum did not match.
+    pub checksum_errors: u64,
+    /// Bytes dropped while searching for sync.
+    pub bytes_dropped: u64,
+    /// Samples missing according to the gyro's counter.
+    pub missing_samples: u64,
+    /// Number of jumps in the gyro's counter.
+    pub sequence_gaps: u64,
 }
 
 /// Identities of the instruments a run used.

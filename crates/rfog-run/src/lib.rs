@@ -1,0 +1,39 @@
+//! The rfog run format: what a test run is and what it leaves on disk.
+//!
+//! - [`plan`]: the test plan ([`Plan`], [`LoadedPlan`], [`load_plan`]) as read from a gyro file's
+//!   `[plan]` or a plan file, validated against the gyro's instrument limits; its
+//!   [`steps::step_list`] is the order the steps run in.
+//! - [`run_dir`]: the run directory ([`RunDir`]): the effective plan and its hash, the run
+//!   record, the append-only `samples.csv` and the `journal.jsonl` of step events.
+//! - [`stored`] and [`results`]: a run read back ([`stored_plan`], [`recorded_steps`]) and
+//!   analysed ([`analyse_run`], [`RunResults`]), with [`status::journal_status`] for how it ended.
+//!
+//! The station writes runs through this crate; reports, comparisons and the history read them
+//! through it, without the instruments or the twin.
+//!
+//! ```
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml");
+//! let plan = rfog_run::load_plan(&paper, &["plan.groups=2".into()])?;
+//! let steps = rfog_run::steps::step_list(&plan);
+//! assert_eq!(plan.plan.groups, 2);
+//! assert!(steps.len() > 2 * plan.plan.rates_deg_s.len());
+//! # Ok(())
+//! # }
+//! ```
+
+#![forbid(unsafe_code)]
+
+pub mod plan;
+pub mod results;
+pub mod run_dir;
+pub mod status;
+pub mod steps;
+pub mod stored;
+
+pub use plan::{load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError};
+pub use results::{analyse_run, current_results, ReadError, RunResults};
+pub use run_dir::{GyroSample, JournalEvent, LinkStats, RunDir, RunDirError, RunRecord};
+pub use status::{journal_status, RunStatus};
+pub use steps::{step_list, StepPlan};
+pub use stored::{recorded_steps, stored_plan, RecordedStep};

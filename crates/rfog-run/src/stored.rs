@@ -1,0 +1,80 @@
+//! What a run directory holds, read back: its plan (hash checked) and its completed steps.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::plan::{load_plan, LoadedPlan, Method};
+use crate::run_dir::{
+    read_checked_plan, read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord,
+    StepId, StepKind, PLAN_FILE,
+};
+
+/// The plan stored in a run directory, after checking it against the recorded hash.
+pub fn stored_plan(dir: &Path) -> Result<(LoadedPlan, RunRecord), crate::results::ReadError> {
+    let (record, _) = read_checked_plan(dir)?;
+    Ok((load_plan(&dir.join(PLAN_FILE), &[])?, record))
+}
+
+/// A completed step's dwell samples, read back from the run directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedStep {
+    /// Step index.
+    pub step: usize,
+    /// Method.
+    pub method: Method,
+    /// Group (1-based).
+    pub group: u32,
+    /// Static or rate.
+    pub kind: StepKind,
+    /// Commanded rate, °/s.
+    pub rate_deg_s: f64,
+    /// Gyro time of each dwell sample, s.
+    pub time_s: Vec<f64>,
+    /// Dwell outputs.
+    pub output: Vec<f64>,
+}
+
+/// Every completed step's dwell samples (from the attempt that completed it), in step order.
+pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
+    let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
+    for e in read_journal(dir)? {
+        if let JournalEvent::StepDone {
+            id:
+                StepId {
+                    step,
+                    method,
+                    group,
+                    kind,
+                    rate_deg_s,
+                },
+            attempt,
+            ..
+        } = e
+        {
+            let s = RecordedStep {
+                step,
+                method,
+                group,
+                kind,
+                rate_deg_s,
+                time_s: Vec::new(),
+                output: Vec::new(),
+            };
+            steps.insert(step, (attempt, s));
+        }
+    }
+    read_samples(dir, |row| {
+        if row.tag.phase != Phase::Dwell {
+            return;
+        }
+        if let Some((want, s)) = steps.get_mut(&row.tag.step) {
+            if *want == row.tag.attempt {
+                s.time_s.push(row.time_s);
+                s.output.push(row.output);
+            }
+        }
+    })?;
+    let mut out: Vec<RecordedStep> = steps.into_values().map(|(_, s)| s).collect();
+    out.sort_by_key(|s| s.step);
+    Ok(out)
+}
