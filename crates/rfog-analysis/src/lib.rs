@@ -10,7 +10,7 @@ pub mod noise_terms;
 pub mod plateau;
 pub mod repeatability;
 pub mod scale_factor;
-mod stats;
+pub mod stats;
 pub mod synthetic;
 
 pub use allan::{allan, allan_phase, AllanOptions, AllanResult, Kind, NoiseModel, Phase, Taus};
@@ -19,3 +19,4 @@ pub use noise_terms::{bias_stability, noise_terms, BiasStability, NoiseTerms, Te
 pub use plateau::{plateau, Clock, Plateau, PlateauOptions};
 pub use repeatability::{relative_deviation, repeatability, Repeatability};
 pub use scale_factor::{scale_factor, FitOptions, Point, PointResult, ScaleFactorResult};
+pub use stats::RunningStats;

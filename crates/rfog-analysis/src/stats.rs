@@ -28,6 +28,45 @@ impl CompensatedSum {
     }
 }
 
+/// Running mean and sample standard deviation of a stream (Welford's update: stable for long
+/// streams with a large mean, one pass, no storage).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunningStats {
+    n: usize,
+    mean: f64,
+    m2: f64,
+}
+
+impl RunningStats {
+    /// Adds one value.
+    #[inline]
+    pub fn push(&mut self, value: f64) {
+        self.n += 1;
+        let d = value - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (value - self.mean);
+    }
+
+    /// Values so far.
+    pub fn count(&self) -> usize {
+        self.n
+    }
+
+    /// Mean so far (0 before any value).
+    pub fn mean(&self) -> f64 {
+        self.mean
+    }
+
+    /// Sample standard deviation (n - 1; 0 for fewer than two values).
+    pub fn std(&self) -> f64 {
+        if self.n > 1 {
+            (self.m2 / (self.n - 1) as f64).sqrt()
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Compensated mean of a slice (NaN for an empty slice).
 pub fn mean(values: &[f64]) -> f64 {
     let mut s = CompensatedSum::default();

@@ -8,10 +8,11 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use rfog_run::lock::lock_run_dir;
 use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_run::results::{write_results, MethodResults, RunResults};
 use rfog_run::run_dir::{Phase, StepKind};
-use rfog_run::stored_plan;
+use rfog_run::{attempt_seed, next_attempt, read_journal, stored_plan, JournalEvent};
 use rfog_station::bench_spec::{BenchKind, BenchSpec};
 use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sequencer::{Bench, Progress, StepProgress};
@@ -51,13 +52,25 @@ pub struct TestArgs {
     quiet: bool,
 }
 
-/// Prints a line per finished step, and a live status line on a terminal.
+/// Prints a line per finished step, and a live status line on a terminal; records the run in
+/// the history as it goes.
 struct ProgressPrinter {
     quiet: bool,
     live: bool,
+    history: Option<PathBuf>,
 }
 
 impl Progress for ProgressPrinter {
+    fn journaled(&mut self, dir: &Path) {
+        if let Some(db) = &self.history {
+            if let Err(e) = rfog_history::record_progress(db, dir) {
+                // Said once; the run goes on, and its end is recorded again in full.
+                eprintln!("rfog: history: {e} (the run goes on; recorded again at its end)");
+                self.history = None;
+            }
+        }
+    }
+
     fn update(&mut self, p: &StepProgress<'_>) {
         if self.quiet {
             return;
@@ -98,12 +111,14 @@ impl Progress for ProgressPrinter {
     }
 }
 
-fn bench_for(plan: &LoadedPlan) -> Result<Bench> {
+/// The bench of `plan` for recording pass `attempt` (a resumed simulated bench draws fresh
+/// noise, reproducibly).
+fn bench_for(plan: &LoadedPlan, attempt: u32) -> Result<Bench> {
     let spec = BenchSpec::of(plan)?;
     Ok(match spec.kind {
         BenchKind::Simulated => {
-            let twin =
-                twin::simulated_twin(&plan.config, spec.engine, plan.config.simulation.seed)?;
+            let seed = attempt_seed(plan.config.simulation.seed, attempt);
+            let twin = twin::simulated_twin(&plan.config, spec.engine, seed)?;
             bench_setup::simulated_bench(plan, &spec, twin)
         }
         BenchKind::Instruments => bench_setup::instrument_bench(plan, &spec)?,
@@ -119,18 +134,37 @@ pub fn run(args: &TestArgs) -> Result<()> {
     let mut progress = ProgressPrinter {
         quiet: args.quiet,
         live: std::io::stderr().is_terminal(),
+        history: None,
     };
     let outcome = match &args.resume {
         Some(dir) => {
+            // One writer per run, and the whole journal must read, before anything else.
+            lock_run_dir(dir)?;
+            let events = read_journal(dir)?;
             let (plan, _) = stored_plan(dir)?;
-            let mut bench = bench_for(&plan)?;
-            resume_run(dir, &plan, &mut bench, &mut progress, &interrupt).map(|()| dir.clone())
+            progress.history = history_db(&plan, args.db.as_deref());
+            if events
+                .iter()
+                .any(|e| matches!(e, JournalEvent::Completed { .. }))
+            {
+                // Every step is recorded; what the end of the run may have left undone
+                // (results, report, history) is done again below, idempotently.
+                eprintln!(
+                    "rfog: every step of {} is recorded; finishing its results, report and history",
+                    dir.display()
+                );
+                Ok(dir.clone())
+            } else {
+                let mut bench = bench_for(&plan, next_attempt(&events))?;
+                resume_run(dir, &plan, &mut bench, &mut progress, &interrupt).map(|()| dir.clone())
+            }
         }
         None => {
             let path = args.plan.as_ref().expect("clap: PLAN unless --resume");
             let plan = load_plan(path, &args.overrides)?;
+            progress.history = history_db(&plan, args.db.as_deref());
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
-            let mut bench = bench_for(&plan)?;
+            let mut bench = bench_for(&plan, 1)?;
             new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
         }
     };
@@ -140,7 +174,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
         Err(_) => None,
     };
-    let results = dir.as_deref().and_then(|d| finish(d, args.db.as_deref()));
+    let results = dir
+        .as_deref()
+        .and_then(|d| finish(d, progress.history.as_deref()));
     outcome?;
     match results {
         Some(r) if r.pass => Ok(()),
@@ -166,16 +202,8 @@ fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
         Ok(path) => println!("report: {}", path.display()),
         Err(e) => eprintln!("rfog: report: {e}"),
     }
-    let db = db.map(Path::to_path_buf).or_else(|| {
-        let (plan, _) = stored_plan(dir).ok()?;
-        match &plan.plan.history_db {
-            Some(p) if p.is_relative() => Some(plan.base_dir.join(p)),
-            Some(p) => Some(p.clone()),
-            None => rfog_history::default_path(),
-        }
-    });
     match db {
-        Some(db) => match rfog_history::record_run(&db, dir) {
+        Some(db) => match rfog_history::record_run(db, dir) {
             Ok(r) => println!("history: {} ({:?})", r.db.display(), r.status),
             Err(e) => eprintln!("rfog: history: {e}"),
         },
@@ -183,6 +211,16 @@ fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
     }
     println!("run directory: {}", dir.display());
     results
+}
+
+/// The history database: `--db`, else the plan's `history_db`, else the user's default.
+fn history_db(plan: &LoadedPlan, db: Option<&Path>) -> Option<PathBuf> {
+    db.map(Path::to_path_buf)
+        .or_else(|| match &plan.plan.history_db {
+            Some(p) if p.is_relative() => Some(plan.base_dir.join(p)),
+            Some(p) => Some(p.clone()),
+            None => rfog_history::default_path(),
+        })
 }
 
 /// Prints the paper's Table 2 for this run: K and NL per group and method, the averages, and
@@ -231,7 +269,22 @@ fn print_comparison(results: &RunResults) {
         );
     }
     for check in results.checks.iter().filter(|c| !c.pass) {
-        println!("FAIL {}: {:.6} > {}", check.name, check.value, check.limit);
+        println!(
+            "FAIL {}: {} is not {} {}",
+            check.name,
+            format_value(check.value),
+            check.bound.symbol(),
+            format_value(check.limit)
+        );
     }
     println!("verdict: {}", if results.pass { "PASS" } else { "FAIL" });
+}
+
+/// A checked value as printed: six significant digits, never a 300-digit decimal.
+fn format_value(value: f64) -> String {
+    if value == 0.0 || (1e-4..1e6).contains(&value.abs()) {
+        format!("{}", (value * 1e6).round() / 1e6)
+    } else {
+        format!("{value:.5e}")
+    }
 }

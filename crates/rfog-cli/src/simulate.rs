@@ -80,30 +80,17 @@ struct Summary {
     round_trip_steps_per_s: Option<f64>,
 }
 
-/// Running mean and variance (Welford).
+/// The settled output's running statistics and the true rate's sum.
 #[derive(Default)]
 struct Stats {
-    n: u64,
-    mean: f64,
-    m2: f64,
+    output: rfog_analysis::RunningStats,
     rate_sum: f64,
 }
 
 impl Stats {
     fn add(&mut self, s: &Sample) {
-        self.n += 1;
-        let d = s.output_counts - self.mean;
-        self.mean += d / self.n as f64;
-        self.m2 += d * (s.output_counts - self.mean);
+        self.output.push(s.output_counts);
         self.rate_sum += s.true_rate_deg_s;
-    }
-
-    fn std(&self) -> f64 {
-        if self.n > 1 {
-            (self.m2 / (self.n - 1) as f64).sqrt()
-        } else {
-            0.0
-        }
     }
 }
 
@@ -219,10 +206,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         output_rate_hz: rate_hz,
         settle_s,
         samples: total,
-        settled_samples: stats.n,
-        mean_counts: stats.mean,
-        std_counts: stats.std(),
-        mean_true_rate_deg_s: stats.rate_sum / stats.n.max(1) as f64,
+        settled_samples: stats.output.count() as u64,
+        mean_counts: stats.output.mean(),
+        std_counts: stats.output.std(),
+        mean_true_rate_deg_s: stats.rate_sum / stats.output.count().max(1) as f64,
         all_locked,
         real_time_factor: simulated_s / wall_s,
         round_trip_steps_per_s: (engine == Engine::Field).then(|| steps as f64 / wall_s),

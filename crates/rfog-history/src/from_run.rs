@@ -10,7 +10,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rfog_run::results::{current_results, MethodResults, RunResults};
-use rfog_run::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepId, StepKind};
+use rfog_run::run_dir::{
+    read_journal, read_record, JournalEvent, RunDirError, RunRecord, StepId, StepKind,
+};
 use rfog_run::{journal_status, stored_plan, RunStatus};
 
 use crate::{History, HistoryError, MethodResult, NewRun, Point, RunId};
@@ -132,6 +134,50 @@ pub fn result_rows(results: &RunResults) -> Vec<MethodResult> {
     results.methods.iter().flat_map(method_rows).collect()
 }
 
+/// Records a run in progress: its row as `running` (with its start time) and the plateaus its
+/// journal holds so far, without analysing it. Called as a run goes, so a run killed at any
+/// point is in the history with what it had.
+pub fn record_progress(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordError> {
+    let record = read_record(run_dir)?;
+    let events = read_journal(run_dir)?;
+    let points = journal_points(&events);
+    let mut history = History::open(db_path)?;
+    let run_id = history.upsert_run(&new_run(&record, run_dir))?;
+    history.add_points(run_id, &points)?;
+    Ok(Recorded {
+        db: history.path().to_owned(),
+        run_id,
+        status: RunStatus::Running,
+        message: None,
+        points: points.len(),
+        results: 0,
+    })
+}
+
+/// The history's row of a run.
+fn new_run(record: &RunRecord, run_dir: &Path) -> NewRun {
+    let config_hash = stored_plan(run_dir)
+        .ok()
+        .map(|(plan, _)| plan.config_sha256());
+    let run_dir_text = std::fs::canonicalize(run_dir)
+        .unwrap_or_else(|_| run_dir.to_owned())
+        .display()
+        .to_string();
+    NewRun {
+        // The directory name alone is not unique: two runs of one gyro started in the same
+        // second in two runs directories share it.
+        run_uid: format!("{}@{}", record.run_id, record.started_utc),
+        gyro_serial: record.serial.clone(),
+        plan_hash: Some(record.plan_sha256.clone()),
+        config_hash,
+        rfog_version: Some(record.rfog_version.clone()),
+        seed: Some(record.seed),
+        bench: Some(record.bench.clone()),
+        run_dir: Some(run_dir_text),
+        started_at: Some(record.started_utc.clone()),
+    }
+}
+
 /// Records the run in `run_dir` into the history database at `db_path` (created if missing):
 /// the run row, its plateaus, its results (`results.json`, analysed and written first when
 /// missing or older than the journal) and its status from the journal (`completed`, `failed`
@@ -144,9 +190,6 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let events = read_journal(run_dir)?;
     let (mut status, mut message) = journal_status(&events);
     let points = journal_points(&events);
-    let config_hash = stored_plan(run_dir)
-        .ok()
-        .map(|(plan, _)| plan.config_sha256());
     let results = match current_results(run_dir) {
         Ok(r) => result_rows(&r),
         Err(e) => {
@@ -161,23 +204,8 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
             Vec::new()
         }
     };
-    let run_dir_text = std::fs::canonicalize(run_dir)
-        .unwrap_or_else(|_| run_dir.to_owned())
-        .display()
-        .to_string();
     let mut history = History::open(db_path)?;
-    let run_id = history.upsert_run(&NewRun {
-        // The directory name alone is not unique: two runs of one gyro started in the same
-        // second in two runs directories share it.
-        run_uid: format!("{}@{}", record.run_id, record.started_utc),
-        gyro_serial: record.serial,
-        plan_hash: Some(record.plan_sha256),
-        config_hash,
-        rfog_version: Some(record.rfog_version),
-        seed: Some(record.seed),
-        bench: Some(record.bench),
-        run_dir: Some(run_dir_text),
-    })?;
+    let run_id = history.upsert_run(&new_run(&record, run_dir))?;
     history.add_points(run_id, &points)?;
     history.finish_run(run_id, status, message.as_deref(), &results)?;
     Ok(Recorded {

@@ -17,7 +17,7 @@ mod records;
 mod schema;
 mod trend;
 
-pub use from_run::{record_run, result_rows, RecordError, Recorded};
+pub use from_run::{record_progress, record_run, result_rows, RecordError, Recorded};
 pub use records::{MethodResult, NewRun, Point, RunId, RunRecord};
 pub use rfog_run::RunStatus;
 pub use schema::SCHEMA_VERSION;
@@ -182,8 +182,9 @@ impl History {
             .query_row(
                 &format!(
                     "INSERT INTO runs (run_uid, gyro_serial, status, plan_hash, config_hash,
-                        rfog_version, seed, bench, run_dir)
-                     VALUES (?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8) {on_conflict}
+                        rfog_version, seed, bench, run_dir, started_at)
+                     VALUES (?1, ?2, 'running', ?3, ?4, ?5, ?6, ?7, ?8,
+                        COALESCE(?9, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))) {on_conflict}
                      RETURNING id"
                 ),
                 params![
@@ -194,7 +195,8 @@ impl History {
                     run.rfog_version,
                     seed,
                     run.bench,
-                    run.run_dir
+                    run.run_dir,
+                    run.started_at
                 ],
                 |r| r.get(0),
             )
@@ -213,7 +215,8 @@ impl History {
                 status = 'running', finished_at = NULL, message = NULL,
                 plan_hash = excluded.plan_hash, config_hash = excluded.config_hash,
                 rfog_version = excluded.rfog_version, seed = excluded.seed,
-                bench = excluded.bench, run_dir = excluded.run_dir",
+                bench = excluded.bench, run_dir = excluded.run_dir,
+                started_at = excluded.started_at",
         )
     }
 
@@ -351,6 +354,7 @@ impl History {
                     seed: r.get::<_, Option<i64>>(6)?.map(|s| s as u64),
                     bench: r.get(7)?,
                     run_dir: r.get(8)?,
+                    started_at: r.get(10)?,
                 },
                 status: RunStatus::Running,
                 started_at: r.get(10)?,

@@ -34,6 +34,8 @@ pub struct NewRun {
     pub bench: Option<String>,
     /// The run directory.
     pub run_dir: Option<String>,
+    /// When the run started (UTC, RFC 3339); default: when it is first recorded.
+    pub started_at: Option<String>,
 }
 
 /// One plateau of a run: the settled output at one input rate.

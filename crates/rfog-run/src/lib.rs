@@ -24,6 +24,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod lock;
 pub mod plan;
 pub mod results;
 pub mod run_dir;
@@ -31,9 +32,13 @@ pub mod status;
 pub mod steps;
 pub mod stored;
 
-pub use plan::{load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError};
-pub use results::{analyse_run, current_results, ReadError, RunResults};
-pub use run_dir::{GyroSample, JournalEvent, LinkStats, RunDir, RunDirError, RunRecord};
+pub use plan::{attempt_seed, load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError};
+pub use results::{
+    analyse_run, current_results, Bound, LimitCheck, PlateauQuality, ReadError, RunResults,
+};
+pub use run_dir::{
+    next_attempt, read_journal, GyroSample, JournalEvent, LinkStats, RunDir, RunDirError, RunRecord,
+};
 pub use status::{journal_status, RunStatus};
 pub use steps::{step_list, StepPlan};
 pub use stored::{recorded_steps, stored_plan, RecordedStep};

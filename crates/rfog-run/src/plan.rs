@@ -69,6 +69,30 @@ pub struct PassLimits {
     pub scale_factor_tolerance: Option<f64>,
     /// Largest deviation between the methods' scale factors (fraction).
     pub max_method_deviation: Option<f64>,
+    /// Largest spread of K over the groups, ppm (repeatability).
+    pub max_repeatability_ppm: Option<f64>,
+    /// Largest bias stability of a static reading, °/h.
+    pub max_bias_stability_deg_h: Option<f64>,
+    /// Largest fraction of a plateau's samples the gyro link may lose (missing by the gyro's
+    /// counter); strict by default: none.
+    #[serde(default)]
+    pub max_missing_fraction: f64,
+}
+
+impl PassLimits {
+    /// Every limit as (key, value) for validation.
+    fn values(&self) -> [(&'static str, Option<f64>); 8] {
+        [
+            ("max_nonlinearity", self.max_nonlinearity),
+            ("max_asymmetry", self.max_asymmetry),
+            ("scale_factor_nominal", self.scale_factor_nominal),
+            ("scale_factor_tolerance", self.scale_factor_tolerance),
+            ("max_method_deviation", self.max_method_deviation),
+            ("max_repeatability_ppm", self.max_repeatability_ppm),
+            ("max_bias_stability_deg_h", self.max_bias_stability_deg_h),
+            ("max_missing_fraction", Some(self.max_missing_fraction)),
+        ]
+    }
 }
 
 /// A test plan.
@@ -108,6 +132,10 @@ pub struct Plan {
     /// Longest wait for the table to reach a rate, s of gyro time.
     #[serde(default = "default_table_timeout")]
     pub table_timeout_s: f64,
+    /// Times a step is started over when the bench does not confirm its input throughout the
+    /// step (table off its rate, generator setting lost) before the run fails.
+    #[serde(default = "default_step_retries")]
+    pub step_retries: u32,
     /// Where run directories are made; relative to the plan file.
     #[serde(default)]
     pub runs_dir: Option<PathBuf>,
@@ -145,6 +173,28 @@ fn default_table_tolerance() -> f64 {
 }
 fn default_table_timeout() -> f64 {
     120.0
+}
+fn default_step_retries() -> u32 {
+    2
+}
+
+/// Most steps a plan may have (groups × (rates + static readings) × methods).
+pub const MAX_STEPS: usize = 100_000;
+/// Most gyro samples a plan may plan to record (10⁹: 116 days at 100 Hz).
+pub const MAX_PLANNED_SAMPLES: f64 = 1e9;
+
+/// The seed of the simulated bench's random sources for an attempt of a run: the run's seed for
+/// the first attempt, and a fresh, reproducible one for each resume (so a resumed step does not
+/// repeat the noise of an earlier one).
+pub fn attempt_seed(seed: u64, attempt: u32) -> u64 {
+    if attempt <= 1 {
+        return seed;
+    }
+    // SplitMix64 finalizer of (seed, attempt): a bijection, so attempts never share a seed.
+    let mut z = seed ^ u64::from(attempt).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// A plan problem, naming the file and key.
@@ -295,6 +345,49 @@ impl LoadedPlan {
         if let Some(r) = p.rates_deg_s.iter().find(|r| !r.is_finite()) {
             return Err(self.invalid("rates_deg_s", format!("{r} is not a number")));
         }
+        let mut distinct = p.rates_deg_s.clone();
+        distinct.sort_by(f64::total_cmp);
+        distinct.dedup();
+        if distinct.len() < 3 {
+            return Err(self.invalid(
+                "rates_deg_s",
+                format!(
+                    "needs at least three different rates for a fit (has {})",
+                    distinct.len()
+                ),
+            ));
+        }
+        if !(1..=10_000).contains(&p.groups) {
+            return Err(self.invalid("groups", format!("{} must be from 1 to 10000", p.groups)));
+        }
+        if p.step_retries > 10 {
+            return Err(self.invalid(
+                "step_retries",
+                format!("{} is more than the 10 retries this allows", p.step_retries),
+            ));
+        }
+        for (key, value) in p.limits.values() {
+            if let Some(v) = value {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(self.invalid(
+                        &format!("limits.{key}"),
+                        format!("{v} must be a number, zero or positive"),
+                    ));
+                }
+            }
+        }
+        // Bounded before anything is allocated for the steps.
+        let statics = usize::from(p.static_before_s > 0.0) + usize::from(p.static_after_s > 0.0);
+        let steps = p.methods.len() as f64
+            * f64::from(p.groups)
+            * (p.rates_deg_s.len() as f64 * if p.order == Order::UpDown { 2.0 } else { 1.0 }
+                + statics as f64);
+        if steps > MAX_STEPS as f64 {
+            return Err(self.invalid(
+                "groups",
+                format!("the plan has {steps} steps, more than the {MAX_STEPS} this allows"),
+            ));
+        }
         for (key, v, min) in [
             ("settle_s", p.settle_s, 0.0),
             ("static_before_s", p.static_before_s, 0.0),
@@ -326,9 +419,6 @@ impl LoadedPlan {
                 return Err(self.invalid(key, format!("{v} must be positive")));
             }
         }
-        if p.groups == 0 {
-            return Err(self.invalid("groups", "must be at least 1".into()));
-        }
         let rate_hz = self.config.output.rate_hz;
         if (p.dwell_s * rate_hz) < 2.0 {
             return Err(self.invalid(
@@ -336,6 +426,20 @@ impl LoadedPlan {
                 format!(
                     "{} s holds fewer than two samples at {rate_hz} Hz",
                     p.dwell_s
+                ),
+            ));
+        }
+        let per_group_s = p.rates_deg_s.len() as f64
+            * (p.settle_s + p.dwell_s)
+            * if p.order == Order::UpDown { 2.0 } else { 1.0 }
+            + p.static_before_s
+            + p.static_after_s;
+        let planned = p.methods.len() as f64 * f64::from(p.groups) * per_group_s * rate_hz;
+        if planned > MAX_PLANNED_SAMPLES {
+            return Err(self.invalid(
+                "groups",
+                format!(
+                    "the plan records {planned:.3e} samples, more than the {MAX_PLANNED_SAMPLES:e} this allows"
                 ),
             ));
         }

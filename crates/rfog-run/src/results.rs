@@ -53,6 +53,62 @@ pub struct GroupResults {
     pub plateaus: Vec<Plateau>,
     /// The full fit.
     pub fit: ScaleFactorResult,
+    /// What the bench and the gyro link did during each plateau, in step order.
+    #[serde(default)]
+    pub quality: Vec<PlateauQuality>,
+}
+
+/// What the bench and the gyro's link did during one plateau's dwell.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlateauQuality {
+    /// Step index in the run.
+    pub step: usize,
+    /// Commanded rate, °/s.
+    pub rate_deg_s: f64,
+    /// Samples recorded in the dwell.
+    pub samples: usize,
+    /// Samples the link lost, by the gyro's counter.
+    pub missing_samples: u64,
+    /// Frames whose checksum failed.
+    pub corrupt_frames: u64,
+    /// Bytes dropped to find the frame sync again.
+    pub resync_bytes: u64,
+    /// Times the step was started over because the bench lost its input.
+    pub retries: u32,
+}
+
+impl PlateauQuality {
+    /// Lost samples as a fraction of the samples the dwell should have had.
+    pub fn missing_fraction(&self) -> f64 {
+        let expected = self.samples as f64 + self.missing_samples as f64;
+        if expected > 0.0 {
+            self.missing_samples as f64 / expected
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Smallest |K|/u(K) a fit must show to be a scale factor at all: below it the output does not
+/// follow the rate (a dead or frozen gyro, a stopped table), whatever the fit says.
+pub const MIN_SCALE_FACTOR_SIGNIFICANCE: f64 = 10.0;
+
+/// |K|/u(K): u(K) is the larger of the fit's standard error and the plateau noise's share of
+/// it (σ of the plateau means over the rate spread). NaN when both K and u(K) are 0 (a constant
+/// output); infinite for a noise-free linear output.
+pub fn scale_factor_significance(group: &GroupResults) -> f64 {
+    let rates: Vec<f64> = group.plateaus.iter().map(|p| p.rate_deg_s).collect();
+    let mean_rate = rates.iter().sum::<f64>() / rates.len().max(1) as f64;
+    let sxx: f64 = rates.iter().map(|r| (r - mean_rate).powi(2)).sum();
+    let mean_variance = group
+        .plateaus
+        .iter()
+        .map(|p| p.std.powi(2) / p.n.max(1) as f64)
+        .sum::<f64>()
+        / group.plateaus.len().max(1) as f64;
+    let u_noise = (mean_variance / sxx).sqrt();
+    let u_fit = group.fit.scale_factor_std.unwrap_or(0.0);
+    group.scale_factor.abs() / u_fit.max(u_noise)
 }
 
 /// A static reading (no input) with its bias and noise.
@@ -119,7 +175,28 @@ pub struct MethodComparison {
     pub nonlinearity_turntable: f64,
 }
 
-/// One pass/fail check.
+/// Which side of its limit a checked value must be on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bound {
+    /// value ≤ limit (a limit of the plan).
+    #[default]
+    AtMost,
+    /// value ≥ limit (a sanity floor).
+    AtLeast,
+}
+
+impl Bound {
+    /// The relation as printed: `≤` or `≥`.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Bound::AtMost => "≤",
+            Bound::AtLeast => "≥",
+        }
+    }
+}
+
+/// One pass/fail check: a limit of the plan, or a sanity check every run must pass.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct LimitCheck {
     /// What was checked.
@@ -128,7 +205,10 @@ pub struct LimitCheck {
     pub value: f64,
     /// The limit.
     pub limit: f64,
-    /// Whether it passed.
+    /// Which side of the limit passes.
+    #[serde(default)]
+    pub bound: Bound,
+    /// Whether it passed (a value that is not a number never does).
     pub pass: bool,
 }
 
@@ -213,12 +293,27 @@ fn analyse_method(
             source,
         };
         let in_group: Vec<&&RecordedStep> = steps.iter().filter(|s| s.group == group).collect();
-        let plateaus: Vec<Plateau> = in_group
+        let rate_steps: Vec<&&&RecordedStep> = in_group
             .iter()
             .filter(|s| s.kind == StepKind::Rate)
+            .collect();
+        let plateaus: Vec<Plateau> = rate_steps
+            .iter()
             .map(|s| plateau(&s.output, Clock::Stamped(&s.time_s), s.rate_deg_s, &options))
             .collect::<Result<_, _>>()
             .map_err(err)?;
+        let quality = rate_steps
+            .iter()
+            .map(|s| PlateauQuality {
+                step: s.step,
+                rate_deg_s: s.rate_deg_s,
+                samples: s.output.len(),
+                missing_samples: s.dwell_link.missing_samples,
+                corrupt_frames: s.dwell_link.checksum_errors,
+                resync_bytes: s.dwell_link.bytes_dropped,
+                retries: s.retries,
+            })
+            .collect();
         if plateaus.len() < 3 {
             continue; // an interrupted group without enough points for a fit
         }
@@ -234,6 +329,7 @@ fn analyse_method(
             asymmetry: fit.asymmetry,
             plateaus,
             fit,
+            quality,
         });
     }
     let n = groups.len().max(1) as f64;
@@ -289,21 +385,56 @@ fn limit_checks(
 ) -> Vec<LimitCheck> {
     let l = &plan.plan.limits;
     let mut checks = Vec::new();
-    let mut check = |name: String, value: f64, limit: f64| {
+    let mut check = |name: String, value: f64, bound: Bound, limit: f64| {
+        let pass = match bound {
+            Bound::AtMost => value <= limit,
+            Bound::AtLeast => value >= limit,
+        };
         checks.push(LimitCheck {
             name,
             value,
             limit,
-            pass: value.is_finite() && value <= limit,
+            bound,
+            pass: !value.is_nan() && pass && (bound == Bound::AtLeast || value.is_finite()),
         })
     };
     for m in methods {
         for g in &m.groups {
             let what = format!("{} group {}", m.method.name(), g.group);
+            // Sanity first: every run must pass these, limits or not.
+            check(
+                format!("{what}: |K|/u(K), the output follows the rate"),
+                scale_factor_significance(g),
+                Bound::AtLeast,
+                MIN_SCALE_FACTOR_SIGNIFICANCE,
+            );
+            let frozen = g
+                .plateaus
+                .iter()
+                .filter(|p| p.n >= 2 && p.std == 0.0)
+                .count();
+            check(
+                format!("{what}: plateaus whose output never changed (a frozen output)"),
+                frozen as f64,
+                Bound::AtMost,
+                0.0,
+            );
+            let worst_missing = g
+                .quality
+                .iter()
+                .map(PlateauQuality::missing_fraction)
+                .fold(0.0, f64::max);
+            check(
+                format!("{what}: samples lost by the gyro link, worst plateau (fraction)"),
+                worst_missing,
+                Bound::AtMost,
+                l.max_missing_fraction,
+            );
             if let Some(limit) = l.max_nonlinearity {
                 check(
                     format!("{what}: nonlinearity (eq. 10)"),
                     g.nonlinearity,
+                    Bound::AtMost,
                     limit,
                 );
             }
@@ -311,6 +442,7 @@ fn limit_checks(
                 check(
                     format!("{what}: asymmetry"),
                     g.asymmetry.unwrap_or(f64::NAN),
+                    Bound::AtMost,
                     limit,
                 );
             }
@@ -320,14 +452,43 @@ fn limit_checks(
             check(
                 format!("{}: |K - K_nominal|/K_nominal", m.method.name()),
                 relative_deviation(m.average.scale_factor, nominal).abs(),
+                Bound::AtMost,
                 tol,
             );
+        }
+        if let Some(limit) = l.max_repeatability_ppm {
+            check(
+                format!(
+                    "{}: repeatability of K over the groups, ppm",
+                    m.method.name()
+                ),
+                m.repeatability
+                    .as_ref()
+                    .map_or(f64::NAN, |r| r.repeatability_ppm),
+                Bound::AtMost,
+                limit,
+            );
+        }
+        if let Some(limit) = l.max_bias_stability_deg_h {
+            for s in &m.static_readings {
+                check(
+                    format!(
+                        "{} group {} static reading: bias stability, °/h",
+                        m.method.name(),
+                        s.group
+                    ),
+                    s.bias_stability_deg_h.unwrap_or(f64::NAN),
+                    Bound::AtMost,
+                    limit,
+                );
+            }
         }
     }
     if let (Some(c), Some(limit)) = (comparison, l.max_method_deviation) {
         check(
             "|K_equivalent - K_turntable|/K_turntable".into(),
             (c.scale_factor_deviation_percent / 100.0).abs(),
+            Bound::AtMost,
             limit,
         );
     }
@@ -359,6 +520,7 @@ pub fn analyse_stored(dir: &Path) -> Result<RunResults, ReadError> {
 /// Analyses the run in `dir` with its stored plan and writes `results.json` (the station does,
 /// at the end of a run; reading a run never does).
 pub fn write_results(dir: &Path) -> Result<RunResults, ReadError> {
+    crate::lock::lock_run_dir(dir)?;
     let results = analyse_stored(dir)?;
     let path = dir.join(crate::run_dir::RESULTS_FILE);
     let json = serde_json::to_string_pretty(&results).expect("results serialize");

@@ -38,6 +38,9 @@ pub enum RunDirError {
         line: usize,
         message: String,
     },
+    /// Another process writes this run directory.
+    #[error("{path}: {holder} is writing this run (it holds {path}/.lock); one writer per run: wait for it to end, or stop it")]
+    Locked { path: PathBuf, holder: String },
     /// The stored plan does not match its hash.
     #[error("{path}: the plan's SHA-256 is {found}, but the run recorded {expected}: the plan was edited; refusing to resume")]
     PlanChanged {
@@ -76,6 +79,19 @@ pub struct LinkStats {
     pub missing_samples: u64,
     /// Number of jumps in the gyro's counter.
     pub sequence_gaps: u64,
+}
+
+impl LinkStats {
+    /// What happened on the link since `earlier` (counters of the same connection).
+    pub fn since(&self, earlier: &LinkStats) -> LinkStats {
+        LinkStats {
+            frames: self.frames.saturating_sub(earlier.frames),
+            checksum_errors: self.checksum_errors.saturating_sub(earlier.checksum_errors),
+            bytes_dropped: self.bytes_dropped.saturating_sub(earlier.bytes_dropped),
+            missing_samples: self.missing_samples.saturating_sub(earlier.missing_samples),
+            sequence_gaps: self.sequence_gaps.saturating_sub(earlier.sequence_gaps),
+        }
+    }
 }
 
 /// Identities of the instruments a run used.
@@ -188,7 +204,8 @@ pub struct StepId {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum JournalEvent {
-    /// The run (or a resumed attempt) started.
+    /// The run (or a resumed attempt) started. Attempts number every recording pass: the
+    /// first run, each resume and each step retry (see [`next_attempt`]).
     RunStarted { attempt: u32, utc: String },
     /// A step started.
     StepStarted {
@@ -205,6 +222,20 @@ pub enum JournalEvent {
         stats: StepStats,
         /// Gyro link statistics at the end of the step (cumulative for the connection).
         link: LinkStats,
+        /// What the link lost or repaired during this step's dwell (the plateau's samples).
+        #[serde(default)]
+        dwell_link: LinkStats,
+        utc: String,
+    },
+    /// A step was started over: the bench did not confirm its input throughout the step
+    /// (the table left its rate, the generator lost its setting). Its samples so far stay in
+    /// `samples.csv` under the old attempt; the step starts again as `attempt` (one more), so
+    /// a plateau never mixes two tries.
+    StepRetried {
+        #[serde(flatten)]
+        id: StepId,
+        attempt: u32,
+        reason: String,
         utc: String,
     },
     /// The run stopped on a fault or an interrupt; outputs were switched off.
@@ -218,6 +249,21 @@ pub enum JournalEvent {
     Completed { utc: String },
 }
 
+/// The attempt number for the next recording pass: one more than any in the journal.
+pub fn next_attempt(events: &[JournalEvent]) -> u32 {
+    1 + events
+        .iter()
+        .filter_map(|e| match e {
+            JournalEvent::RunStarted { attempt, .. }
+            | JournalEvent::StepStarted { attempt, .. }
+            | JournalEvent::StepDone { attempt, .. }
+            | JournalEvent::StepRetried { attempt, .. } => Some(*attempt),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0)
+}
+
 /// Current time, UTC, RFC 3339.
 pub fn utc_now() -> String {
     chrono::Utc::now().to_rfc3339_opts(chrono::SecondsFormat::Millis, true)
@@ -228,6 +274,11 @@ pub struct RunDir {
     path: PathBuf,
     samples: BufWriter<File>,
     journal: File,
+    /// The last gyro counter recorded, and what is added to the gyro's counters so that the
+    /// time axis continues across a resume (a restarted twin or a reconnected gyro counts from
+    /// wherever it is).
+    last_counter: Option<u64>,
+    counter_offset: u64,
 }
 
 /// One recorded sample's context.
@@ -251,6 +302,7 @@ impl RunDir {
     /// Creates a new run directory with the plan and its hash and the run record.
     pub fn create(path: &Path, plan_toml: &str, record: &RunRecord) -> Result<Self, RunDirError> {
         std::fs::create_dir_all(path).map_err(io(path))?;
+        crate::lock::lock_run_dir(path)?;
         write_file(&path.join(PLAN_FILE), plan_toml)?;
         write_file(
             &path.join(PLAN_HASH_FILE),
@@ -268,12 +320,20 @@ impl RunDir {
         Self::open_files(path)
     }
 
-    /// Opens an existing run directory to append (resume), checking the plan's hash.
+    /// Opens an existing run directory to append (resume), checking the plan's hash. Both
+    /// `create` and `reopen` take the run's lock for this process ([`crate::lock`]).
     pub fn reopen(path: &Path) -> Result<(Self, RunRecord, String), RunDirError> {
+        crate::lock::lock_run_dir(path)?;
         let (record, plan) = read_checked_plan(path)?;
         repair_torn_tail(&path.join(JOURNAL_FILE))?;
         repair_torn_tail(&path.join(SAMPLES_FILE))?;
-        Ok((Self::open_files(path)?, record, plan))
+        // The whole journal must read before anything is appended to it.
+        read_journal(path)?;
+        let mut last_counter = None;
+        read_samples(path, |row| last_counter = Some(row.counter))?;
+        let mut run = Self::open_files(path)?;
+        run.last_counter = last_counter;
+        Ok((run, record, plan))
     }
 
     fn open_files(path: &Path) -> Result<Self, RunDirError> {
@@ -292,6 +352,8 @@ impl RunDir {
             path: path.to_owned(),
             samples: BufWriter::with_capacity(1 << 16, samples),
             journal,
+            last_counter: None,
+            counter_offset: 0,
         })
     }
 
@@ -300,15 +362,25 @@ impl RunDir {
         &self.path
     }
 
-    /// Appends samples (buffered; `flush` makes them durable).
+    /// Appends samples (buffered; `flush` makes them durable). The first samples after a
+    /// resume whose counter does not follow the last one recorded are shifted (in place, so the
+    /// caller's statistics see the recorded counters) to continue the time axis.
     pub fn record(
         &mut self,
         tag: &SampleTag,
-        samples: &[GyroSample],
+        samples: &mut [GyroSample],
         sample_rate_hz: f64,
     ) -> Result<(), RunDirError> {
         let path = self.path.join(SAMPLES_FILE);
-        for s in samples {
+        for s in samples.iter_mut() {
+            s.counter += self.counter_offset;
+            if let Some(last) = self.last_counter {
+                if s.counter <= last && self.counter_offset == 0 {
+                    self.counter_offset = last + 1 - s.counter;
+                    s.counter = last + 1;
+                }
+            }
+            self.last_counter = Some(s.counter);
             writeln!(
                 self.samples,
                 "{},{},{},{},{},{},{},{},{}",
@@ -402,25 +474,23 @@ pub fn read_record(dir: &Path) -> Result<RunRecord, RunDirError> {
 /// an error naming it.
 pub fn read_journal(dir: &Path) -> Result<Vec<JournalEvent>, RunDirError> {
     let path = dir.join(JOURNAL_FILE);
-    let file = match File::open(&path) {
-        Ok(f) => f,
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(e) => return Err(io(&path)(e)),
     };
-    let lines: Vec<String> = BufReader::new(file)
-        .lines()
-        .collect::<Result<_, _>>()
-        .map_err(io(&path))?;
-    let mut events = Vec::with_capacity(lines.len());
-    for (i, line) in lines.iter().enumerate() {
-        match serde_json::from_str(line) {
+    let mut events = Vec::new();
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        match serde_json::from_str(line.trim_end()) {
             Ok(e) => events.push(e),
-            Err(_) if i + 1 == lines.len() => {} // torn tail
+            // Only a last line without its newline is torn (a writer died mid-line); a whole
+            // line that does not parse is not what rfog writes.
+            Err(_) if !line.ends_with('\n') => {}
             Err(e) => {
                 return Err(RunDirError::Corrupt {
                     path,
                     line: i + 1,
-                    message: e.to_string(),
+                    message: format!("{e}: not a journal event; the run cannot be trusted"),
                 })
             }
         }

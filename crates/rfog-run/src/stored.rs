@@ -5,8 +5,8 @@ use std::path::Path;
 
 use crate::plan::{load_plan, LoadedPlan, Method};
 use crate::run_dir::{
-    read_checked_plan, read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord,
-    StepId, StepKind, PLAN_FILE,
+    read_checked_plan, read_journal, read_samples, JournalEvent, LinkStats, Phase, RunDirError,
+    RunRecord, StepId, StepKind, PLAN_FILE,
 };
 
 /// The plan stored in a run directory, after checking it against the recorded hash.
@@ -32,12 +32,17 @@ pub struct RecordedStep {
     pub time_s: Vec<f64>,
     /// Dwell outputs.
     pub output: Vec<f64>,
+    /// What the gyro link lost or repaired during the dwell.
+    pub dwell_link: LinkStats,
+    /// Times the step was started over, in all attempts.
+    pub retries: u32,
 }
 
 /// Every completed step's dwell samples (from the attempt that completed it), in step order.
 pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
     let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
-    for e in read_journal(dir)? {
+    let events = read_journal(dir)?;
+    for e in &events {
         if let JournalEvent::StepDone {
             id:
                 StepId {
@@ -48,19 +53,26 @@ pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
                     rate_deg_s,
                 },
             attempt,
+            dwell_link,
             ..
         } = e
         {
+            let retries = events
+                .iter()
+                .filter(|r| matches!(r, JournalEvent::StepRetried { id, .. } if id.step == *step))
+                .count() as u32;
             let s = RecordedStep {
-                step,
-                method,
-                group,
-                kind,
-                rate_deg_s,
+                step: *step,
+                method: *method,
+                group: *group,
+                kind: *kind,
+                rate_deg_s: *rate_deg_s,
                 time_s: Vec::new(),
                 output: Vec::new(),
+                dwell_link: *dwell_link,
+                retries,
             };
-            steps.insert(step, (attempt, s));
+            steps.insert(*step, (*attempt, s));
         }
     }
     read_samples(dir, |row| {

@@ -7,7 +7,9 @@ use std::sync::atomic::AtomicBool;
 use crate::error::StationError;
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 use rfog_run::plan::{sha256_hex, PlanError};
-use rfog_run::run_dir::{read_journal, utc_now, JournalEvent, RunDir, RunDirError, RunRecord};
+use rfog_run::run_dir::{
+    next_attempt, read_journal, utc_now, JournalEvent, RunDir, RunDirError, RunRecord,
+};
 use rfog_run::LoadedPlan;
 
 /// Why a run could not start, or stopped.
@@ -75,6 +77,7 @@ pub fn new_run(
         attempt: 1,
         utc: utc_now(),
     })?;
+    progress.journaled(&dir);
     run_steps(plan, bench, &mut run, 1, &[], progress, interrupt).map_err(|source| {
         RunError::Stopped {
             dir: dir.clone(),
@@ -136,10 +139,7 @@ pub fn resume_run(
             ),
         });
     }
-    let attempt = 1 + events
-        .iter()
-        .filter(|e| matches!(e, JournalEvent::RunStarted { .. }))
-        .count() as u32;
+    let attempt = next_attempt(&events);
     let done: Vec<usize> = events
         .iter()
         .filter_map(|e| match e {
@@ -151,6 +151,7 @@ pub fn resume_run(
         attempt,
         utc: utc_now(),
     })?;
+    progress.journaled(dir);
     run_steps(plan, bench, &mut run, attempt, &done, progress, interrupt).map_err(|source| {
         RunError::Stopped {
             dir: dir.to_owned(),

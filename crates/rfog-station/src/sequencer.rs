@@ -9,6 +9,7 @@ use crate::error::StationError;
 use crate::gyro::GyroSource;
 use crate::sg::RampSource;
 use crate::table::RateTable;
+use rfog_physics::SawtoothSetting;
 use rfog_run::run_dir::{
     utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepKind, StepStats,
 };
@@ -108,6 +109,9 @@ pub struct StepProgress<'a> {
 pub trait Progress {
     /// Called after every chunk of samples and at the end of every step.
     fn update(&mut self, progress: &StepProgress<'_>);
+    /// Called once the run directory `dir` holds the run's start and after every step's
+    /// journal entry (e.g. to record the run in the history as it goes); nothing by default.
+    fn journaled(&mut self, _dir: &std::path::Path) {}
 }
 
 /// Why a run stopped early.
@@ -116,6 +120,13 @@ pub enum SequenceError {
     /// An instrument failed.
     #[error("step {step}: {source}")]
     Station { step: usize, source: StationError },
+    /// The bench did not confirm the step's input throughout the step, on every try.
+    #[error("step {step}: {reason} (after {tries} tries; plan.step_retries)")]
+    InputLost {
+        step: usize,
+        reason: String,
+        tries: u32,
+    },
     /// The run directory could not be written.
     #[error(transparent)]
     RunDir(#[from] RunDirError),
@@ -127,39 +138,79 @@ pub enum SequenceError {
     NotSafe,
 }
 
+/// How one try of a step ended.
+enum StepEnd {
+    /// Dwell recorded and journaled.
+    Done,
+    /// The bench lost the input; the step may be tried again.
+    InputLost(String),
+}
+
+/// What every step of a run shares.
+struct RunContext<'a> {
+    plan: &'a LoadedPlan,
+    total_steps: usize,
+    started: Instant,
+    interrupt: &'a AtomicBool,
+    /// The table's present demand, °/s (every run starts, and every abort ends, at rest).
+    table_demand_deg_s: f64,
+}
+
 /// Runs the steps not yet done (`done` holds completed step indices), journaling each.
-/// Whatever happens, the generator is switched off and the table stopped before returning.
+/// `attempt` numbers this recording pass; a step retried after its input was lost continues as
+/// the next attempt. Whatever happens, the generator is switched off and the table stopped
+/// before returning.
 pub fn run_steps(
     plan: &LoadedPlan,
     bench: &mut Bench,
     run: &mut RunDir,
-    attempt: u32,
+    mut attempt: u32,
     done: &[usize],
     progress: &mut dyn Progress,
     interrupt: &AtomicBool,
 ) -> Result<(), SequenceError> {
     let steps = step_list(plan);
-    let started = Instant::now();
+    let mut ctx = RunContext {
+        plan,
+        total_steps: steps.len(),
+        started: Instant::now(),
+        interrupt,
+        table_demand_deg_s: 0.0,
+    };
     let mut current = None;
     let mut result: Result<(), SequenceError> = Ok(());
-    // Every run starts (and every abort ends) with the table stopped.
-    let mut table_demand_deg_s = 0.0;
-    for step in steps.iter().filter(|s| !done.contains(&s.index)) {
+    'steps: for step in steps.iter().filter(|s| !done.contains(&s.index)) {
         current = Some(step.index);
-        result = run_step(
-            plan,
-            bench,
-            run,
-            attempt,
-            step,
-            steps.len(),
-            started,
-            progress,
-            interrupt,
-            &mut table_demand_deg_s,
-        );
-        if result.is_err() {
-            break;
+        let mut tries = 0;
+        loop {
+            tries += 1;
+            match run_step(&mut ctx, bench, run, attempt, step, progress) {
+                Ok(StepEnd::Done) => break,
+                Ok(StepEnd::InputLost(reason)) if tries <= plan.plan.step_retries => {
+                    attempt += 1;
+                    if let Err(e) = run.journal(&JournalEvent::StepRetried {
+                        id: step.id(),
+                        attempt,
+                        reason,
+                        utc: utc_now(),
+                    }) {
+                        result = Err(e.into());
+                        break 'steps;
+                    }
+                }
+                Ok(StepEnd::InputLost(reason)) => {
+                    result = Err(SequenceError::InputLost {
+                        step: step.index,
+                        reason,
+                        tries,
+                    });
+                    break 'steps;
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break 'steps;
+                }
+            }
         }
     }
     let outputs_off = bench.safe_off();
@@ -179,54 +230,43 @@ pub fn run_steps(
     result
 }
 
-/// Welford running statistics of the dwell.
+/// Running statistics of the dwell (Welford), with the counters it spans.
 #[derive(Debug, Clone, Copy, Default)]
 struct Running {
-    n: usize,
-    mean: f64,
-    m2: f64,
+    stats: rfog_analysis::RunningStats,
     first: Option<u64>,
     last: u64,
 }
 
 impl Running {
     fn push(&mut self, s: &GyroSample) {
-        self.n += 1;
-        let d = s.output - self.mean;
-        self.mean += d / self.n as f64;
-        self.m2 += d * (s.output - self.mean);
+        self.stats.push(s.output);
         self.first.get_or_insert(s.counter);
         self.last = s.counter;
     }
 
     fn stats(&self) -> StepStats {
         StepStats {
-            mean: self.mean,
-            std: if self.n > 1 {
-                (self.m2 / (self.n - 1) as f64).sqrt()
-            } else {
-                0.0
-            },
-            n: self.n,
+            mean: self.stats.mean(),
+            std: self.stats.std(),
+            n: self.stats.count(),
             first_counter: self.first.unwrap_or(0),
             last_counter: self.last,
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// One try of a step: set the input, wait for the table, settle, record the dwell while
+/// confirming the input, journal it.
 fn run_step(
-    plan: &LoadedPlan,
+    ctx: &mut RunContext<'_>,
     bench: &mut Bench,
     run: &mut RunDir,
     attempt: u32,
     step: &StepPlan,
-    total_steps: usize,
-    started: Instant,
     progress: &mut dyn Progress,
-    interrupt: &AtomicBool,
-    table_demand_deg_s: &mut f64,
-) -> Result<(), SequenceError> {
+) -> Result<StepEnd, SequenceError> {
+    let plan = ctx.plan;
     let station = |source| SequenceError::Station {
         step: step.index,
         source,
@@ -237,7 +277,7 @@ fn run_step(
         utc: utc_now(),
     })?;
     // An interrupt that came between steps must not switch the next input on.
-    check_interrupt(interrupt, step)?;
+    check_interrupt(ctx.interrupt, step)?;
     let rate = if step.kind == StepKind::Rate {
         step.rate_deg_s
     } else {
@@ -262,6 +302,7 @@ fn run_step(
         attempt,
     };
     let mut running = Running::default();
+    let (total_steps, started) = (ctx.total_steps, ctx.started);
     let report = |phase, done_n, total_n, stats, done: bool, progress: &mut dyn Progress| {
         progress.update(&StepProgress {
             step,
@@ -277,12 +318,13 @@ fn run_step(
 
     // Samples that arrived while the instruments were being set predate the input: keep them,
     // as transition, out of the settle count.
-    let drain = |bench: &mut Bench, run: &mut RunDir| -> Result<(), SequenceError> {
+    let drain = |bench: &mut Bench, run: &mut RunDir, tag: &SampleTag| {
         let mut stale = Vec::new();
         bench.gyro.drain(&mut stale).map_err(station)?;
-        Ok(run.record(&tag, &stale, rate_hz)?)
+        run.record(tag, &mut stale, rate_hz)
+            .map_err(SequenceError::from)
     };
-    drain(bench, run)?;
+    drain(bench, run, &tag)?;
 
     // The table to its rate (the equivalent method: to rest, if it is not), its demand moved
     // at most by the acceleration limit per chunk; samples are read (and kept) until it is at
@@ -292,40 +334,45 @@ fn run_step(
         Method::Turntable => rate,
         Method::Equivalent => 0.0,
     };
-    let needs_table = step.method == Method::Turntable || *table_demand_deg_s != table_target_deg_s;
+    let tolerance_deg_s = plan.plan.table_tolerance_deg_s;
+    let needs_table =
+        step.method == Method::Turntable || ctx.table_demand_deg_s != table_target_deg_s;
     if let (true, Some(_)) = (needs_table, bench.table.as_ref()) {
         let limit = plan.samples_in(plan.plan.table_timeout_s);
         let demand_step_deg_s =
             plan.config.turntable.max_acceleration_deg_s2 * chunk as f64 / rate_hz;
         let mut waited = 0;
         loop {
-            check_interrupt(interrupt, step)?;
+            check_interrupt(ctx.interrupt, step)?;
             let table = bench.table.as_mut().expect("checked above");
-            let next = approach(*table_demand_deg_s, table_target_deg_s, demand_step_deg_s);
-            if next != *table_demand_deg_s || waited == 0 {
+            let next = approach(
+                ctx.table_demand_deg_s,
+                table_target_deg_s,
+                demand_step_deg_s,
+            );
+            if next != ctx.table_demand_deg_s || waited == 0 {
                 table.command_rate(next).map_err(station)?;
-                *table_demand_deg_s = next;
+                ctx.table_demand_deg_s = next;
             }
             let at_rate = next == table_target_deg_s
                 && (table.read_rate().map_err(station)? - table_target_deg_s).abs()
-                    <= plan.plan.table_tolerance_deg_s;
+                    <= tolerance_deg_s;
             if at_rate {
-                drain(bench, run)?;
+                drain(bench, run, &tag)?;
                 break;
             }
             if waited >= limit {
                 return Err(station(StationError::Timeout {
                     address: "turntable".into(),
                     command: format!(
-                        "reach {table_target_deg_s} °/s within ±{} °/s",
-                        plan.plan.table_tolerance_deg_s
+                        "reach {table_target_deg_s} °/s within ±{tolerance_deg_s} °/s"
                     ),
                     timeout: Duration::from_secs_f64(plan.plan.table_timeout_s),
                 }));
             }
             buffer.clear();
             bench.gyro.read(&mut buffer, chunk).map_err(station)?;
-            run.record(&tag, &buffer, rate_hz)?;
+            run.record(&tag, &mut buffer, rate_hz)?;
             waited += chunk;
             report(
                 Phase::Transition,
@@ -337,42 +384,118 @@ fn run_step(
             );
         }
     }
+    let setting = plan.sawtooth_for(rate);
     if step.method == Method::Equivalent {
         let g = bench
             .generator
             .as_mut()
             .expect("validated: equivalent method has a generator");
-        g.apply(&plan.sawtooth_for(rate)).map_err(station)?;
-        drain(bench, run)?;
+        g.apply(&setting).map_err(station)?;
+        drain(bench, run, &tag)?;
     }
 
+    // The input must hold from the start of the settle to the end of the dwell: the table is
+    // read after every chunk (a table that left rate mode reads off its rate), the generator's
+    // settings are read back at the start and the end of the dwell.
+    let mut link_at_dwell = bench.gyro.link_stats();
     for (phase, seconds) in [(Phase::Settle, step.settle_s), (Phase::Dwell, step.dwell_s)] {
         tag.phase = phase;
         let total = plan.samples_in(seconds);
+        if phase == Phase::Dwell {
+            if let Some(lost) = confirm_input(bench, step, &setting, table_target_deg_s, ctx)? {
+                return Ok(StepEnd::InputLost(lost));
+            }
+            link_at_dwell = bench.gyro.link_stats();
+        }
         let mut got = 0;
         while got < total {
-            check_interrupt(interrupt, step)?;
+            check_interrupt(ctx.interrupt, step)?;
             let n = chunk.min(total - got);
             buffer.clear();
             bench.gyro.read(&mut buffer, n).map_err(station)?;
-            run.record(&tag, &buffer, rate_hz)?;
+            run.record(&tag, &mut buffer, rate_hz)?;
             if phase == Phase::Dwell {
                 buffer.iter().for_each(|s| running.push(s));
             }
             got += n;
+            if let Some(lost) = confirm_table(bench, step, table_target_deg_s, ctx)? {
+                return Ok(StepEnd::InputLost(lost));
+            }
             report(phase, got, total, running.stats(), false, progress);
         }
     }
+    if let Some(lost) = confirm_input(bench, step, &setting, table_target_deg_s, ctx)? {
+        return Ok(StepEnd::InputLost(lost));
+    }
+    let link = bench.gyro.link_stats();
     run.journal(&JournalEvent::StepDone {
         id: step.id(),
         attempt,
         stats: running.stats(),
-        link: bench.gyro.link_stats(),
+        link,
+        dwell_link: link.since(&link_at_dwell),
         utc: utc_now(),
     })?;
     let total = plan.samples_in(step.dwell_s);
     report(Phase::Dwell, total, total, running.stats(), true, progress);
-    Ok(())
+    progress.journaled(run.path());
+    Ok(StepEnd::Done)
+}
+
+/// The table's reading against the step's target: `Some(why)` when it is off by more than the
+/// plan's tolerance. A step without a table has nothing to confirm.
+fn confirm_table(
+    bench: &mut Bench,
+    step: &StepPlan,
+    target_deg_s: f64,
+    ctx: &mut RunContext<'_>,
+) -> Result<Option<String>, SequenceError> {
+    let Some(table) = bench.table.as_mut() else {
+        return Ok(None);
+    };
+    let station = |source| SequenceError::Station {
+        step: step.index,
+        source,
+    };
+    let read_deg_s = table.read_rate().map_err(station)?;
+    let tolerance_deg_s = ctx.plan.plan.table_tolerance_deg_s;
+    if (read_deg_s - target_deg_s).abs() <= tolerance_deg_s {
+        return Ok(None);
+    }
+    // The table is no longer where it was commanded: a retry commands it again from its rate.
+    ctx.table_demand_deg_s = read_deg_s;
+    Ok(Some(format!(
+        "the table read {read_deg_s} °/s, not {target_deg_s} ± {tolerance_deg_s} °/s: it left its rate"
+    )))
+}
+
+/// The table's rate and the generator's settings, read back: `Some(why)` when either lost the
+/// step's input.
+fn confirm_input(
+    bench: &mut Bench,
+    step: &StepPlan,
+    setting: &SawtoothSetting,
+    table_target_deg_s: f64,
+    ctx: &mut RunContext<'_>,
+) -> Result<Option<String>, SequenceError> {
+    if let Some(lost) = confirm_table(bench, step, table_target_deg_s, ctx)? {
+        return Ok(Some(lost));
+    }
+    if step.method == Method::Equivalent {
+        if let Some(g) = bench.generator.as_mut() {
+            match g.confirm(setting) {
+                Ok(()) => {}
+                Err(e) if e.is_link_failure() => {
+                    return Err(SequenceError::Station {
+                        step: step.index,
+                        source: e,
+                    })
+                }
+                Err(e) => return Ok(Some(format!("the generator lost its setting: {e}"))),
+            }
+        }
+    }
+    Ok(None)
 }
 
 fn check_interrupt(interrupt: &AtomicBool, step: &StepPlan) -> Result<(), SequenceError> {

@@ -45,6 +45,11 @@ impl RampSource for SimGenerator {
             .set_input(TwinInput::None)
             .map_err(StationError::Limit)
     }
+
+    /// The in-process generator is the twin's own input: it holds whatever was applied.
+    fn confirm(&mut self, _setting: &SawtoothSetting) -> Result<(), StationError> {
+        Ok(())
+    }
 }
 
 /// The twin's turntable, as a rate table.

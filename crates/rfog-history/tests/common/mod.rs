@@ -13,6 +13,7 @@ pub fn new_run(uid: &str, serial: &str) -> NewRun {
         seed: Some(u64::MAX - 1),
         bench: Some("simulated".into()),
         run_dir: Some(format!("runs/{uid}")),
+        started_at: Some("2026-12-14T08:00:00.000Z".into()),
     }
 }
 

@@ -21,6 +21,28 @@ pub trait RampSource: Send {
     fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError>;
     /// Switches the output off. Called on every exit path.
     fn output_off(&mut self) -> Result<(), StationError>;
+    /// Reads every setting back, sending none, and checks it is still `setting` (during a
+    /// dwell: a generator that was reset or reconfigured from its front panel is caught).
+    fn confirm(&mut self, setting: &SawtoothSetting) -> Result<(), StationError>;
+}
+
+/// The generator state a setting asks for.
+fn ramp_state(setting: &SawtoothSetting) -> RampState {
+    match setting.ramp.symmetry_percent() {
+        Some(symmetry_percent) => RampState {
+            ramp_function: true,
+            frequency_hz: setting.frequency_hz,
+            amplitude_vpp: setting.amplitude_vpp,
+            offset_v: 0.0,
+            symmetry_percent,
+            output_on: true,
+            high_z: true,
+        },
+        None => RampState {
+            output_on: false,
+            ..RampState::default()
+        },
+    }
 }
 
 /// Checks a setting against the generator's limits before anything is sent.
@@ -152,21 +174,17 @@ impl RampSource for ScpiGenerator {
 
     fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
         check_ramp_limits(setting, &self.limits)?;
-        let Some(symmetry_percent) = setting.ramp.symmetry_percent() else {
+        if setting.ramp.symmetry_percent().is_none() {
             return self.output_off();
-        };
-        let state = RampState {
-            ramp_function: true,
-            frequency_hz: setting.frequency_hz,
-            amplitude_vpp: setting.amplitude_vpp,
-            offset_v: 0.0,
-            symmetry_percent,
-            output_on: true,
-            high_z: true,
-        };
+        }
+        let state = ramp_state(setting);
         let commands = self.dialect.configure_commands(&state);
         self.send_checked(&commands)?;
         self.verify(&state)
+    }
+
+    fn confirm(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
+        self.verify(&ramp_state(setting))
     }
 
     /// Switches off; after a lost or stalled connection it reconnects once and tries again,
