@@ -428,6 +428,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if let Some(lat) = args.latitude_deg.filter(|l| !(-90.0..=90.0).contains(l)) {
         bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
     }
+    if let [file] = &args.files[..] {
+        if let Some(dir) = crate::analyze_run::run_dir_of(file) {
+            return crate::analyze_run::analyze(dir, args.format);
+        }
+    }
     let groups = args
         .files
         .iter()

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 
 mod allan;
 mod analyze;
+mod analyze_run;
 mod common;
 mod compare;
 mod emulate;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rfog_run::lock::lock_run_dir;
+use rfog_run::lock::{lock_run_dir, RunLock};
 use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_run::results::{write_results, MethodResults, RunResults};
 use rfog_run::run_dir::{Phase, StepKind};
@@ -58,10 +58,18 @@ struct ProgressPrinter {
     quiet: bool,
     live: bool,
     history: Option<PathBuf>,
+    /// The run directory's lock, taken while the run holds it and kept to the last file.
+    lock: Option<RunLock>,
 }
 
 impl Progress for ProgressPrinter {
     fn journaled(&mut self, dir: &Path) {
+        if self.lock.is_none() {
+            match lock_run_dir(dir) {
+                Ok(lock) => self.lock = Some(lock),
+                Err(e) => eprintln!("rfog: {e}"),
+            }
+        }
         if let Some(db) = &self.history {
             if let Err(e) = rfog_history::record_progress(db, dir) {
                 // Said once; the run goes on, and its end is recorded again in full.
@@ -135,11 +143,12 @@ pub fn run(args: &TestArgs) -> Result<()> {
         quiet: args.quiet,
         live: std::io::stderr().is_terminal(),
         history: None,
+        lock: None,
     };
     let outcome = match &args.resume {
         Some(dir) => {
             // One writer per run, and the whole journal must read, before anything else.
-            lock_run_dir(dir)?;
+            progress.lock = Some(lock_run_dir(dir)?);
             let events = read_journal(dir)?;
             let (plan, _) = stored_plan(dir)?;
             progress.history = history_db(&plan, args.db.as_deref());

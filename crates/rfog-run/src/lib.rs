@@ -34,7 +34,8 @@ pub mod stored;
 
 pub use plan::{attempt_seed, load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError};
 pub use results::{
-    analyse_run, current_results, Bound, LimitCheck, PlateauQuality, ReadError, RunResults,
+    analyse_run, analyse_samples, current_results, Bound, LimitCheck, PlateauQuality, ReadError,
+    RunResults,
 };
 pub use run_dir::{
     next_attempt, read_journal, GyroSample, JournalEvent, LinkStats, RunDir, RunDirError, RunRecord,

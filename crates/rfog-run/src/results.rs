@@ -236,7 +236,27 @@ pub fn analyse_run(dir: &Path, plan: &LoadedPlan, run: RunRecord) -> Result<RunR
     let complete = read_journal(dir)?
         .iter()
         .any(|e| matches!(e, JournalEvent::Completed { .. }));
-    let steps = recorded_steps(dir)?;
+    analyse_steps(plan, run, &recorded_steps(dir)?, complete)
+}
+
+/// Analyses a run from its `samples.csv` alone (each step's dwell from the last attempt that
+/// recorded one), as `rfog analyze RUN_DIR/samples.csv` does: for a completed run, the same
+/// results as `results.json`, whatever resumes and retries it took.
+pub fn analyse_samples(dir: &Path) -> Result<RunResults, ReadError> {
+    let (plan, run) = stored_plan(dir)?;
+    let complete = read_journal(dir)?
+        .iter()
+        .any(|e| matches!(e, JournalEvent::Completed { .. }));
+    let steps = crate::stored::steps_from_samples(dir, &plan)?;
+    analyse_steps(&plan, run, &steps, complete)
+}
+
+fn analyse_steps(
+    plan: &LoadedPlan,
+    run: RunRecord,
+    steps: &[RecordedStep],
+    complete: bool,
+) -> Result<RunResults, ReadError> {
     let earth_rate_deg_s = earth_rate_vertical_deg_s(plan.config.turntable.latitude_deg);
     let rate_hz = run.sample_rate_hz;
     let mut methods = Vec::new();
@@ -520,7 +540,7 @@ pub fn analyse_stored(dir: &Path) -> Result<RunResults, ReadError> {
 /// Analyses the run in `dir` with its stored plan and writes `results.json` (the station does,
 /// at the end of a run; reading a run never does).
 pub fn write_results(dir: &Path) -> Result<RunResults, ReadError> {
-    crate::lock::lock_run_dir(dir)?;
+    let _lock = crate::lock::lock_run_dir(dir)?;
     let results = analyse_stored(dir)?;
     let path = dir.join(crate::run_dir::RESULTS_FILE);
     let json = serde_json::to_string_pretty(&results).expect("results serialize");

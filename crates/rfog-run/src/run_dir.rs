@@ -279,6 +279,8 @@ pub struct RunDir {
     /// wherever it is).
     last_counter: Option<u64>,
     counter_offset: u64,
+    /// One writer per run directory while it is open.
+    _lock: crate::lock::RunLock,
 }
 
 /// One recorded sample's context.
@@ -302,7 +304,7 @@ impl RunDir {
     /// Creates a new run directory with the plan and its hash and the run record.
     pub fn create(path: &Path, plan_toml: &str, record: &RunRecord) -> Result<Self, RunDirError> {
         std::fs::create_dir_all(path).map_err(io(path))?;
-        crate::lock::lock_run_dir(path)?;
+        let lock = crate::lock::lock_run_dir(path)?;
         write_file(&path.join(PLAN_FILE), plan_toml)?;
         write_file(
             &path.join(PLAN_HASH_FILE),
@@ -317,13 +319,13 @@ impl RunDir {
             &samples_path,
             "step,method,group,rate_deg_s,phase,attempt,counter,time_s,output\n",
         )?;
-        Self::open_files(path)
+        Self::open_files(path, lock)
     }
 
     /// Opens an existing run directory to append (resume), checking the plan's hash. Both
     /// `create` and `reopen` take the run's lock for this process ([`crate::lock`]).
     pub fn reopen(path: &Path) -> Result<(Self, RunRecord, String), RunDirError> {
-        crate::lock::lock_run_dir(path)?;
+        let lock = crate::lock::lock_run_dir(path)?;
         let (record, plan) = read_checked_plan(path)?;
         repair_torn_tail(&path.join(JOURNAL_FILE))?;
         repair_torn_tail(&path.join(SAMPLES_FILE))?;
@@ -331,12 +333,12 @@ impl RunDir {
         read_journal(path)?;
         let mut last_counter = None;
         read_samples(path, |row| last_counter = Some(row.counter))?;
-        let mut run = Self::open_files(path)?;
+        let mut run = Self::open_files(path, lock)?;
         run.last_counter = last_counter;
         Ok((run, record, plan))
     }
 
-    fn open_files(path: &Path) -> Result<Self, RunDirError> {
+    fn open_files(path: &Path, lock: crate::lock::RunLock) -> Result<Self, RunDirError> {
         let samples_path = path.join(SAMPLES_FILE);
         let samples = OpenOptions::new()
             .append(true)
@@ -354,6 +356,7 @@ impl RunDir {
             journal,
             last_counter: None,
             counter_offset: 0,
+            _lock: lock,
         })
     }
 

@@ -90,3 +90,47 @@ pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
     out.sort_by_key(|s| s.step);
     Ok(out)
 }
+
+/// Every step's dwell samples from `samples.csv` alone: per step, the rows of the last attempt
+/// that recorded a dwell for it (link quality and retries are in the journal, not here).
+pub fn steps_from_samples(dir: &Path, plan: &LoadedPlan) -> Result<Vec<RecordedStep>, RunDirError> {
+    let plan_steps = crate::steps::step_list(plan);
+    let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
+    read_samples(dir, |row| {
+        if row.tag.phase != Phase::Dwell {
+            return;
+        }
+        let Some(planned) = plan_steps.get(row.tag.step) else {
+            return;
+        };
+        let entry = steps.entry(row.tag.step).or_insert_with(|| {
+            (
+                row.tag.attempt,
+                RecordedStep {
+                    step: planned.index,
+                    method: planned.method,
+                    group: planned.group,
+                    kind: planned.kind,
+                    rate_deg_s: planned.rate_deg_s,
+                    time_s: Vec::new(),
+                    output: Vec::new(),
+                    dwell_link: LinkStats::default(),
+                    retries: 0,
+                },
+            )
+        });
+        if row.tag.attempt > entry.0 {
+            // A later attempt recorded this step again: its dwell replaces the earlier one.
+            entry.0 = row.tag.attempt;
+            entry.1.time_s.clear();
+            entry.1.output.clear();
+        }
+        if row.tag.attempt == entry.0 {
+            entry.1.time_s.push(row.time_s);
+            entry.1.output.push(row.output);
+        }
+    })?;
+    let mut out: Vec<RecordedStep> = steps.into_values().map(|(_, s)| s).collect();
+    out.sort_by_key(|s| s.step);
+    Ok(out)
+}

@@ -17,13 +17,15 @@ pub const K_EQUIVALENT: f64 = 141_000.0;
 /// The turntable's scale factor is this much larger (a fraction), so the methods differ.
 pub const TURNTABLE_EXCESS: f64 = 0.004;
 
-/// Output = K·Ω·(1 + c·Ω²) + bias + uniform noise; the table is at its rate at once.
+/// Output = K·Ω·(1 + c·Ω²) + bias + uniform noise; the table is at its rate at once. A dead
+/// gyro's output is its bias alone, whatever the input.
 struct CubicGyro {
     /// Sawtooth frequency per °/s of the plan's gyro, Hz.
     hz_per_deg_s: f64,
     rate_hz: f64,
     input: TwinInput,
     noise: u64,
+    dead: bool,
 }
 
 impl Twin for CubicGyro {
@@ -37,6 +39,9 @@ impl Twin for CubicGyro {
     }
 
     fn next_output(&mut self) -> f64 {
+        if self.dead {
+            return 500.0;
+        }
         let (rate, k) = match self.input {
             TwinInput::None => (0.0, K_EQUIVALENT),
             TwinInput::Turntable { rate_deg_s } => {
@@ -103,11 +108,27 @@ pub fn short_plan(extra: &[&str]) -> LoadedPlan {
 /// Runs `plan` into a new run directory under `runs`, interrupted (Ctrl-C) after
 /// `stop_after` steps when given; returns the run directory.
 pub fn make_run(plan: &LoadedPlan, runs: &Path, seed: u64, stop_after: Option<usize>) -> PathBuf {
+    run_gyro(plan, runs, seed, stop_after, false)
+}
+
+/// A completed run of `plan` on a dead gyro (a constant output).
+pub fn make_dead_run(plan: &LoadedPlan, runs: &Path) -> PathBuf {
+    run_gyro(plan, runs, 1, None, true)
+}
+
+fn run_gyro(
+    plan: &LoadedPlan,
+    runs: &Path,
+    seed: u64,
+    stop_after: Option<usize>,
+    dead: bool,
+) -> PathBuf {
     let twin = CubicGyro {
         hz_per_deg_s: plan.sawtooth_for(1.0).frequency_hz,
         rate_hz: plan.config.output.rate_hz,
         input: TwinInput::None,
         noise: seed.max(1),
+        dead,
     };
     let mut bench = simulated_bench(
         plan,

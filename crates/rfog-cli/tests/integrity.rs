@@ -1,0 +1,536 @@
+//! Results you can sign: every way a run was seen to end in a wrong PASS or a torn run
+//! directory, reproduced through the real `rfog` binary and shown to fail loudly instead.
+
+mod common;
+
+use std::collections::HashSet;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use common::bench::{make_dead_run, make_run, short_plan};
+use common::repo;
+
+fn rfog() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
+    c.current_dir(repo()).env(
+        "XDG_DATA_HOME",
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("xdg-integrity"),
+    );
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    rfog().args(args).output().unwrap()
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+fn only_run_dir(runs: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+fn json_file(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn journal(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("journal.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// `samples.csv` rows as (step, attempt, counter, phase, output).
+fn sample_rows(dir: &Path) -> Vec<(usize, u32, u64, String, f64)> {
+    std::fs::read_to_string(dir.join("samples.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            assert_eq!(f.len(), 9, "a torn or interleaved row: {l}");
+            (
+                f[0].parse().unwrap(),
+                f[5].parse().unwrap(),
+                f[6].parse().unwrap(),
+                f[4].to_owned(),
+                f[8].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// A short plan on the fast engine.
+const SHORT: [&str; 10] = [
+    "--set",
+    "plan.groups=1",
+    "--set",
+    "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
+    "--set",
+    "plan.dwell_s=1.0",
+    "--set",
+    "plan.static_before_s=1.0",
+    "--set",
+    "plan.bench.engine=\"fast\"",
+];
+
+fn paper_test(runs: &Path, db: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+/// Starts `rfog ARGS` and waits until its stderr shows `needle`; stderr keeps draining.
+fn spawn_until(args: &[String], needle: &str) -> Child {
+    let mut child = rfog()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let needle = needle.to_owned();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains(&needle) {
+                let _ = tx.send(());
+            }
+        }
+    });
+    rx.recv_timeout(Duration::from_secs(120))
+        .expect("the run never got there");
+    child
+}
+
+fn signal(child: &Child, name: &str) {
+    let ok = Command::new("kill")
+        .args([name, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+/// The field engine: slow enough to act on a run while it goes.
+fn slow() -> Vec<&'static str> {
+    let mut v = SHORT.to_vec();
+    v.extend(["--set", "plan.bench.engine=\"field\""]);
+    v
+}
+
+#[test]
+fn a_second_writer_of_a_run_directory_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    let mut first = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  2/");
+    let dir = only_run_dir(tmp.path());
+    // Two resumes at once, while the first writer is still running.
+    let seconds: Vec<Output> = (0..2)
+        .map(|_| {
+            run(&[
+                "test",
+                "--resume",
+                dir.to_str().unwrap(),
+                "--db",
+                db.to_str().unwrap(),
+            ])
+        })
+        .collect();
+    for out in &seconds {
+        assert!(!out.status.success());
+        let t = text(out);
+        assert!(
+            t.contains("is writing this run") && t.contains("process "),
+            "{t}"
+        );
+    }
+    assert!(first.wait().unwrap().success(), "the first writer finishes");
+    let rows = sample_rows(&dir);
+    let unique: HashSet<(usize, u32, u64)> = rows.iter().map(|r| (r.0, r.1, r.2)).collect();
+    assert_eq!(unique.len(), rows.len(), "no duplicated rows");
+    let completed = journal(&dir)
+        .iter()
+        .filter(|e| e["event"] == "completed")
+        .count();
+    assert_eq!(completed, 1);
+    // Once the writer is gone, its lock is gone with it: the run can be finished again.
+    let again = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(again.status.success(), "{}", text(&again));
+}
+
+/// `rfog emulate bench` with `extra` arguments; returns it with the three addresses it printed.
+fn emulate(extra: &[&str]) -> (Child, Vec<String>) {
+    let mut child = rfog()
+        .args([
+            "emulate",
+            "bench",
+            "-c",
+            "examples/paper.toml",
+            "--engine",
+            "fast",
+            "--sg",
+            "127.0.0.1:0",
+            "--table",
+            "127.0.0.1:0",
+            "--listen-gyro",
+            "127.0.0.1:0",
+            "--speed",
+            "100",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let addresses = (0..3)
+        .map(|_| {
+            let line = lines.next().unwrap().unwrap();
+            line.rsplit(' ').next().unwrap().to_owned()
+        })
+        .collect();
+    (child, addresses)
+}
+
+fn instruments(addresses: &[String]) -> Vec<String> {
+    let sets = [
+        "plan.bench.kind=\"instruments\"".to_owned(),
+        format!("plan.bench.signal_generator.address=\"{}\"", addresses[0]),
+        format!("plan.bench.turntable.address=\"{}\"", addresses[1]),
+        "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
+        "plan.bench.gyro.transport=\"tcp\"".to_owned(),
+        format!("plan.bench.gyro.address=\"{}\"", addresses[2]),
+    ];
+    sets.into_iter()
+        .flat_map(|s| ["--set".to_owned(), s])
+        .collect()
+}
+
+#[test]
+fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
+    let (mut emulator, addresses) = emulate(&["--table-fault", "error-at=40"]);
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    let mut args = paper_test(tmp.path(), &db, &SHORT);
+    args.extend([
+        "--set".into(),
+        "plan.methods=[\"turntable\"]".into(),
+        "-q".into(),
+    ]);
+    args.extend(instruments(&addresses));
+    let out = rfog().args(&args).output().unwrap();
+    let _ = emulator.kill();
+    let _ = emulator.wait();
+    let dir = only_run_dir(tmp.path());
+    let events = journal(&dir);
+    let retried: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["event"] == "step_retried")
+        .collect();
+    assert!(!retried.is_empty(), "the lost rate is seen: {events:?}");
+    assert!(retried[0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("left its rate"));
+    assert!(
+        out.status.success(),
+        "retried, then completed: {}",
+        text(&out)
+    );
+    let r = json_file(&dir.join("results.json"));
+    let group = &r["methods"][0]["groups"][0];
+    let k = group["fit"]["scale_factor"].as_f64().unwrap();
+    for p in group["plateaus"].as_array().unwrap() {
+        let rate = p["rate_deg_s"].as_f64().unwrap();
+        let mean = p["mean"].as_f64().unwrap();
+        assert!(
+            (mean - k * rate).abs() < 0.01 * k * 50.0,
+            "plateau at {rate} °/s reads {mean}: the table's fault leaked into it"
+        );
+    }
+    let quality = group["quality"].as_array().unwrap();
+    assert!(quality.iter().any(|q| q["retries"].as_u64().unwrap() > 0));
+}
+
+#[test]
+fn a_link_that_loses_half_its_frames_fails_the_run_and_says_so() {
+    let (mut emulator, addresses) = emulate(&["--drop-every", "2"]);
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    let mut args = paper_test(tmp.path(), &db, &SHORT);
+    args.extend([
+        "--set".into(),
+        "plan.methods=[\"equivalent\"]".into(),
+        "-q".into(),
+    ]);
+    args.extend(instruments(&addresses));
+    let out = rfog().args(&args).output().unwrap();
+    let _ = emulator.kill();
+    let _ = emulator.wait();
+    assert!(!out.status.success(), "{}", text(&out));
+    let t = text(&out);
+    assert!(
+        t.contains("verdict: FAIL") && t.contains("samples lost"),
+        "{t}"
+    );
+    let r = json_file(&only_run_dir(tmp.path()).join("results.json"));
+    assert_eq!(r["pass"], false);
+    let quality = r["methods"][0]["groups"][0]["quality"].as_array().unwrap();
+    for q in quality {
+        let missing = q["missing_samples"].as_u64().unwrap() as f64;
+        let samples = q["samples"].as_u64().unwrap() as f64;
+        let fraction = missing / (missing + samples);
+        assert!((fraction - 0.5).abs() < 0.05, "half lost: {q}");
+    }
+}
+
+#[test]
+fn a_dead_gyro_never_passes() {
+    let runs = tempfile::tempdir().unwrap();
+    let dir = make_dead_run(&short_plan(&[]), runs.path());
+    let db = runs.path().join("h.sqlite");
+    let out = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let t = text(&out);
+    assert!(
+        t.contains("verdict: FAIL") && t.contains("the output follows the rate"),
+        "{t}"
+    );
+    let r = json_file(&dir.join("results.json"));
+    assert_eq!(r["pass"], false);
+}
+
+fn history(db: &Path) -> serde_json::Value {
+    let out = run(&["history", "--db", db.to_str().unwrap(), "--format", "json"]);
+    assert!(out.status.success(), "{}", text(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn history_is_written_as_the_run_goes_and_a_killed_run_is_in_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    let mut child = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  3/");
+    let h = history(&db);
+    signal(&child, "-KILL");
+    let _ = child.wait();
+    let text = h.to_string();
+    assert!(
+        text.contains("\"running\""),
+        "recorded as running while it runs: {text}"
+    );
+    let dir = only_run_dir(tmp.path());
+    let started = json_file(&dir.join("run.json"))["started_utc"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    assert!(
+        text.contains(&started[..19]),
+        "started_at is the run's start: {text}"
+    );
+    let out = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", self::text(&out));
+    let text = history(&db).to_string();
+    assert!(text.contains("\"completed\""), "{text}");
+}
+
+#[test]
+fn resume_of_a_run_killed_after_its_last_step_finishes_its_end() {
+    let runs = tempfile::tempdir().unwrap();
+    let dir = make_run(&short_plan(&[]), runs.path(), 3, None);
+    // As a kill right after the journal's `completed`: no results, no report, no history row.
+    assert!(!dir.join("results.json").exists());
+    let db = runs.path().join("h.sqlite");
+    let out = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("finishing its results"));
+    assert!(dir.join("results.json").is_file() && dir.join("report.html").is_file());
+    assert!(history(&db).to_string().contains("\"completed\""));
+    // Idempotent: once more changes nothing but the files it rewrites.
+    let again = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    assert!(again.status.success(), "{}", text(&again));
+    assert_eq!(history(&db)["runs"].as_array().map(Vec::len), Some(1));
+}
+
+#[test]
+fn a_resumed_run_continues_time_draws_fresh_noise_and_analyses_as_its_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    let child = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  3/");
+    signal(&child, "-INT");
+    let mut child = child;
+    assert!(!child.wait().unwrap().success());
+    let dir = only_run_dir(tmp.path());
+    let out = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+
+    let rows = sample_rows(&dir);
+    for pair in rows.windows(2) {
+        assert!(pair[1].2 > pair[0].2, "counter (time) goes on: {pair:?}");
+    }
+    // No dwell repeats another step's samples.
+    let mut dwell: Vec<Vec<u64>> = Vec::new();
+    let mut current = (usize::MAX, 0);
+    for r in rows.iter().filter(|r| r.3 == "dwell") {
+        if (r.0, r.1) != current {
+            current = (r.0, r.1);
+            dwell.push(Vec::new());
+        }
+        dwell.last_mut().unwrap().push(r.4.to_bits());
+    }
+    let distinct: HashSet<&Vec<u64>> = dwell.iter().collect();
+    assert_eq!(
+        distinct.len(),
+        dwell.len(),
+        "a resumed step repeated earlier noise"
+    );
+
+    let samples = dir.join("samples.csv");
+    let out = run(&["analyze", samples.to_str().unwrap(), "--format", "json"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let analysed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = json_file(&dir.join("results.json"));
+    for (a, b) in analysed
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(r["methods"].as_array().unwrap())
+    {
+        let (ka, kb) = (
+            a["groups"][0]["fit"]["scale_factor"].as_f64().unwrap(),
+            b["groups"][0]["fit"]["scale_factor"].as_f64().unwrap(),
+        );
+        assert!(
+            (ka / kb - 1.0).abs() < 1e-12,
+            "analyze {ka} vs results {kb}"
+        );
+    }
+}
+
+#[test]
+fn impossible_plans_are_refused_before_anything_is_allocated_or_sent() {
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("h.sqlite");
+    for (set, key) in [
+        ("plan.groups=1000000000", "plan.groups"),
+        (
+            "plan.limits.max_nonlinearity=nan",
+            "plan.limits.max_nonlinearity",
+        ),
+        (
+            "plan.limits.max_asymmetry=-0.1",
+            "plan.limits.max_asymmetry",
+        ),
+        ("plan.rates_deg_s=[10, 10, 10]", "three different rates"),
+        ("plan.step_retries=1000", "plan.step_retries"),
+    ] {
+        let started = Instant::now();
+        let out = run(&paper_test(tmp.path(), &db, &["--set", set])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>());
+        assert!(!out.status.success(), "{set}");
+        assert!(text(&out).contains(key), "{set}: {}", text(&out));
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "{set}: refused at once"
+        );
+    }
+    assert_eq!(
+        std::fs::read_dir(tmp.path())
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().is_dir())
+            .count(),
+        0
+    );
+}
+
+#[test]
+fn a_garbage_journal_line_stops_a_resume_before_any_step() {
+    let runs = tempfile::tempdir().unwrap();
+    let dir = make_run(&short_plan(&[]), runs.path(), 5, Some(3));
+    let journal_path = dir.join("journal.jsonl");
+    let mut text_before = std::fs::read_to_string(&journal_path).unwrap();
+    text_before.push_str("this is not a journal event\n");
+    std::fs::write(&journal_path, &text_before).unwrap();
+    let samples_before = std::fs::read(dir.join("samples.csv")).unwrap();
+    let db = runs.path().join("h.sqlite");
+    let out = run(&[
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(text(&out).contains("journal.jsonl:"), "{}", text(&out));
+    assert_eq!(
+        std::fs::read(dir.join("samples.csv")).unwrap(),
+        samples_before
+    );
+    assert_eq!(std::fs::read_to_string(&journal_path).unwrap(), text_before);
+}
