@@ -1,5 +1,7 @@
 //! `rfog`: the scale-factor test system for resonator fiber optic gyros.
 
+#![forbid(unsafe_code)]
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

@@ -1,6 +1,21 @@
 //! The gyro-and-bench configuration file (TOML): parsing, `--set` overrides and validation.
 //!
 //! Every error names the file and the key (and the line, where the key is in the file).
+//!
+//! [`GyroConfig::load`] reads a file and applies `--set key.path=value` overrides (through
+//! `toml_edit`, so line numbers stay those of the user's file); [`ConfigError`] names the file,
+//! line and key. The physics views of a configuration: [`GyroConfig::coil`],
+//! [`GyroConfig::sawtooth`], [`GyroConfig::resonator`], [`GyroConfig::ramp_limits`].
+//!
+//! ```
+//! let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml");
+//! let config = rfog_config::GyroConfig::load(&paper, &["modulator.drive=push_pull".into()]).unwrap();
+//! assert_eq!(config.drive(), rfog_physics::Drive::PushPull);
+//! let bad = rfog_config::GyroConfig::load(&paper, &["coil.diameter_m=-1".into()]).unwrap_err();
+//! assert!(bad.to_string().contains("paper.toml:") && bad.to_string().contains("coil.diameter_m"));
+//! ```
+
+#![forbid(unsafe_code)]
 
 use std::path::{Path, PathBuf};
 

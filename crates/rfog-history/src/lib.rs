@@ -7,6 +7,8 @@
 //! complete, and [`History::finish_run`] commits the final status with the results. A writer
 //! killed at any moment leaves every committed row intact (the WAL is replayed on next open).
 
+#![forbid(unsafe_code)]
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -5,6 +5,8 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
+use crate::units::db_loss_to_power_transmission;
+
 /// A ring resonator with input coupler C1 and output coupler C2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Resonator {
@@ -26,7 +28,8 @@ impl Resonator {
         coupling_out: f64,
         total_loss_db: f64,
     ) -> f64 {
-        ((1.0 - coupling_in) * (1.0 - coupling_out) * 10f64.powf(-total_loss_db / 10.0)).sqrt()
+        ((1.0 - coupling_in) * (1.0 - coupling_out) * db_loss_to_power_transmission(total_loss_db))
+            .sqrt()
     }
 
     /// Round-trip field amplitude that gives finesse F = π√R/(1-R).

@@ -159,8 +159,8 @@ pub fn serrodyne_order_power(amplitude_ratio: f64, order: i32) -> f64 {
     sinc(x).powi(2)
 }
 
-/// sin(πx)/(πx).
-fn sinc(x: f64) -> f64 {
+/// The normalized sinc, sin(πx)/(πx) (1 at 0).
+pub(crate) fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-12 {
         1.0
     } else {

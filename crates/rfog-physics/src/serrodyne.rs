@@ -49,12 +49,7 @@ impl RampWaveform {
 
 /// ∫₀¹ e^{i2πxu} du = e^{iπx}·sin(πx)/(πx).
 fn unit_chirp_integral(x: f64) -> Complex64 {
-    let sinc = if x.abs() < 1e-12 {
-        1.0
-    } else {
-        (PI * x).sin() / (PI * x)
-    };
-    Complex64::from_polar(sinc, PI * x)
+    Complex64::from_polar(crate::sawtooth::sinc(x), PI * x)
 }
 
 /// The orders of a ramp that carry light, as (order n, power P_n), for orders |n| ≤ `max_order`.

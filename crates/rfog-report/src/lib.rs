@@ -4,6 +4,8 @@
 //! Everything but [`run`] is free of I/O: it returns the text it made. [`run`] reads a run
 //! directory into a [`ReportModel`] and writes `report.html`.
 
+#![forbid(unsafe_code)]
+
 pub mod chart;
 pub mod compare;
 mod escape;

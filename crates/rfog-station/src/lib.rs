@@ -1,6 +1,8 @@
 //! The rfog test bench: instrument roles and drivers, transports, protocol emulators, the
 //! plan's bench section and the sequencer, which writes runs through `rfog-run`.
 
+#![forbid(unsafe_code)]
+
 pub mod bench_setup;
 pub mod bench_spec;
 pub mod emulator;
