@@ -2,6 +2,7 @@
 //! plan, the sequencer and the run recorder.
 
 pub mod bench_setup;
+pub mod bench_spec;
 pub mod emulator;
 pub mod error;
 pub mod frame;
