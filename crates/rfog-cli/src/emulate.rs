@@ -137,6 +137,9 @@ struct GyroLinkArgs {
     /// Stop sending after N frames.
     #[arg(long, value_name = "N")]
     stop_after: Option<u64>,
+    /// Frame format (e.g. examples/frames/kvh-dsp1750.toml; default: rfog's DSP frame).
+    #[arg(long, value_name = "FILE")]
+    frame: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -170,9 +173,13 @@ impl GyroLinkArgs {
         if !(self.speed.is_finite() && self.speed > 0.0) {
             bail!("--speed {}: must be positive", self.speed);
         }
+        let frame = match &self.frame {
+            Some(path) => FrameSpec::load(path)?,
+            None => FrameSpec::rfog_default(),
+        };
         Ok(Some(GyroEmulator {
             link,
-            frame: FrameSpec::rfog_default(),
+            frame,
             speed: self.speed,
             faults: StreamFaults {
                 corrupt_every: self.corrupt_every,

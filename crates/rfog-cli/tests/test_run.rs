@@ -316,3 +316,103 @@ fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
     assert_eq!(results(&dir)["pass"], false);
     assert!(dir.join("report.html").exists());
 }
+
+/// A KVH DSP-1750 style stream (FE 81 FF 55, big-endian f32 rate, sequence 0..127, CRC-32/MPEG-2)
+/// through `rfog test`: the sequence wraps several times and no sample is counted missing.
+#[test]
+fn a_kvh_style_stream_completes_a_plan_with_no_samples_missing() {
+    let mut child = rfog()
+        .args([
+            "emulate",
+            "bench",
+            "-c",
+            "examples/paper.toml",
+            "--engine",
+            "fast",
+            "--sg",
+            "127.0.0.1:0",
+            "--dialect",
+            "keysight",
+            "--listen-gyro",
+            "127.0.0.1:0",
+            "--speed",
+            "100",
+            "--frame",
+            "examples/frames/kvh-dsp1750.toml",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut next = || {
+        lines
+            .next()
+            .unwrap()
+            .unwrap()
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .to_owned()
+    };
+    let (sg, gyro) = (next(), next());
+    let runs = tempfile::tempdir().unwrap();
+    let sets = [
+        "plan.methods=[\"equivalent\"]".to_owned(),
+        "plan.rates_deg_s=[-50, 0, 50]".to_owned(),
+        "plan.dwell_s=1.0".to_owned(),
+        "plan.static_before_s=1.0".to_owned(),
+        "plan.bench.kind=\"instruments\"".to_owned(),
+        format!("plan.bench.signal_generator.address=\"{sg}\""),
+        "plan.bench.gyro.transport=\"tcp\"".to_owned(),
+        format!("plan.bench.gyro.address=\"{gyro}\""),
+        // Relative to examples/paper.toml, the plan's file.
+        "plan.bench.gyro.frame_file=\"frames/kvh-dsp1750.toml\"".to_owned(),
+    ];
+    let mut args = paper_test(runs.path(), &["--quiet"]);
+    for s in &sets {
+        args.extend(["--set", s.as_str()]);
+    }
+    let out = run(&args);
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = only_run_dir(runs.path());
+    let events = journal(&dir);
+    let last_link = events
+        .iter()
+        .rev()
+        .find_map(|e| e.get("link"))
+        .expect("steps record link statistics");
+    assert_eq!(last_link["missing_samples"], 0, "{last_link}");
+    assert_eq!(last_link["checksum_errors"], 0, "{last_link}");
+    assert!(
+        last_link["frames"].as_u64().unwrap() > 3 * 128,
+        "the 7-bit sequence wrapped several times: {last_link}"
+    );
+    // The recorded time axis rises strictly and the extended counter has no holes.
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let header = samples.lines().next().unwrap().split(',');
+    let col = |name: &str| header.clone().position(|c| c == name).unwrap();
+    let (counter, time) = (col("counter"), col("time_s"));
+    let rows: Vec<(u64, f64)> = samples
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[counter].parse().unwrap(), f[time].parse().unwrap())
+        })
+        .collect();
+    assert!(rows.len() > 400, "{}", rows.len());
+    for w in rows.windows(2) {
+        assert_eq!(w[1].0, w[0].0 + 1, "{w:?}");
+        assert!(w[1].1 > w[0].1, "{w:?}");
+    }
+    // The plan's copy in the run directory carries the frame itself.
+    let plan = std::fs::read_to_string(dir.join("plan.toml")).unwrap();
+    assert!(plan.contains("CRC-32/MPEG-2"), "{plan}");
+}

@@ -5,7 +5,6 @@ use std::net::{TcpStream, ToSocketAddrs, UdpSocket};
 use std::time::Duration;
 
 use crate::error::StationError;
-use crate::frame::FrameSpec;
 use crate::gyro::{FramedGyro, GyroSource, UdpStream};
 use crate::plan::{BenchKind, GyroTransport, LoadedPlan, Method};
 use crate::sequencer::Bench;
@@ -76,7 +75,7 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
         .gyro
         .as_ref()
         .expect("validated: instruments bench has a gyro link");
-    let frame = link.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
+    let frame = link.frame_spec()?;
     let rate_hz = plan.config.output.rate_hz;
     let connect_err = |source| StationError::Connect {
         address: link.address.clone(),

@@ -2,7 +2,11 @@
 //! where each instrument is reached. The rest of the plan lives elsewhere; this part stays with
 //! the station because it names the station's drivers and transports.
 
+use std::path::{Path, PathBuf};
+
 use serde::{Deserialize, Serialize};
+
+use crate::error::StationError;
 
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
@@ -83,8 +87,34 @@ pub struct GyroLinkSpec {
     /// Frame format; default: the rfog emulator's frame.
     #[serde(default)]
     pub frame: Option<FrameSpec>,
+    /// A file holding the frame format (as examples/frames/*.toml), relative to the plan file;
+    /// instead of `frame`. Read when the plan is loaded (the loaded plan holds its `frame`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_file: Option<PathBuf>,
 }
 
+impl GyroLinkSpec {
+    /// Replaces `frame_file` (relative to `base_dir`) by the frame it holds, so that the plan
+    /// (and the run directory's copy of it) carries the frame format itself.
+    pub fn inline_frame_file(&mut self, base_dir: &Path) -> Result<(), StationError> {
+        if let Some(file) = self.frame_file.take() {
+            if self.frame.is_some() {
+                return Err(StationError::FrameSpec(
+                    "give `frame` or `frame_file`, not both".into(),
+                ));
+            }
+            self.frame = Some(FrameSpec::load(&base_dir.join(file))?);
+        }
+        Ok(())
+    }
+
+    /// The frame format: `frame`, or the rfog emulator's frame; validated.
+    pub fn frame_spec(&self) -> Result<FrameSpec, StationError> {
+        let spec = self.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
+        spec.validate()?;
+        Ok(spec)
+    }
+}
 fn default_baud() -> u32 {
     921_600
 }

@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::StationError;
 
+mod checksum;
+pub use checksum::Crc;
+
 /// Byte order of a field or checksum.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -92,40 +95,26 @@ pub enum ChecksumKind {
     Xor8,
     /// Sum of bytes modulo 65536, stored as 16 bits.
     Sum16,
-    /// CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF).
+    /// A CRC given by the spec's `crc` (a catalogue name or parameters).
+    Crc,
+    /// Shorthand for `crc = "CRC-16/IBM-3740"` (CCITT-FALSE: poly 0x1021, init 0xFFFF).
     Crc16Ccitt,
-    /// CRC-16/MODBUS (poly 0x8005 reflected, init 0xFFFF).
+    /// Shorthand for `crc = "CRC-16/MODBUS"`.
     Crc16Modbus,
-    /// CRC-32 (IEEE 802.3, as zlib).
+    /// Shorthand for `crc = "CRC-32/ISO-HDLC"` (zlib's; not the KVH or STIM CRC-32).
     Crc32,
 }
 
 impl ChecksumKind {
-    fn size(self) -> usize {
-        match self {
-            Self::Sum8 | Self::Xor8 => 1,
-            Self::Sum16 | Self::Crc16Ccitt | Self::Crc16Modbus => 2,
-            Self::Crc32 => 4,
-        }
-    }
-
-    fn compute(self, bytes: &[u8]) -> u64 {
-        match self {
-            Self::Sum8 => u64::from(bytes.iter().fold(0u8, |a, &b| a.wrapping_add(b))),
-            Self::Xor8 => u64::from(bytes.iter().fold(0u8, |a, &b| a ^ b)),
-            Self::Sum16 => u64::from(
-                bytes
-                    .iter()
-                    .fold(0u16, |a, &b| a.wrapping_add(u16::from(b))),
-            ),
-            Self::Crc16Ccitt => {
-                u64::from(crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740).checksum(bytes))
-            }
-            Self::Crc16Modbus => {
-                u64::from(crc::Crc::<u16>::new(&crc::CRC_16_MODBUS).checksum(bytes))
-            }
-            Self::Crc32 => u64::from(crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(bytes)),
-        }
+    /// The CRC a shorthand kind stands for.
+    fn shorthand(self) -> Option<Crc> {
+        let name = match self {
+            Self::Crc16Ccitt => "CRC-16/IBM-3740",
+            Self::Crc16Modbus => "CRC-16/MODBUS",
+            Self::Crc32 => "CRC-32/ISO-HDLC",
+            Self::Sum8 | Self::Xor8 | Self::Sum16 | Self::Crc => return None,
+        };
+        Crc::by_name(name)
     }
 }
 
@@ -146,6 +135,84 @@ pub struct ChecksumSpec {
     /// Byte order of a multi-byte checksum.
     #[serde(default)]
     pub endian: Endian,
+    /// The CRC when `kind = "crc"`: a catalogue name (`"CRC-32/MPEG-2"`) or
+    /// `{ width, poly, init, refin, refout, xorout }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crc: Option<Crc>,
+    /// The covered bytes are padded with zero bytes to a multiple of this before the checksum is
+    /// computed (STIM300: 4). The padding is not sent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pad_to_multiple: Option<usize>,
+}
+
+impl ChecksumSpec {
+    /// A checksum of `kind` at `offset` over the default range, little-endian, unpadded.
+    pub fn new(kind: ChecksumKind, offset: usize) -> Self {
+        Self {
+            kind,
+            offset,
+            from: None,
+            to: None,
+            endian: Endian::Little,
+            crc: None,
+            pad_to_multiple: None,
+        }
+    }
+
+    /// The CRC computed, for CRC kinds.
+    fn crc_algorithm(&self) -> Option<Crc> {
+        self.kind.shorthand().or_else(|| self.crc.clone())
+    }
+
+    /// Bytes the checksum takes in the frame.
+    pub fn size(&self) -> usize {
+        match self.kind {
+            ChecksumKind::Sum8 | ChecksumKind::Xor8 => 1,
+            ChecksumKind::Sum16 => 2,
+            _ => self.crc_algorithm().map_or(0, |c| c.size()),
+        }
+    }
+
+    /// The checksum of the covered bytes (padded as the spec says).
+    pub fn compute(&self, covered: &[u8]) -> u64 {
+        let padded;
+        let bytes = match self.pad_to_multiple {
+            Some(m) if m > 1 && !covered.len().is_multiple_of(m) => {
+                let mut v = covered.to_vec();
+                v.resize(covered.len().next_multiple_of(m), 0);
+                padded = v;
+                &padded[..]
+            }
+            _ => covered,
+        };
+        match self.kind {
+            ChecksumKind::Sum8 => u64::from(bytes.iter().fold(0u8, |a, &b| a.wrapping_add(b))),
+            ChecksumKind::Xor8 => u64::from(bytes.iter().fold(0u8, |a, &b| a ^ b)),
+            ChecksumKind::Sum16 => u64::from(
+                bytes
+                    .iter()
+                    .fold(0u16, |a, &b| a.wrapping_add(u16::from(b))),
+            ),
+            _ => self.crc_algorithm().map_or(0, |c| c.checksum(bytes)),
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        match (self.kind, &self.crc) {
+            (ChecksumKind::Crc, None) => {
+                Err("kind = \"crc\" needs `crc` (e.g. crc = \"CRC-32/MPEG-2\")".into())
+            }
+            (ChecksumKind::Crc, Some(_)) => Ok(()),
+            (kind, Some(_)) => Err(format!(
+                "`crc` is given but kind = {kind:?}; use kind = \"crc\""
+            )),
+            (_, None) => Ok(()),
+        }?;
+        if self.pad_to_multiple == Some(0) {
+            return Err("pad_to_multiple must be at least 1".into());
+        }
+        Ok(())
+    }
 }
 
 /// A gyro's frame format.
@@ -166,6 +233,10 @@ pub struct FrameSpec {
     /// Name of the field holding the gyro's sample counter, if any.
     #[serde(default)]
     pub counter_field: Option<String>,
+    /// The counter runs 0..counter_modulus-1 and then wraps (KVH: 128); default: the field's
+    /// full range (256 for a u8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub counter_modulus: Option<u64>,
 }
 
 impl FrameSpec {
@@ -187,16 +258,27 @@ impl FrameSpec {
                 field("output", 6, FieldType::I32),
                 field("temperature_c", 10, FieldType::F32),
             ],
-            checksum: Some(ChecksumSpec {
-                kind: ChecksumKind::Sum8,
-                offset: 14,
-                from: None,
-                to: None,
-                endian: Endian::Little,
-            }),
+            checksum: Some(ChecksumSpec::new(ChecksumKind::Sum8, 14)),
             output_field: "output".into(),
             counter_field: Some("counter".into()),
+            counter_modulus: None,
         }
+    }
+
+    /// Reads a frame format file (as examples/frames/*.toml) and validates it.
+    pub fn load(path: &std::path::Path) -> Result<Self, StationError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            StationError::FrameSpec(format!("{}: cannot read: {e}", path.display()))
+        })?;
+        let spec: Self = toml::from_str(&text)
+            .map_err(|e| StationError::FrameSpec(format!("{}: {}", path.display(), e.message())))?;
+        spec.validate().map_err(|e| match e {
+            StationError::FrameSpec(m) => {
+                StationError::FrameSpec(format!("{}: {m}", path.display()))
+            }
+            other => other,
+        })?;
+        Ok(spec)
     }
 
     /// Checks that every part lies inside the frame and every named field exists.
@@ -231,8 +313,10 @@ impl FrameSpec {
             }
         }
         if let Some(c) = &self.checksum {
+            c.validate()
+                .map_err(|m| StationError::FrameSpec(format!("checksum: {m}")))?;
             let (from, to) = self.checksum_range(c);
-            if c.offset + c.kind.size() > self.length || from >= to || to > self.length {
+            if c.offset + c.size() > self.length || from >= to || to > self.length {
                 return bad(format!(
                     "checksum at offset {} over bytes {from}..{to} does not fit a {}-byte frame",
                     c.offset, self.length
@@ -251,10 +335,52 @@ impl FrameSpec {
                 Some(f) if f.kind.is_float() => {
                     return bad(format!("counter_field `{name}` must be an integer type"))
                 }
-                Some(_) => {}
+                Some(f) => {
+                    let range = mask(8 * f.kind.size() as u32);
+                    if let Some(m) = self.counter_modulus {
+                        if m < 2 || m - 1 > range {
+                            return bad(format!(
+                                "counter_modulus {m} must be 2..={} for the {:?} counter `{name}`",
+                                u128::from(range) + 1,
+                                f.kind
+                            ));
+                        }
+                    }
+                }
             }
+        } else if self.counter_modulus.is_some() {
+            return bad("counter_modulus is given without a counter_field".into());
         }
         Ok(())
+    }
+
+    /// Counts from `last` to `now` of a counter that wraps at `counter_modulus` (or the
+    /// field's range): 1 for consecutive samples; a repeated value is a whole cycle.
+    fn counter_steps(&self, f: &FieldSpec, last: u64, now: u64) -> u64 {
+        let bits = 8 * f.kind.size() as u32;
+        let steps = match self.counter_modulus {
+            Some(m) => (now % m + m - last % m) % m,
+            None => now.wrapping_sub(last) & mask(bits),
+        };
+        if steps == 0 {
+            self.counter_modulus.unwrap_or(mask(bits).wrapping_add(1))
+        } else {
+            steps
+        }
+    }
+
+    /// The value the gyro's counter field holds for its `n`-th sample (counting from 0): `n`
+    /// wrapped at the modulus or the field's range.
+    pub fn counter_value(&self, n: u64) -> u64 {
+        let f = self
+            .counter_field
+            .as_deref()
+            .and_then(|name| self.field(name));
+        match (self.counter_modulus, f) {
+            (Some(m), _) => n % m,
+            (None, Some(f)) => n & mask(8 * f.kind.size() as u32),
+            (None, None) => n,
+        }
     }
 
     fn field(&self, name: &str) -> Option<&FieldSpec> {
@@ -285,12 +411,8 @@ impl FrameSpec {
         }
         if let Some(c) = &self.checksum {
             let (from, to) = self.checksum_range(c);
-            let sum = c.kind.compute(&frame[from..to]);
-            write_uint(
-                &mut frame[c.offset..c.offset + c.kind.size()],
-                c.endian,
-                sum,
-            );
+            let sum = c.compute(&frame[from..to]);
+            write_uint(&mut frame[c.offset..c.offset + c.size()], c.endian, sum);
         }
         frame
     }
@@ -439,8 +561,8 @@ impl FrameDecoder {
             }
             if let Some(c) = &self.spec.checksum {
                 let (from, to) = self.spec.checksum_range(c);
-                let want = c.kind.compute(&frame[from..to]);
-                let got = read_uint(&frame[c.offset..c.offset + c.kind.size()], c.endian);
+                let want = c.compute(&frame[from..to]);
+                let got = read_uint(&frame[c.offset..c.offset + c.size()], c.endian);
                 if want != got {
                     self.stats.checksum_errors += 1;
                     self.stats.bytes_dropped += 1;
@@ -457,8 +579,7 @@ impl FrameDecoder {
             let mut missing_before = 0;
             if let (Some(now), Some(f)) = (counter, &self.counter) {
                 if let Some(last) = self.last_counter {
-                    let bits = 8 * f.kind.size() as u32;
-                    missing_before = now.wrapping_sub(last).wrapping_sub(1) & mask(bits);
+                    missing_before = self.spec.counter_steps(f, last, now).saturating_sub(1);
                     if missing_before > 0 {
                         self.stats.sequence_gaps += 1;
                         self.stats.missing_samples += missing_before;

@@ -232,6 +232,14 @@ pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanEr
             *p = std::path::absolute(&joined).unwrap_or(joined);
         }
     }
+    if let Some(gyro) = plan.bench.gyro.as_mut() {
+        gyro.inline_frame_file(&base_dir)
+            .map_err(|e| PlanError::Invalid {
+                path: path.to_owned(),
+                key: "bench.gyro.frame_file".into(),
+                message: e.to_string(),
+            })?;
+    }
     let loaded = LoadedPlan {
         config,
         plan,
@@ -383,9 +391,8 @@ impl LoadedPlan {
                     "the turntable method needs a rate table".into(),
                 ));
             }
-            if let Some(frame) = p.bench.gyro.as_ref().and_then(|g| g.frame.as_ref()) {
-                frame
-                    .validate()
+            if let Some(gyro) = &p.bench.gyro {
+                gyro.frame_spec()
                     .map_err(|e| self.invalid("bench.gyro.frame", e.to_string()))?;
             }
         }

@@ -42,8 +42,10 @@ pub fn stream_frames<W: Write>(
         let output = lock(twin).next_output();
         let counter = first_counter + n;
         let drop = every(faults.drop_every, n);
-        let mut frame =
-            spec.encode(&[(counter_name, counter as f64), (&spec.output_field, output)]);
+        let mut frame = spec.encode(&[
+            (counter_name, spec.counter_value(counter) as f64),
+            (&spec.output_field, output),
+        ]);
         if every(faults.corrupt_every, n) {
             let last = frame.len() - 1;
             frame[last / 2 + 1] ^= 0x10;

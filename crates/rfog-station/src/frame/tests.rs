@@ -4,13 +4,14 @@ use super::*;
 fn checksums_match_their_catalogue_check_values() {
     // The standard check input "123456789".
     let data = b"123456789";
-    assert_eq!(ChecksumKind::Crc16Ccitt.compute(data), 0x29B1);
-    assert_eq!(ChecksumKind::Crc16Modbus.compute(data), 0x4B37);
-    assert_eq!(ChecksumKind::Crc32.compute(data), 0xCBF4_3926);
+    let sum = |kind| ChecksumSpec::new(kind, 0).compute(data);
+    assert_eq!(sum(ChecksumKind::Crc16Ccitt), 0x29B1);
+    assert_eq!(sum(ChecksumKind::Crc16Modbus), 0x4B37);
+    assert_eq!(sum(ChecksumKind::Crc32), 0xCBF4_3926);
     // By hand: 0x31+..+0x39 = 477 = 0x1DD.
-    assert_eq!(ChecksumKind::Sum8.compute(data), 0xDD);
-    assert_eq!(ChecksumKind::Sum16.compute(data), 0x1DD);
-    assert_eq!(ChecksumKind::Xor8.compute(data), 0x31);
+    assert_eq!(sum(ChecksumKind::Sum8), 0xDD);
+    assert_eq!(sum(ChecksumKind::Sum16), 0x1DD);
+    assert_eq!(sum(ChecksumKind::Xor8), 0x31);
 }
 
 #[test]
@@ -62,14 +63,12 @@ fn every_type_and_endianness_round_trips() {
                     scale: 2.0,
                 }],
                 checksum: Some(ChecksumSpec {
-                    kind: ChecksumKind::Crc16Modbus,
-                    offset: 1 + kind.size(),
-                    from: None,
-                    to: None,
                     endian,
+                    ..ChecksumSpec::new(ChecksumKind::Crc16Modbus, 1 + kind.size())
                 }),
                 output_field: "v".into(),
                 counter_field: None,
+                counter_modulus: None,
             };
             let mut d = FrameDecoder::new(spec.clone()).unwrap();
             d.push(&spec.encode(&[("v", value)]));
@@ -97,6 +96,7 @@ fn big_endian_layout_by_hand() {
         checksum: None,
         output_field: "v".into(),
         counter_field: None,
+        counter_modulus: None,
     };
     assert_eq!(spec.encode(&[("v", -2.0)]), vec![0xAA, 0xFF, 0xFE]);
 }
