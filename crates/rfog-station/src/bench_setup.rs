@@ -58,6 +58,7 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
                 dialect,
                 plan.config.ramp_limits(),
                 timeout,
+                sg.settle_s,
             )?) as _)
         }
         _ => None,

@@ -46,6 +46,9 @@ pub struct GeneratorSpec {
     /// Text `*IDN?` must contain, else the run is refused.
     #[serde(default)]
     pub expect_idn: Option<String>,
+    /// Seconds to wait after each setting command (default: 0.1 for Siglent, else 0).
+    #[serde(default)]
+    pub settle_s: Option<f64>,
 }
 
 /// A rate table on the network.

@@ -205,7 +205,7 @@ fn generator_disconnect_mid_run() {
     fault_then_resume(
         Setup {
             sg_faults: Faults {
-                disconnect_after: Some(40),
+                disconnect_after: Some(25),
                 ..Faults::default()
             },
             ..Setup::default()
@@ -219,7 +219,7 @@ fn generator_stall_past_the_timeout() {
     fault_then_resume(
         Setup {
             sg_faults: Faults {
-                stall_after: Some(40),
+                stall_after: Some(25),
                 ..Faults::default()
             },
             ..Setup::default()

@@ -40,6 +40,7 @@ fn connect(emu: &EmulatorHandle, dialect: Dialect, limits: RampLimits) -> ScpiGe
         dialect,
         limits,
         Duration::from_millis(500),
+        Some(0.0),
     )
     .unwrap()
 }
@@ -125,7 +126,7 @@ fn disconnect_and_stall_are_errors_not_hangs() {
     let (emu, _) = start(
         Dialect::Siglent,
         Faults {
-            disconnect_after: Some(2),
+            disconnect_after: Some(4), // connect's *CLS and *OPC?, then two settings
             ..Faults::default()
         },
     );
@@ -146,9 +147,16 @@ fn disconnect_and_stall_are_errors_not_hangs() {
             ..Faults::default()
         },
     );
-    let mut sg = connect(&emu, Dialect::Keysight, WIDE);
+    // The instrument stops answering at once: the *OPC? after connecting's *CLS times out.
     let t = std::time::Instant::now();
-    let e = sg.identity().unwrap_err();
+    let e = ScpiGenerator::connect(
+        &emu.address().to_string(),
+        Dialect::Keysight,
+        WIDE,
+        Duration::from_millis(500),
+        Some(0.0),
+    )
+    .unwrap_err();
     assert!(matches!(e, StationError::Timeout { .. }), "{e}");
     assert!(t.elapsed() < Duration::from_secs(3));
 }
@@ -173,6 +181,69 @@ fn out_of_limit_settings_never_leave() {
         let e = sg.apply(&bad).unwrap_err();
         assert!(matches!(e, StationError::Limit(_)), "{e}");
     }
-    assert!(emu.received().is_empty(), "{:?}", emu.received());
+    // Only connecting's status clear reached the instrument.
+    assert_eq!(emu.received(), ["*CLS", "*OPC?"]);
     assert!(delivered.lock().unwrap().is_empty());
+}
+
+/// A raw SCPI client, as someone at the front panel or another program left the instrument.
+fn leave_behind(emu: &EmulatorHandle, lines: &[&str]) {
+    use std::io::{BufRead, BufReader, Write};
+    let mut s = std::net::TcpStream::connect(emu.address()).unwrap();
+    for l in lines {
+        s.write_all(format!("{l}\n").as_bytes()).unwrap();
+    }
+    // A query proves the lines were taken before we hang up.
+    s.write_all(b"*OPC?\n").unwrap();
+    let mut answer = String::new();
+    BufReader::new(s).read_line(&mut answer).unwrap();
+    assert_eq!(answer.trim(), "1");
+}
+
+#[test]
+fn a_stale_error_and_a_panel_left_in_vrms_do_not_fail_or_falsify_the_ramp() {
+    for dialect in [Dialect::Keysight, Dialect::Rigol] {
+        let (emu, delivered) = start(dialect, Faults::default());
+        let unit = if dialect == Dialect::Keysight {
+            "VOLT:UNIT VRMS"
+        } else {
+            ":SOUR1:VOLT:UNIT VRMS"
+        };
+        leave_behind(&emu, &["NOT:A:COMMAND", unit]);
+        let mut sg = connect(&emu, dialect, WIDE);
+        let want = setting(8_160.0, Ramp::Rising);
+        sg.apply(&want).unwrap();
+        // 13.68 Vpp reached the modulator, not 13.68 Vrms (47.4 Vpp, clipped).
+        assert_eq!(
+            *delivered.lock().unwrap().last().unwrap(),
+            Some(want),
+            "{dialect:?}"
+        );
+        let lines = emu.received();
+        assert!(lines.iter().any(|l| l == "*CLS"), "{lines:?}");
+        assert!(
+            lines.iter().any(|l| l.ends_with("VOLT:UNIT VPP")),
+            "{lines:?}"
+        );
+    }
+}
+
+#[test]
+fn siglent_waits_between_setting_commands() {
+    let (emu, _) = start(Dialect::Siglent, Faults::default());
+    let mut sg = ScpiGenerator::connect(
+        &emu.address().to_string(),
+        Dialect::Siglent,
+        WIDE,
+        Duration::from_millis(500),
+        None, // the dialect's default: 0.1 s after each setting command
+    )
+    .unwrap();
+    let t = std::time::Instant::now();
+    sg.apply(&setting(8_160.0, Ramp::Rising)).unwrap();
+    assert!(
+        t.elapsed() >= Duration::from_millis(300),
+        "{:?}",
+        t.elapsed()
+    );
 }

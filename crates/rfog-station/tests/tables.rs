@@ -145,7 +145,7 @@ fn an_unexpected_identity_refuses_to_run() {
     let sent = running.signal_generator.as_ref().unwrap().received();
     assert_eq!(
         sent,
-        vec!["*IDN?".to_string()],
-        "nothing but the identity query was sent"
+        ["*CLS", "*OPC?", "*IDN?"],
+        "nothing but connecting's status clear and the identity query was sent"
     );
 }

@@ -5,6 +5,7 @@ pub mod bench;
 mod faults;
 pub mod gyro;
 mod line_server;
+pub mod scpi;
 pub mod sg;
 pub mod table;
 

@@ -1,43 +1,269 @@
-//! An emulated signal generator in the Keysight, Rigol or Siglent dialect. Every change of the
-//! delivered waveform is reported to a sink (the digital twin's sawtooth input).
+//! An emulated signal generator in the Keysight 33500B, Rigol DG1000Z/DG800 or Siglent SDG2000X
+//! dialect, on the SCPI grammar of [`super::scpi`]: the command trees, parameter forms, reply
+//! formats, limits and error codes of the vendors' programming guides. Channel 1 drives the
+//! modulator; every change of the waveform it delivers is reported to a sink (the twin).
 
 use rfog_physics::signal_generator::RampLimits;
 use rfog_physics::{Ramp, SawtoothSetting};
 
+use super::scpi::{
+    self, boolean, numeric, AmplitudeUnit, CommandTree, Numeric, Quantity, ScpiError, Status, Unit,
+};
 use super::LineDevice;
-use crate::sg::dialect_number as number;
-use crate::sg::{Dialect, RampState};
+use crate::sg::Dialect;
 
 /// Receives the waveform the generator delivers to a high-impedance load (`None`: output off).
 pub type WaveformSink = Box<dyn FnMut(Option<SawtoothSetting>) + Send>;
+
+/// Channels of the emulated models (33522B, DG1032Z, SDG2042X).
+const CHANNELS: usize = 2;
+/// The generators' output impedance, Ω.
+const SOURCE_OHM: f64 = 50.0;
+/// What instruments answer for an infinite load (IEEE 754 "overflow" of SCPI, 9.9E+37).
+const INFINITY_REPLY: f64 = 9.9e37;
+
+/// Waveform shapes (only the ramp is delivered to the twin).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    Sine,
+    Square,
+    Ramp,
+    Pulse,
+    Noise,
+    Dc,
+}
+
+impl Shape {
+    fn parse(text: &str, dialect: Dialect) -> Option<Self> {
+        let t = text.trim().to_ascii_uppercase();
+        let is = |short: &str, long: &str| t == short || t == long;
+        Some(
+            if is("SIN", "SINUSOID") || (dialect == Dialect::Siglent && t == "SINE") {
+                Self::Sine
+            } else if is("SQU", "SQUARE") {
+                Self::Square
+            } else if t == "RAMP" {
+                Self::Ramp
+            } else if is("PULS", "PULSE") {
+                Self::Pulse
+            } else if is("NOIS", "NOISE") {
+                Self::Noise
+            } else if t == "DC" {
+                Self::Dc
+            } else {
+                return None;
+            },
+        )
+    }
+
+    /// The name the dialect replies with.
+    fn name(self, dialect: Dialect) -> &'static str {
+        match (self, dialect) {
+            (Self::Sine, Dialect::Siglent) => "SINE",
+            (Self::Sine, _) => "SIN",
+            (Self::Square, Dialect::Siglent) => "SQUARE",
+            (Self::Square, _) => "SQU",
+            (Self::Ramp, _) => "RAMP",
+            (Self::Pulse, Dialect::Siglent) => "PULSE",
+            (Self::Pulse, _) => "PULS",
+            (Self::Noise, Dialect::Siglent) => "NOISE",
+            (Self::Noise, _) => "NOIS",
+            (Self::Dc, _) => "DC",
+        }
+    }
+
+    /// Vpp / Vrms of the shape.
+    fn crest_pp_to_rms(self) -> f64 {
+        match self {
+            Self::Ramp => 2.0 * 3f64.sqrt(),
+            Self::Square | Self::Pulse | Self::Dc => 2.0,
+            Self::Sine | Self::Noise => 2.0 * 2f64.sqrt(),
+        }
+    }
+}
+
+/// One output channel as the instrument holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Channel {
+    shape: Shape,
+    frequency_hz: f64,
+    /// Amplitude across the load the instrument assumes, Vpp.
+    amplitude_vpp: f64,
+    offset_v: f64,
+    symmetry_percent: f64,
+    output_on: bool,
+    /// The load the instrument assumes; `None`: high impedance.
+    load_ohm: Option<f64>,
+    unit: AmplitudeUnit,
+}
+
+impl Channel {
+    /// Open-circuit voltage per volt across the assumed load.
+    fn open_circuit_gain(&self) -> f64 {
+        self.load_ohm.map_or(1.0, |r| (r + SOURCE_OHM) / r)
+    }
+
+    /// An amplitude in the channel's unit (or the one given with it), to Vpp across the load.
+    fn vpp_of(&self, value: f64, unit: AmplitudeUnit) -> Result<f64, ScpiError> {
+        let ratio = self.shape.crest_pp_to_rms();
+        match unit {
+            AmplitudeUnit::Vpp => Ok(value),
+            AmplitudeUnit::Vrms => Ok(value * ratio),
+            AmplitudeUnit::Dbm => match self.load_ohm {
+                // dBm is a power into the load: meaningless into high-Z.
+                None => Err(ScpiError::new(-221, "dBm needs a finite load")),
+                Some(r) => Ok((1e-3 * 10f64.powf(value / 10.0) * r).sqrt() * ratio),
+            },
+        }
+    }
+
+    /// A Vpp amplitude in the channel's unit, as it replies.
+    fn shown(&self, vpp: f64) -> f64 {
+        let ratio = self.shape.crest_pp_to_rms();
+        match (self.unit, self.load_ohm) {
+            (AmplitudeUnit::Vpp, _) | (AmplitudeUnit::Dbm, None) => vpp,
+            (AmplitudeUnit::Vrms, _) => vpp / ratio,
+            (AmplitudeUnit::Dbm, Some(r)) => 10.0 * ((vpp / ratio).powi(2) / r / 1e-3).log10(),
+        }
+    }
+}
+
+/// Commands of the three trees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+enum Cmd {
+    Function,
+    Symmetry,
+    Frequency,
+    Amplitude,
+    Offset,
+    AmplitudeUnit,
+    Output,
+    Load,
+    Apply,
+    ApplyRamp,
+    SystemError,
+    Beep,
+    SiglentOutput,
+    SiglentBasicWave,
+}
+
+const ALL: [Cmd; 14] = [
+    Cmd::Function,
+    Cmd::Symmetry,
+    Cmd::Frequency,
+    Cmd::Amplitude,
+    Cmd::Offset,
+    Cmd::AmplitudeUnit,
+    Cmd::Output,
+    Cmd::Load,
+    Cmd::Apply,
+    Cmd::ApplyRamp,
+    Cmd::SystemError,
+    Cmd::Beep,
+    Cmd::SiglentOutput,
+    Cmd::SiglentBasicWave,
+];
+
+fn tree(dialect: Dialect) -> CommandTree {
+    let mut t = CommandTree::default();
+    let patterns: &[(&str, Cmd)] = match dialect {
+        // Keysight 33500B/33600A SCPI reference.
+        Dialect::Keysight => &[
+            ("[SOURce#:]FUNCtion:RAMP:SYMMetry", Cmd::Symmetry),
+            ("[SOURce#:]FUNCtion[:SHAPe]", Cmd::Function),
+            ("[SOURce#:]FREQuency[:CW]", Cmd::Frequency),
+            ("[SOURce#:]VOLTage:UNIT", Cmd::AmplitudeUnit),
+            ("[SOURce#:]VOLTage[:LEVel][:IMMediate]:OFFSet", Cmd::Offset),
+            (
+                "[SOURce#:]VOLTage[:LEVel][:IMMediate][:AMPLitude]",
+                Cmd::Amplitude,
+            ),
+            ("[SOURce#:]APPLy?", Cmd::Apply),
+            ("[SOURce#:]APPLy:RAMP", Cmd::ApplyRamp),
+            ("OUTPut#:LOAD", Cmd::Load),
+            ("OUTPut#[:STATe]", Cmd::Output),
+            ("SYSTem:ERRor[:NEXT]", Cmd::SystemError),
+            ("SYSTem:BEEPer[:IMMediate]", Cmd::Beep),
+        ],
+        // Rigol DG1000Z / DG800 programming guides.
+        Dialect::Rigol => &[
+            ("[SOURce#:]APPLy:RAMP", Cmd::ApplyRamp),
+            ("[SOURce#:]APPLy", Cmd::Apply),
+            ("[SOURce#:]FUNCtion:RAMP:SYMMetry", Cmd::Symmetry),
+            ("[SOURce#:]FUNCtion[:SHAPe]", Cmd::Function),
+            ("[SOURce#:]FREQuency[:FIXed]", Cmd::Frequency),
+            ("[SOURce#:]VOLTage:UNIT", Cmd::AmplitudeUnit),
+            ("[SOURce#:]VOLTage[:LEVel][:IMMediate]:OFFSet", Cmd::Offset),
+            (
+                "[SOURce#:]VOLTage[:LEVel][:IMMediate][:AMPLitude]",
+                Cmd::Amplitude,
+            ),
+            ("OUTPut#:IMPedance", Cmd::Load),
+            ("OUTPut#:LOAD", Cmd::Load),
+            ("OUTPut#[:STATe]", Cmd::Output),
+            ("SYSTem:ERRor[:NEXT]", Cmd::SystemError),
+            ("SYSTem:BEEPer[:IMMediate]", Cmd::Beep),
+        ],
+        // Siglent SDG1000X/2000X programming guide (Teledyne T3AFG shares it).
+        Dialect::Siglent => &[
+            ("C#:OUTPut", Cmd::SiglentOutput),
+            ("C#:BaSic_WaVe", Cmd::SiglentBasicWave),
+            ("SYSTem:ERRor[:NEXT]", Cmd::SystemError),
+        ],
+    };
+    for (pattern, cmd) in patterns {
+        t.add(pattern, *cmd as usize);
+    }
+    t
+}
 
 /// The emulated instrument.
 pub struct EmulatedGenerator {
     dialect: Dialect,
     limits: RampLimits,
-    state: RampState,
-    errors: Vec<String>,
+    tree: CommandTree,
+    channels: [Channel; CHANNELS],
+    status: Status,
     wrong_readback: bool,
     sink: WaveformSink,
     delivered: Option<Option<SawtoothSetting>>,
 }
 
 impl EmulatedGenerator {
-    /// A generator after `*RST`: sine, output off, 50 Ω load assumed.
+    /// A generator just powered on (`*RST` state: sine, output off, the model's default load).
+    /// `limits.max_amplitude_vpp` is the limit into high-Z; into 50 Ω it is half that.
     pub fn new(dialect: Dialect, limits: RampLimits, sink: WaveformSink) -> Self {
-        Self {
+        let mut g = Self {
             dialect,
             limits,
-            state: RampState {
-                frequency_hz: 1e3,
-                amplitude_vpp: 0.1,
-                symmetry_percent: 100.0,
-                ..RampState::default()
-            },
-            errors: Vec::new(),
+            tree: tree(dialect),
+            channels: [Self::reset_channel(dialect); CHANNELS],
+            status: Status::new(20),
             wrong_readback: false,
             sink,
             delivered: Some(None),
+        };
+        g.publish();
+        g
+    }
+
+    fn reset_channel(dialect: Dialect) -> Channel {
+        let (amplitude_vpp, load_ohm) = match dialect {
+            // 33500B: 100 mVpp into 50 Ω; Rigol and Siglent: high-Z by default.
+            Dialect::Keysight => (0.1, Some(50.0)),
+            Dialect::Rigol => (5.0, None),
+            Dialect::Siglent => (4.0, None),
+        };
+        Channel {
+            shape: Shape::Sine,
+            frequency_hz: 1e3,
+            amplitude_vpp,
+            offset_v: 0.0,
+            symmetry_percent: 100.0,
+            output_on: false,
+            load_ohm,
+            unit: AmplitudeUnit::Vpp,
         }
     }
 
@@ -49,68 +275,154 @@ impl EmulatedGenerator {
         }
     }
 
-    fn error(&mut self, code: i32, message: &str) {
-        self.errors.push(format!("{code},\"{message}\""));
+    /// Keysight writes signed integers and numbers (`+0,"No error"`).
+    fn signed(&self) -> bool {
+        self.dialect == Dialect::Keysight
     }
 
-    fn set_frequency(&mut self, text: &str) {
-        match number(text.trim_end_matches(|c: char| c.is_ascii_alphabetic())) {
-            Some(f) if f >= self.limits.min_frequency_hz && f <= self.limits.max_frequency_hz => {
-                self.state.frequency_hz = f
-            }
-            _ => self.error(-222, "Data out of range; FREQ"),
+    fn number(&self, v: f64) -> String {
+        match self.dialect {
+            Dialect::Keysight => scpi::keysight_number(v),
+            Dialect::Rigol => scpi::rigol_number(v),
+            Dialect::Siglent => scpi::short_number(v, 10),
         }
     }
 
-    fn set_amplitude(&mut self, text: &str) {
-        match number(text.trim_end_matches(|c: char| c.is_ascii_alphabetic())) {
-            Some(v) if v > 0.0 && v <= self.limits.max_amplitude_vpp => {
-                self.state.amplitude_vpp = v
-            }
-            _ => self.error(-222, "Data out of range; VOLT"),
+    /// Largest amplitude across the assumed load, Vpp.
+    fn max_amplitude(&self, ch: &Channel) -> f64 {
+        self.limits.max_amplitude_vpp / ch.open_circuit_gain()
+    }
+
+    /// Most the offset may be, V, with the amplitude as it is.
+    fn max_offset(&self, ch: &Channel) -> f64 {
+        (self.max_amplitude(ch) - ch.amplitude_vpp).max(0.0) / 2.0
+    }
+
+    /// The value of a parameter, clipped into `min..=max` with -222 as the instruments do.
+    fn bounded(
+        &mut self,
+        value: Numeric,
+        min: f64,
+        max: f64,
+        default: f64,
+        what: &str,
+    ) -> Result<f64, ScpiError> {
+        let v = match value {
+            Numeric::Value(v) => v,
+            Numeric::Min => min,
+            Numeric::Max => max,
+            Numeric::Default => default,
+            Numeric::Amplitude(..) => return Err(ScpiError::new(-131, what)),
+        };
+        if v > max {
+            self.status
+                .push(ScpiError::new(-222, "value clipped to upper limit"));
+            Ok(max)
+        } else if v < min {
+            self.status
+                .push(ScpiError::new(-222, "value clipped to lower limit"));
+            Ok(min)
+        } else {
+            Ok(v)
         }
     }
 
-    fn set_offset(&mut self, text: &str) {
-        match number(text.trim_end_matches(|c: char| c.is_ascii_alphabetic())) {
-            Some(v) if v.abs() <= self.limits.max_amplitude_vpp / 2.0 => self.state.offset_v = v,
-            _ => self.error(-222, "Data out of range; VOLT:OFFS"),
-        }
+    fn set_frequency(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        let n = numeric(text, Quantity::Frequency)?;
+        let (min, max) = (self.limits.min_frequency_hz, self.limits.max_frequency_hz);
+        self.channels[c].frequency_hz = self.bounded(n, min, max, 1e3, "frequency")?;
+        Ok(())
     }
 
-    fn set_symmetry(&mut self, text: &str) {
-        match number(text) {
-            Some(s) if (0.0..=100.0).contains(&s) => self.state.symmetry_percent = s,
-            _ => self.error(-222, "Data out of range; SYMM"),
+    fn set_amplitude(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        let ch = self.channels[c];
+        let n = numeric(text, Quantity::Voltage)?;
+        let vpp = match n {
+            Numeric::Amplitude(v, unit) => Numeric::Value(ch.vpp_of(v, unit)?),
+            Numeric::Value(v) => Numeric::Value(ch.vpp_of(v, ch.unit)?),
+            other => other,
+        };
+        let (min, max) = (1e-3 / ch.open_circuit_gain(), self.max_amplitude(&ch));
+        let default = Self::reset_channel(self.dialect).amplitude_vpp;
+        self.channels[c].amplitude_vpp = self.bounded(vpp, min, max, default, "amplitude")?;
+        // The offset stays inside the output's range.
+        let limit = self.max_offset(&self.channels[c]);
+        let ch = &mut self.channels[c];
+        ch.offset_v = ch.offset_v.clamp(-limit, limit);
+        Ok(())
+    }
+
+    fn set_offset(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        let n = numeric(text, Quantity::Voltage)?;
+        let limit = self.max_offset(&self.channels[c]);
+        self.channels[c].offset_v = self.bounded(n, -limit, limit, 0.0, "offset")?;
+        Ok(())
+    }
+
+    fn set_symmetry(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        let n = numeric(text, Quantity::Plain)?;
+        self.channels[c].symmetry_percent = self.bounded(n, 0.0, 100.0, 100.0, "symmetry")?;
+        Ok(())
+    }
+
+    fn set_shape(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        self.channels[c].shape =
+            Shape::parse(text, self.dialect).ok_or_else(|| ScpiError::new(-224, "function"))?;
+        Ok(())
+    }
+
+    /// Sets the load; the output voltage stays what it was, so the amplitude and offset shown
+    /// (across the load) change, as on the instruments.
+    fn set_load(&mut self, c: usize, text: &str) -> Result<(), ScpiError> {
+        let t = text.trim().to_ascii_uppercase();
+        let load = match t.as_str() {
+            "INF" | "INFINITY" | "HZ" => None,
+            _ => match numeric(&t, Quantity::Resistance)? {
+                Numeric::Value(r) if r >= 9.9e37 => None,
+                Numeric::Value(r) if (1.0..=10e3).contains(&r) => Some(r),
+                Numeric::Max => None,
+                Numeric::Min => Some(1.0),
+                Numeric::Default => Some(50.0),
+                _ => return Err(ScpiError::new(-222, "load")),
+            },
+        };
+        let ch = &mut self.channels[c];
+        let before = ch.open_circuit_gain();
+        ch.load_ohm = load;
+        let k = before / ch.open_circuit_gain();
+        ch.amplitude_vpp *= k;
+        ch.offset_v *= k;
+        if ch.load_ohm.is_none() && ch.unit == AmplitudeUnit::Dbm {
+            ch.unit = AmplitudeUnit::Vpp;
         }
+        Ok(())
+    }
+
+    fn load_reply(&self, ch: &Channel) -> String {
+        self.number(ch.load_ohm.unwrap_or(INFINITY_REPLY))
     }
 
     /// The frequency as read back; an injected wrong readback hits the next read with the
     /// output on (where a wrong frequency matters).
-    fn read_frequency(&mut self) -> f64 {
-        let f = self.state.frequency_hz;
-        if self.state.output_on && std::mem::take(&mut self.wrong_readback) {
+    fn read_frequency(&mut self, c: usize) -> f64 {
+        let f = self.channels[c].frequency_hz;
+        if c == 0 && self.channels[0].output_on && std::mem::take(&mut self.wrong_readback) {
             f * 1.01
         } else {
             f
         }
     }
 
-    /// What reaches the modulator: into high-Z the set amplitude, or twice it if the instrument
-    /// believes it drives 50 Ω.
+    /// What reaches the modulator from channel 1: the open-circuit voltage.
     fn waveform(&self) -> Option<SawtoothSetting> {
-        let s = &self.state;
-        if !(s.output_on && s.ramp_function) {
+        let ch = &self.channels[0];
+        if !(ch.output_on && ch.shape == Shape::Ramp) {
             return None;
         }
         Some(SawtoothSetting {
-            frequency_hz: s.frequency_hz,
-            amplitude_vpp: if s.high_z {
-                s.amplitude_vpp
-            } else {
-                2.0 * s.amplitude_vpp
-            },
-            ramp: if s.symmetry_percent >= 50.0 {
+            frequency_hz: ch.frequency_hz,
+            amplitude_vpp: ch.amplitude_vpp * ch.open_circuit_gain(),
+            ramp: if ch.symmetry_percent >= 50.0 {
                 Ramp::Rising
             } else {
                 Ramp::Falling
@@ -126,175 +438,404 @@ impl EmulatedGenerator {
         }
     }
 
-    fn on_off(&mut self, text: &str) {
-        match text.trim().to_ascii_uppercase().as_str() {
-            "ON" | "1" => self.state.output_on = true,
-            "OFF" | "0" => self.state.output_on = false,
-            _ => self.error(-224, "Illegal parameter value; OUTP"),
+    /// Runs one command (not a common command); `Ok(Some)` for a query's reply.
+    fn execute(
+        &mut self,
+        cmd: Cmd,
+        suffixes: &[u32],
+        query: bool,
+        params: &[&str],
+    ) -> Result<Option<String>, ScpiError> {
+        let channel = suffixes.first().copied().unwrap_or(1);
+        if channel == 0 || channel as usize > CHANNELS {
+            return Err(ScpiError::new(-114, "Header suffix out of range"));
         }
-    }
-
-    fn handle_keysight(&mut self, header: &str, args: &str) -> Option<String> {
-        let s = self.state;
-        match header {
-            "FUNC" => match args.to_ascii_uppercase().as_str() {
-                "RAMP" => self.state.ramp_function = true,
-                "SIN" | "SQU" | "PULS" | "DC" => self.state.ramp_function = false,
-                _ => self.error(-224, "Illegal parameter value; FUNC"),
-            },
-            "FUNC?" => return Some(if s.ramp_function { "RAMP" } else { "SIN" }.into()),
-            "OUTP:LOAD" => match args.to_ascii_uppercase().as_str() {
-                "INF" => self.state.high_z = true,
-                "50" => self.state.high_z = false,
-                _ => self.error(-224, "Illegal parameter value; OUTP:LOAD"),
-            },
-            "OUTP:LOAD?" => return Some(if s.high_z { "9.9E+37" } else { "+5.0E+01" }.into()),
-            "FREQ" => self.set_frequency(args),
-            "FREQ?" => return Some(format!("{:E}", self.read_frequency())),
-            "VOLT" => self.set_amplitude(args),
-            "VOLT?" => return Some(format!("{:E}", s.amplitude_vpp)),
-            "VOLT:OFFS" => self.set_offset(args),
-            "VOLT:OFFS?" => return Some(format!("{:E}", s.offset_v)),
-            "FUNC:RAMP:SYMM" => self.set_symmetry(args),
-            "FUNC:RAMP:SYMM?" => return Some(format!("{:E}", s.symmetry_percent)),
-            "OUTP" => self.on_off(args),
-            "OUTP?" => return Some(if s.output_on { "1" } else { "0" }.into()),
-            "SYST:ERR?" => return Some(self.pop_error("+0,\"No error\"")),
-            _ => self.error(-113, "Undefined header"),
-        }
-        None
-    }
-
-    fn handle_rigol(&mut self, header: &str, args: &str) -> Option<String> {
-        let s = self.state;
-        match header {
-            ":OUTP1:IMP" => match args.to_ascii_uppercase().as_str() {
-                "INF" | "INFINITY" => self.state.high_z = true,
-                "50" => self.state.high_z = false,
-                _ => self.error(-224, "Illegal parameter value"),
-            },
-            ":OUTP1:IMP?" => {
-                return Some(if s.high_z { "INFINITY" } else { "5.000000E+01" }.into())
+        let c = channel as usize - 1;
+        let one = |params: &[&str]| -> Result<String, ScpiError> {
+            match params {
+                [p] => Ok(p.to_string()),
+                [] => Err(ScpiError::new(-109, "")),
+                _ => Err(ScpiError::new(-108, "")),
             }
-            ":SOUR1:APPL:RAMP" => {
-                let parts: Vec<&str> = args.split(',').collect();
-                if parts.len() < 2 {
-                    self.error(-109, "Missing parameter");
-                } else {
-                    self.state.ramp_function = true;
-                    self.set_frequency(parts[0]);
-                    self.set_amplitude(parts[1]);
-                    if let Some(o) = parts.get(2) {
-                        self.set_offset(o);
-                    }
+        };
+        if query {
+            return self.query(cmd, c, params).map(Some);
+        }
+        match cmd {
+            Cmd::Function => self.set_shape(c, &one(params)?)?,
+            Cmd::Symmetry => self.set_symmetry(c, &one(params)?)?,
+            Cmd::Frequency => self.set_frequency(c, &one(params)?)?,
+            Cmd::Amplitude => self.set_amplitude(c, &one(params)?)?,
+            Cmd::Offset => self.set_offset(c, &one(params)?)?,
+            Cmd::AmplitudeUnit => {
+                let unit = AmplitudeUnit::parse(&one(params)?)
+                    .ok_or_else(|| ScpiError::new(-224, "unit"))?;
+                if unit == AmplitudeUnit::Dbm && self.channels[c].load_ohm.is_none() {
+                    return Err(ScpiError::new(-221, "dBm needs a finite load"));
+                }
+                self.channels[c].unit = unit;
+            }
+            Cmd::Output => self.channels[c].output_on = boolean(&one(params)?)?,
+            Cmd::Load => self.set_load(c, &one(params)?)?,
+            Cmd::ApplyRamp => {
+                // APPLy:RAMP [freq[,amp[,offset[,phase]]]]: omitted values stay DEF.
+                if params.len() > 4 {
+                    return Err(ScpiError::new(-108, ""));
+                }
+                self.channels[c].shape = Shape::Ramp;
+                let get = |i: usize| params.get(i).copied().unwrap_or("DEF");
+                self.set_frequency(c, get(0))?;
+                self.set_amplitude(c, get(1))?;
+                self.set_offset(c, get(2))?;
+                if let Some(phase) = params.get(3) {
+                    numeric(phase, Quantity::Plain)?;
                 }
             }
-            ":SOUR1:APPL?" => {
-                let f = self.read_frequency();
-                let func = if s.ramp_function { "RAMP" } else { "SIN" };
-                return Some(format!(
-                    "\"{func},{f:E},{:E},{:E},0.000000E+00\"",
-                    s.amplitude_vpp, s.offset_v
-                ));
-            }
-            ":SOUR1:FUNC:RAMP:SYMM" => self.set_symmetry(args),
-            ":SOUR1:FUNC:RAMP:SYMM?" => return Some(format!("{:E}", s.symmetry_percent)),
-            ":OUTP1" => self.on_off(args),
-            ":OUTP1?" => return Some(if s.output_on { "ON" } else { "OFF" }.into()),
-            ":SYST:ERR?" => return Some(self.pop_error("0,\"No error\"")),
-            _ => self.error(-113, "Undefined header"),
+            Cmd::Beep => {}
+            Cmd::SiglentOutput => self.siglent_output(c, params)?,
+            Cmd::SiglentBasicWave => self.siglent_basic_wave(c, params)?,
+            Cmd::Apply | Cmd::SystemError => return Err(ScpiError::new(-113, "")),
         }
-        None
+        Ok(None)
     }
 
-    fn handle_siglent(&mut self, header: &str, args: &str) -> Option<String> {
-        let s = self.state;
-        match header {
-            "C1:OUTP" => {
-                for item in args.split(',').map(str::trim) {
-                    match item.to_ascii_uppercase().as_str() {
-                        "ON" | "OFF" => self.on_off(item),
-                        "LOAD" => {}
-                        "HZ" => self.state.high_z = true,
-                        "50" => self.state.high_z = false,
-                        _ => self.error(-224, "Illegal parameter value; C1:OUTP"),
-                    }
+    fn query(&mut self, cmd: Cmd, c: usize, params: &[&str]) -> Result<String, ScpiError> {
+        let ch = self.channels[c];
+        // `FREQ? MAX` and the like ask for a limit.
+        let limit = |min: f64, max: f64, default: f64| -> Result<Option<f64>, ScpiError> {
+            match params.first().map(|p| numeric(p, Quantity::Plain)) {
+                None => Ok(None),
+                Some(Ok(Numeric::Min)) => Ok(Some(min)),
+                Some(Ok(Numeric::Max)) => Ok(Some(max)),
+                Some(Ok(Numeric::Default)) => Ok(Some(default)),
+                Some(_) => Err(ScpiError::new(-224, "")),
+            }
+        };
+        let reply = match cmd {
+            Cmd::Function => ch.shape.name(self.dialect).to_owned(),
+            Cmd::Symmetry => self.number(ch.symmetry_percent),
+            Cmd::Frequency => {
+                let (min, max) = (self.limits.min_frequency_hz, self.limits.max_frequency_hz);
+                let v = match limit(min, max, 1e3)? {
+                    Some(v) => v,
+                    None => self.read_frequency(c),
+                };
+                self.number(v)
+            }
+            Cmd::Amplitude => {
+                let max = self.max_amplitude(&ch);
+                let v = limit(1e-3 / ch.open_circuit_gain(), max, 0.1)?.unwrap_or(ch.amplitude_vpp);
+                self.number(ch.shown(v))
+            }
+            Cmd::Offset => self.number(ch.offset_v),
+            Cmd::AmplitudeUnit => ch.unit.name().to_owned(),
+            Cmd::Output => match self.dialect {
+                Dialect::Rigol => if ch.output_on { "ON" } else { "OFF" }.to_owned(),
+                _ => if ch.output_on { "1" } else { "0" }.to_owned(),
+            },
+            Cmd::Load => self.load_reply(&ch),
+            Cmd::Apply => {
+                let f = self.read_frequency(c);
+                let (shape, f, a, o) = (
+                    ch.shape.name(self.dialect),
+                    self.number(f),
+                    self.number(ch.shown(ch.amplitude_vpp)),
+                    self.number(ch.offset_v),
+                );
+                // Both answer with a quoted string: Keysight `"RAMP +8.16E+03,..."` (three
+                // values), Rigol `"RAMP,8.160000E+03,...,<phase>"` (four).
+                match self.dialect {
+                    Dialect::Keysight => format!("\"{shape} {f},{a},{o}\""),
+                    _ => format!("\"{shape},{f},{a},{o},{}\"", self.number(0.0)),
                 }
             }
-            "C1:OUTP?" => {
-                let on = if s.output_on { "ON" } else { "OFF" };
-                let load = if s.high_z { "HZ" } else { "50" };
-                return Some(format!("C1:OUTP {on},LOAD,{load},PLRT,NOR"));
+            Cmd::SystemError => self.status.pop_reply(self.signed()),
+            Cmd::SiglentOutput => {
+                let on = if ch.output_on { "ON" } else { "OFF" };
+                let load = ch
+                    .load_ohm
+                    .map_or("HZ".to_owned(), |r| scpi::short_number(r, 6));
+                format!("C{}:OUTP {on},LOAD,{load},PLRT,NOR", c + 1)
             }
-            "C1:BSWV" => {
-                let items: Vec<&str> = args.split(',').map(str::trim).collect();
-                for kv in items.chunks(2) {
-                    let value = kv.get(1).copied().unwrap_or("");
-                    match kv[0].to_ascii_uppercase().as_str() {
-                        "WVTP" => self.state.ramp_function = value.eq_ignore_ascii_case("RAMP"),
-                        "FRQ" => self.set_frequency(value),
-                        "AMP" => self.set_amplitude(value),
-                        "OFST" => self.set_offset(value),
-                        "SYM" => self.set_symmetry(value),
-                        _ => self.error(-224, "Illegal parameter value; C1:BSWV"),
-                    }
-                }
+            Cmd::SiglentBasicWave => {
+                let f = self.read_frequency(c);
+                let n = |v: f64| scpi::short_number(v, 10);
+                let a = ch.amplitude_vpp;
+                format!(
+                    "C{}:BSWV WVTP,{},FRQ,{}HZ,PERI,{}S,AMP,{}V,AMPVRMS,{}Vrms,MAX_OUTPUT_AMP,{}V,\
+                     OFST,{}V,HLEV,{}V,LLEV,{}V,PHSE,0,SYM,{}",
+                    c + 1,
+                    ch.shape.name(self.dialect),
+                    n(f),
+                    scpi::short_number(1.0 / f, 6),
+                    n(a),
+                    scpi::short_number(a / ch.shape.crest_pp_to_rms(), 4),
+                    n(self.max_amplitude(&ch)),
+                    n(ch.offset_v),
+                    n(ch.offset_v + a / 2.0),
+                    n(ch.offset_v - a / 2.0),
+                    n(ch.symmetry_percent)
+                )
             }
-            "C1:BSWV?" => {
-                let f = self.read_frequency();
-                let func = if s.ramp_function { "RAMP" } else { "SINE" };
-                return Some(format!(
-                    "C1:BSWV WVTP,{func},FRQ,{f}HZ,PERI,{}S,AMP,{}V,OFST,{}V,HLEV,{}V,LLEV,{}V,PHSE,0,SYM,{}",
-                    1.0 / f,
-                    s.amplitude_vpp,
-                    s.offset_v,
-                    s.offset_v + s.amplitude_vpp / 2.0,
-                    s.offset_v - s.amplitude_vpp / 2.0,
-                    s.symmetry_percent
-                ));
-            }
-            "SYST:ERR?" => return Some(self.pop_error("0,\"No error\"")),
-            _ => self.error(-113, "Undefined header"),
-        }
-        None
+            Cmd::ApplyRamp | Cmd::Beep => return Err(ScpiError::new(-113, "")),
+        };
+        Ok(reply)
     }
 
-    fn pop_error(&mut self, none: &str) -> String {
-        if self.errors.is_empty() {
-            none.to_owned()
-        } else {
-            self.errors.remove(0)
+    /// `C1:OUTP ON|OFF[,LOAD,HZ|50|<ohm>][,PLRT,NOR|INVT]`, in any order.
+    fn siglent_output(&mut self, c: usize, params: &[&str]) -> Result<(), ScpiError> {
+        let mut items = params.iter();
+        while let Some(item) = items.next() {
+            match item.to_ascii_uppercase().as_str() {
+                "ON" | "OFF" => self.channels[c].output_on = boolean(item)?,
+                "LOAD" => {
+                    let v = items.next().ok_or_else(|| ScpiError::new(-109, "LOAD"))?;
+                    self.set_load(c, v)?
+                }
+                "PLRT" => match items.next().map(|s| s.to_ascii_uppercase()).as_deref() {
+                    Some("NOR") => {}
+                    _ => return Err(ScpiError::new(-224, "PLRT")),
+                },
+                _ => return Err(ScpiError::new(-224, "OUTP")),
+            }
         }
+        Ok(())
+    }
+
+    /// `C1:BSWV WVTP,RAMP,FRQ,8160HZ,AMP,13.68V,OFST,0V,SYM,100`: key/value pairs in order.
+    fn siglent_basic_wave(&mut self, c: usize, params: &[&str]) -> Result<(), ScpiError> {
+        if params.is_empty() || !params.len().is_multiple_of(2) {
+            return Err(ScpiError::new(-109, "BSWV takes key,value pairs"));
+        }
+        for kv in params.chunks(2) {
+            let value = kv[1];
+            match kv[0].to_ascii_uppercase().as_str() {
+                "WVTP" => self.set_shape(c, value)?,
+                "FRQ" => self.set_frequency(c, value)?,
+                "PERI" => match numeric(value.trim_end_matches(['S', 's']), Quantity::Plain)? {
+                    Numeric::Value(p) if p > 0.0 => {
+                        self.set_frequency(c, &(1.0 / p).to_string())?
+                    }
+                    _ => return Err(ScpiError::new(-222, "PERI")),
+                },
+                "AMP" => {
+                    // Siglent amplitudes are Vpp whatever the panel shows.
+                    let saved = self.channels[c].unit;
+                    self.channels[c].unit = AmplitudeUnit::Vpp;
+                    let r = self.set_amplitude(c, value);
+                    self.channels[c].unit = saved;
+                    r?
+                }
+                "OFST" => self.set_offset(c, value)?,
+                "SYM" => self.set_symmetry(c, value)?,
+                "PHSE" => {
+                    numeric(value, Quantity::Plain)?;
+                }
+                _ => return Err(ScpiError::new(-224, "BSWV")),
+            }
+        }
+        Ok(())
+    }
+
+    /// Handles a whole program message; the replies of its queries joined by `;`.
+    fn message(&mut self, line: &str) -> Option<String> {
+        let units = match scpi::units(line) {
+            Ok(u) => u,
+            Err(e) => {
+                self.status.push(e);
+                return None;
+            }
+        };
+        let mut replies = Vec::new();
+        for unit in units {
+            let result = match unit {
+                Unit::Common(command, params) => match command.as_str() {
+                    "*IDN?" => Ok(Some(self.identity().to_owned())),
+                    "*RST" => {
+                        self.channels = [Self::reset_channel(self.dialect); CHANNELS];
+                        Ok(None)
+                    }
+                    _ => self.status.common(&command, &params, self.signed()),
+                },
+                Unit::Command(header, params) => match self.tree.find(&header) {
+                    Some((id, suffixes)) => {
+                        let cmd = ALL[id];
+                        self.execute(cmd, &suffixes, header.query, &params)
+                    }
+                    None => Err(ScpiError::new(-113, "")),
+                },
+            };
+            match result {
+                Ok(Some(reply)) => replies.push(reply),
+                Ok(None) => {}
+                Err(e) => {
+                    // An error ends the message: the rest is not executed.
+                    self.status.push(e);
+                    break;
+                }
+            }
+        }
+        (!replies.is_empty()).then(|| replies.join(";"))
     }
 }
 
 impl LineDevice for EmulatedGenerator {
     fn handle(&mut self, line: &str) -> Option<String> {
-        let (header, args) = line.split_once(' ').unwrap_or((line, ""));
-        let header = header.to_ascii_uppercase();
-        let args = args.trim();
-        let answer = match header.as_str() {
-            "*IDN?" => Some(self.identity().to_owned()),
-            "*OPC?" => Some("1".to_owned()),
-            "*CLS" => {
-                self.errors.clear();
-                None
-            }
-            _ => match self.dialect {
-                Dialect::Keysight => self.handle_keysight(&header, args),
-                Dialect::Rigol => self.handle_rigol(&header, args),
-                Dialect::Siglent => self.handle_siglent(&header, args),
-            },
-        };
+        let answer = self.message(line);
         self.publish();
         answer
     }
 
     fn inject_error(&mut self) {
-        self.error(-350, "Queue overflow (injected)");
+        self.status.push(ScpiError::new(-350, "injected"));
     }
 
     fn inject_wrong_readback(&mut self) {
         self.wrong_readback = true;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    const LIMITS: RampLimits = RampLimits {
+        max_amplitude_vpp: 20.0,
+        max_frequency_hz: 200e3,
+        min_frequency_hz: 1e-6,
+    };
+
+    fn generator(
+        dialect: Dialect,
+    ) -> (EmulatedGenerator, Arc<Mutex<Vec<Option<SawtoothSetting>>>>) {
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let sink = seen.clone();
+        let g = EmulatedGenerator::new(
+            dialect,
+            LIMITS,
+            Box::new(move |w| sink.lock().unwrap().push(w)),
+        );
+        (g, seen)
+    }
+
+    #[test]
+    fn keysight_long_forms_compound_messages_and_suffix_units() {
+        let (mut g, seen) = generator(Dialect::Keysight);
+        assert_eq!(g.handle("*RST;*CLS"), None);
+        g.handle("SOURce1:FUNCtion RAMP;FUNCtion:RAMP:SYMMetry 100");
+        g.handle("OUTPut1:LOAD INF;:VOLTage:UNIT VPP");
+        g.handle("FREQ 8.16 KHZ;:VOLT 13.68;VOLT:OFFS 0");
+        g.handle("OUTP ON");
+        assert_eq!(
+            g.handle("FREQ?;VOLT?;:OUTP?;:OUTP:LOAD?;:FUNC?;FUNC:RAMP:SYMM?;:SYST:ERR?"),
+            Some(
+                "+8.16000000000000E+03;+1.36800000000000E+01;1;+9.90000000000000E+37;RAMP;\
+                 +1.00000000000000E+02;+0,\"No error\""
+                    .into()
+            )
+        );
+        assert_eq!(
+            *seen.lock().unwrap().last().unwrap(),
+            Some(SawtoothSetting {
+                frequency_hz: 8160.0,
+                amplitude_vpp: 13.68,
+                ramp: Ramp::Rising
+            })
+        );
+        assert_eq!(g.handle("FREQ? MAX"), Some("+2.00000000000000E+05".into()));
+        assert_eq!(g.handle("*ESR?;*STB?"), Some("+0;+0".into()));
+    }
+
+    #[test]
+    fn keysight_errors_as_the_instrument_reports_them() {
+        let (mut g, _) = generator(Dialect::Keysight);
+        g.handle("FREQUENCE 8160");
+        g.handle("FREQ 8160 V");
+        g.handle("FUNC TRIANGLEWAVE");
+        // 20 Vpp into 50 Ω is beyond the output: clipped to 10 Vpp, -222.
+        g.handle("OUTP:LOAD 50;:VOLT 20");
+        assert_eq!(
+            g.handle("*STB?"),
+            Some("+4".into()),
+            "error queue not empty"
+        );
+        assert_eq!(
+            g.handle("*ESR?"),
+            Some("+48".into()),
+            "command and execution errors"
+        );
+        let errors: Vec<String> = (0..5).map(|_| g.handle("SYST:ERR?").unwrap()).collect();
+        assert_eq!(
+            errors,
+            [
+                "-113,\"Undefined header\"",
+                "-131,\"Invalid suffix\"",
+                "-224,\"Illegal parameter value;function\"",
+                "-222,\"Data out of range;value clipped to upper limit\"",
+                "+0,\"No error\""
+            ]
+        );
+        assert_eq!(g.handle("VOLT?"), Some("+1.00000000000000E+01".into()));
+        // Switching the load to high-Z keeps the output voltage: the amplitude shown doubles.
+        g.handle("OUTP:LOAD INF");
+        assert_eq!(g.handle("VOLT?"), Some("+2.00000000000000E+01".into()));
+        // A panel left in Vrms changes what VOLT means.
+        g.handle("FUNC RAMP;VOLT:UNIT VRMS;:VOLT 2");
+        assert_eq!(
+            g.handle("VOLT:UNIT VPP;:VOLT?"),
+            Some("+6.92820323027551E+00".into())
+        );
+        assert_eq!(g.handle("SYST:ERR?"), Some("+0,\"No error\"".into()));
+    }
+
+    #[test]
+    fn rigol_replies_as_the_programming_guide_documents() {
+        let (mut g, _) = generator(Dialect::Rigol);
+        g.handle(":OUTP1:IMP INF");
+        g.handle(":SOUR1:APPL:RAMP 8160,13.68,0,0");
+        g.handle(":SOUR1:FUNC:RAMP:SYMM 100");
+        g.handle(":OUTP1 ON");
+        assert_eq!(g.handle(":OUTP1:IMP?"), Some("9.900000E+37".into()));
+        assert_eq!(
+            g.handle(":SOUR1:APPL?"),
+            Some("\"RAMP,8.160000E+03,1.368000E+01,0.000000E+00,0.000000E+00\"".into())
+        );
+        assert_eq!(g.handle(":OUTP1?"), Some("ON".into()));
+        assert_eq!(
+            g.handle(":SOUR1:FUNC:RAMP:SYMM?"),
+            Some("1.000000E+02".into())
+        );
+        assert_eq!(g.handle(":SYST:ERR?"), Some("0,\"No error\"".into()));
+        g.handle(":OUTP1:IMP 50");
+        assert_eq!(g.handle(":OUTP1:IMP?"), Some("5.000000E+01".into()));
+    }
+
+    #[test]
+    fn siglent_basic_wave_and_output() {
+        let (mut g, seen) = generator(Dialect::Siglent);
+        g.handle("C1:OUTP LOAD,HZ");
+        g.handle("C1:BSWV WVTP,RAMP,FRQ,8160HZ,AMP,13.68V,OFST,0V,SYM,100");
+        g.handle("C1:OUTP ON");
+        assert_eq!(
+            g.handle("C1:OUTP?"),
+            Some("C1:OUTP ON,LOAD,HZ,PLRT,NOR".into())
+        );
+        let bswv = g.handle("C1:BSWV?").unwrap();
+        assert!(
+            bswv.starts_with("C1:BSWV WVTP,RAMP,FRQ,8160HZ,PERI,0.000122549S,AMP,13.68V,"),
+            "{bswv}"
+        );
+        assert!(
+            bswv.ends_with("OFST,0V,HLEV,6.84V,LLEV,-6.84V,PHSE,0,SYM,100"),
+            "{bswv}"
+        );
+        assert!(seen.lock().unwrap().last().unwrap().is_some());
+        g.handle("C1:BSWV FRQ,8.16KHZ");
+        g.handle("C1:BSWV BOGUS,1");
+        assert_eq!(
+            g.handle("SYST:ERR?"),
+            Some("-224,\"Illegal parameter value;BSWV\"".into())
+        );
     }
 }

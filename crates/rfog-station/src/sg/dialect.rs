@@ -24,6 +24,8 @@ pub struct RampState {
     pub output_on: bool,
     /// Output load set to high impedance (so amplitudes are the open-circuit voltage).
     pub high_z: bool,
+    /// Amplitudes are in Vpp (not Vrms or dBm).
+    pub vpp_unit: bool,
 }
 
 /// SCPI dialect of a signal-generator family.
@@ -80,6 +82,7 @@ impl Dialect {
             Self::Keysight => vec![
                 "FUNC RAMP".into(),
                 "OUTP:LOAD INF".into(),
+                "VOLT:UNIT VPP".into(),
                 format!("FREQ {f}"),
                 format!("VOLT {v}"),
                 format!("VOLT:OFFS {o}"),
@@ -88,15 +91,26 @@ impl Dialect {
             ],
             Self::Rigol => vec![
                 ":OUTP1:IMP INF".into(),
+                ":SOUR1:VOLT:UNIT VPP".into(),
                 format!(":SOUR1:APPL:RAMP {f},{v},{o},0"),
                 format!(":SOUR1:FUNC:RAMP:SYMM {y}"),
                 ":OUTP1 ON".into(),
             ],
+            // BSWV amplitudes are Vpp whatever the panel shows: no unit to set.
             Self::Siglent => vec![
                 "C1:OUTP LOAD,HZ".into(),
                 format!("C1:BSWV WVTP,RAMP,FRQ,{f}HZ,AMP,{v}V,OFST,{o}V,SYM,{y}"),
                 "C1:OUTP ON".into(),
             ],
+        }
+    }
+
+    /// Seconds to wait after each setting command before the next: the Siglent SDG needs time
+    /// to apply a BSWV before it takes the next command (QCoDeS's SDG driver waits too).
+    pub fn default_settle_s(self) -> f64 {
+        match self {
+            Self::Siglent => 0.1,
+            Self::Keysight | Self::Rigol => 0.0,
         }
     }
 
@@ -125,6 +139,7 @@ impl Dialect {
                 let outp = q("OUTP?")?;
                 let func = q("FUNC?")?;
                 let load = q("OUTP:LOAD?")?;
+                let unit = q("VOLT:UNIT?")?;
                 let freq = q("FREQ?")?;
                 let volt = q("VOLT?")?;
                 let offs = q("VOLT:OFFS?")?;
@@ -132,9 +147,10 @@ impl Dialect {
                 let address = client.address().to_owned();
                 let num = |a: &(String, String)| number(&a.1).ok_or_else(|| bad(a, &address));
                 Ok(RampState {
-                    output_on: num(&outp)? != 0.0,
+                    output_on: on_off(&outp.1).ok_or_else(|| bad(&outp, &address))?,
                     ramp_function: func.1.trim().eq_ignore_ascii_case("RAMP"),
-                    high_z: load.1.trim().eq_ignore_ascii_case("INF") || num(&load)? >= 9.9e37,
+                    high_z: high_z(&load.1).ok_or_else(|| bad(&load, &address))?,
+                    vpp_unit: unit.1.trim().eq_ignore_ascii_case("VPP"),
                     frequency_hz: num(&freq)?,
                     amplitude_vpp: num(&volt)?,
                     offset_v: num(&offs)?,
@@ -144,17 +160,27 @@ impl Dialect {
             Self::Rigol => {
                 let outp = q(":OUTP1?")?;
                 let imp = q(":OUTP1:IMP?")?;
+                let unit = q(":SOUR1:VOLT:UNIT?")?;
                 let appl = q(":SOUR1:APPL?")?;
                 let symm = q(":SOUR1:FUNC:RAMP:SYMM?")?;
                 let address = client.address().to_owned();
-                let parts: Vec<&str> = appl.1.trim().trim_matches('"').split(',').collect();
+                // `"RAMP,8.160000E+03,1.368000E+01,0.000000E+00,0.000000E+00"`: shape,
+                // frequency, amplitude, offset, phase, quoted (DG800/DG900/DG1000Z/DG2000).
+                let body = appl
+                    .1
+                    .trim()
+                    .strip_prefix('"')
+                    .and_then(|b| b.strip_suffix('"'))
+                    .ok_or_else(|| bad(&appl, &address))?;
+                let parts: Vec<&str> = body.split(',').map(str::trim).collect();
                 if parts.len() < 4 {
                     return Err(bad(&appl, &address));
                 }
                 let num = |s: &str, a: &(String, String)| number(s).ok_or_else(|| bad(a, &address));
                 Ok(RampState {
-                    output_on: outp.1.trim().eq_ignore_ascii_case("ON"),
-                    high_z: imp.1.trim().to_ascii_uppercase().starts_with("INF"),
+                    output_on: on_off(&outp.1).ok_or_else(|| bad(&outp, &address))?,
+                    high_z: high_z(&imp.1).ok_or_else(|| bad(&imp, &address))?,
+                    vpp_unit: unit.1.trim().eq_ignore_ascii_case("VPP"),
                     ramp_function: parts[0].eq_ignore_ascii_case("RAMP"),
                     frequency_hz: num(parts[1], &appl)?,
                     amplitude_vpp: num(parts[2], &appl)?,
@@ -192,6 +218,7 @@ impl Dialect {
                     .split(',')
                     .collect();
                 Ok(RampState {
+                    vpp_unit: true, // BSWV AMP is always Vpp
                     output_on: outp_items
                         .first()
                         .is_some_and(|s| s.eq_ignore_ascii_case("ON")),
@@ -207,6 +234,25 @@ impl Dialect {
             }
         }
     }
+}
+
+/// `1`/`0` (Keysight) or `ON`/`OFF` (Rigol).
+fn on_off(text: &str) -> Option<bool> {
+    match text.trim().to_ascii_uppercase().as_str() {
+        "1" | "ON" => Some(true),
+        "0" | "OFF" => Some(false),
+        _ => None,
+    }
+}
+
+/// A load reply: `9.9E+37` (Keysight, Rigol: the SCPI infinity) or `INFINITY`/`INF` (older
+/// Rigol firmware) is high-Z; any other number is a finite load.
+fn high_z(text: &str) -> Option<bool> {
+    let t = text.trim();
+    if t.to_ascii_uppercase().starts_with("INF") {
+        return Some(true);
+    }
+    number(t).map(|ohm| ohm >= 9.9e37)
 }
 
 /// Parses an SCPI number (`+8.16E+03`, `13.68`).

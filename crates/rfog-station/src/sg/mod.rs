@@ -52,39 +52,67 @@ pub fn check_ramp_limits(
     }
 }
 
-/// A signal generator over raw SCPI/TCP in one of the supported dialects.
+/// Read-backs match when they differ by less than this fraction: Rigol answers with 7
+/// significant digits, and instruments round to their resolution (µHz, 0.1 mV).
+const READBACK_TOLERANCE: f64 = 2e-6;
+
+/// A signal generator over SCPI in one of the supported dialects.
 #[derive(Debug)]
 pub struct ScpiGenerator {
     client: LineClient,
     dialect: Dialect,
     limits: RampLimits,
+    settle: Duration,
 }
 
 impl ScpiGenerator {
-    /// Connects; nothing is sent until `identity` or `apply`.
+    /// Connects and clears the instrument's status (`*CLS`, so an error left in the queue by
+    /// someone else does not fail the first command); `settle_s` (default: the dialect's) is
+    /// waited after each setting command.
     pub fn connect(
         address: &str,
         dialect: Dialect,
         limits: RampLimits,
         timeout: Duration,
+        settle_s: Option<f64>,
     ) -> Result<Self, StationError> {
-        Ok(Self {
+        let settle_s = settle_s.unwrap_or_else(|| dialect.default_settle_s());
+        if !(0.0..=10.0).contains(&settle_s) {
+            return Err(StationError::Limit(format!(
+                "signal_generator.settle_s = {settle_s}: must be 0..10 s"
+            )));
+        }
+        let mut g = Self {
             client: LineClient::connect(address, timeout)?,
             dialect,
             limits,
-        })
+            settle: Duration::from_secs_f64(settle_s),
+        };
+        g.client.send("*CLS")?;
+        g.wait_complete("*CLS")?;
+        Ok(g)
+    }
+
+    /// `*OPC?` waits until the commands sent are done.
+    fn wait_complete(&mut self, after: &str) -> Result<(), StationError> {
+        let opc = self.client.query("*OPC?")?;
+        if opc.trim().trim_start_matches('+') != "1" {
+            return Err(self.protocol(&format!("*OPC? (after `{after}`)"), &opc));
+        }
+        Ok(())
     }
 
     fn send_checked(&mut self, commands: &[String]) -> Result<(), StationError> {
         for c in commands {
             self.client.send(c)?;
+            if !self.settle.is_zero() {
+                std::thread::sleep(self.settle);
+            }
         }
         // *OPC? waits for the commands to complete; then the error queue must be empty.
-        let opc = self.client.query("*OPC?")?;
-        if opc.trim() != "1" {
-            return Err(self.protocol("*OPC?", &opc));
-        }
-        self.drain_errors(commands.last().map_or("", String::as_str))
+        let last = commands.last().map_or("", String::as_str);
+        self.wait_complete(last)?;
+        self.drain_errors(last)
     }
 
     fn drain_errors(&mut self, after: &str) -> Result<(), StationError> {
@@ -129,7 +157,8 @@ impl ScpiGenerator {
             sent,
             read,
         };
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) + 1e-9;
+        let close =
+            |a: f64, b: f64| (a - b).abs() <= READBACK_TOLERANCE * a.abs().max(b.abs()) + 1e-9;
         if got.output_on != want.output_on {
             return Err(mismatch(
                 "output",
@@ -144,7 +173,14 @@ impl ScpiGenerator {
             return Err(mismatch("function", "RAMP".into(), "not RAMP".into()));
         }
         if !got.high_z {
-            return Err(mismatch("load", "high-Z".into(), "50 ohm".into()));
+            return Err(mismatch("load", "high-Z".into(), "a finite load".into()));
+        }
+        if !got.vpp_unit {
+            return Err(mismatch(
+                "amplitude unit",
+                "VPP".into(),
+                "VRMS or DBM".into(),
+            ));
         }
         for (name, sent, read) in [
             ("frequency (Hz)", want.frequency_hz, got.frequency_hz),
@@ -175,6 +211,7 @@ impl RampSource for ScpiGenerator {
             return self.output_off();
         };
         let state = RampState {
+            vpp_unit: true,
             ramp_function: true,
             frequency_hz: setting.frequency_hz,
             amplitude_vpp: setting.amplitude_vpp,
