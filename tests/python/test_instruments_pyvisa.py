@@ -1,0 +1,140 @@
+"""Clients nobody here wrote drive rfog's emulated signal generators: pymeasure's instrument
+classes and plain pyvisa (pyvisa-py backend) over a raw SCPI socket. What they set must read back
+as the vendors' manuals document, with an empty error queue."""
+
+import math
+
+import pytest
+import pyvisa
+from pymeasure.instruments.agilent import Agilent33500
+from pymeasure.instruments.rigol import DG800
+from pymeasure.instruments.teledyne import TeledyneT3AFG
+
+CONFIG = ["--config", "examples/paper.toml", "--engine", "fast"]
+
+
+def socket_resource(address):
+    host, port = address.rsplit(":", 1)
+    return f"TCPIP0::{host}::{port}::SOCKET"
+
+
+def start_sg(emulate, dialect):
+    e = emulate(["sg", *CONFIG, "--listen", "127.0.0.1:0", "--dialect", dialect])
+    return socket_resource(e.address("signal generator listening on"))
+
+
+def open_raw(resource):
+    rm = pyvisa.ResourceManager("@py")
+    inst = rm.open_resource(resource, read_termination="\n", write_termination="\n")
+    inst.timeout = 3000
+    return inst
+
+
+def test_pymeasure_agilent33500_sets_the_papers_ramp(emulate):
+    gen = Agilent33500(
+        start_sg(emulate, "keysight"),
+        visa_library="@py",
+        read_termination="\n",
+        write_termination="\n",
+    )
+    gen.clear()
+    gen.reset()
+    gen.shape = "RAMP"
+    gen.frequency = 8160
+    gen.output_load = "INF"
+    gen.amplitude_unit = "VPP"
+    # pymeasure's default range is the 50 ohm one (10 Vpp); into high-Z the 33500B goes to 20.
+    gen.amplitude_values = [10e-3, 20]
+    gen.amplitude = 13.68
+    gen.offset = 0
+    gen.ramp_symmetry = 100
+    gen.output = True
+    assert gen.shape == "RAMP"
+    assert gen.frequency == pytest.approx(8160)
+    assert gen.amplitude == pytest.approx(13.68)
+    assert gen.amplitude_unit == "VPP"
+    assert float(gen.output_load) == pytest.approx(9.9e37)
+    assert gen.ramp_symmetry == pytest.approx(100)
+    assert gen.output is True
+    assert gen.check_errors() == []
+    assert "33522B" in gen.id
+
+
+def test_plain_pyvisa_long_forms_compound_messages_and_suffix_units(emulate):
+    inst = open_raw(start_sg(emulate, "keysight"))
+    inst.write("*RST;*CLS")
+    inst.write(
+        "SOURce1:FUNCtion RAMP;FUNCtion:RAMP:SYMMetry 100;:OUTPut1:LOAD INF;"
+        ":SOURce1:VOLTage:UNIT VPP;:SOURce1:FREQuency 8.16 KHZ;:SOURce1:VOLTage 13.68"
+    )
+    inst.write("FREQ 8160;:VOLT:OFFS 0;:OUTP ON")
+    answer = inst.query("FREQ?;VOLT?;:OUTP?;:FUNC?;:SYSTem:ERRor:NEXT?")
+    freq, volt, outp, func, err = answer.split(";")
+    assert float(freq) == 8160.0
+    assert float(volt) == 13.68
+    assert (outp, func) == ("1", "RAMP")
+    assert err == '+0,"No error"'
+    assert float(inst.query("FREQ? MAX")) == pytest.approx(200e3)
+    assert inst.query("*OPC?") == "1"
+    # An unknown header queues -113 and sets the command-error bit.
+    inst.write("FREQuencies 8160")
+    assert int(inst.query("*STB?")) & 0x04, "error queue not empty"
+    assert inst.query("SYST:ERR?") == '-113,"Undefined header"'
+    assert int(inst.query("*ESR?")) & 0x20
+    assert inst.query("SYST:ERR?") == '+0,"No error"'
+    # 20 Vpp into 50 ohm is more than the output gives: refused (clipped, -222).
+    inst.write("OUTP:LOAD 50;:VOLT 20")
+    assert inst.query("SYST:ERR?").startswith("-222,")
+    assert float(inst.query("VOLT?")) == pytest.approx(10.0)
+    inst.close()
+
+
+def test_pymeasure_dg800_on_the_rigol_dialect(emulate):
+    gen = DG800(
+        start_sg(emulate, "rigol"),
+        visa_library="@py",
+        read_termination="\n",
+        write_termination="\n",
+    )
+    gen.clear()
+    ch = gen.channel_1
+    ch.high_impedance = True
+    ch.triangle = (8160, 13.68, 0, 0)  # :SOUR1:APPL:RAMP
+    gen.write(":SOUR1:FUNC:RAMP:SYMM 100")
+    ch.output_enabled = True
+    # A DG800 answers :OUTP1:IMP? with 9.900000E+37 for high-Z, which pymeasure's
+    # `high_impedance` getter (mapping only "INF") cannot read; its `load` documents 9.9e+37.
+    assert gen.ask(":OUTP1:IMP?").strip() == "9.900000E+37"
+    assert ch.load == pytest.approx(9.9e37)
+    assert ch.shape == "RAMP"
+    assert ch.frequency == pytest.approx(8160)
+    assert ch.output_enabled is True
+    raw = gen.ask(":SOUR1:APPL?").strip()
+    assert raw == '"RAMP,8.160000E+03,1.368000E+01,0.000000E+00,0.000000E+00"'
+    assert gen.check_errors() == []
+
+
+def test_pymeasure_t3afg_on_the_siglent_dialect(emulate):
+    gen = TeledyneT3AFG(
+        start_sg(emulate, "siglent"), visa_library="@py", write_termination="\n"
+    )
+    ch = gen.ch_1
+    gen.write("C1:OUTP LOAD,HZ")
+    ch.wavetype = "RAMP"
+    ch.frequency = 8160
+    gen.write("C1:BSWV AMP,13.68V,SYM,100")
+    ch.offset = 0
+    ch.output_enabled = True
+    assert ch.wavetype == "RAMP"
+    assert ch.frequency == pytest.approx(8160)
+    assert ch.amplitude == pytest.approx(13.68)
+    assert ch.max_output_amplitude == pytest.approx(20)
+    assert ch.output_enabled is True
+    raw = gen.ask("C1:BSWV?").strip()
+    assert ",SYM,100" in raw and "LLEV,-6.84V" in raw
+    assert gen.ask("C1:OUTP?").strip() == "C1:OUTP ON,LOAD,HZ,PLRT,NOR"
+    assert gen.ask("SYST:ERR?").strip() == '0,"No error"'
+    # Siglent's own parameter syntax takes suffix units too.
+    gen.write("C1:BSWV FRQ,8.16KHZ")
+    assert ch.frequency == pytest.approx(8160)
+    assert not math.isnan(ch.offset)
