@@ -23,6 +23,7 @@ use crate::common::ConfigArgs;
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
     rfog emulate sg --config examples/paper.toml --listen 127.0.0.1:5025 --dialect keysight\n  \
+    rfog emulate sg --config examples/paper.toml --listen 127.0.0.1:5025 --vxi11 127.0.0.1:0 --portmapper 127.0.0.1:111\n  \
     rfog emulate gyro --config examples/paper.toml --listen 127.0.0.1:5030 --speed 10\n  \
     rfog emulate bench --config examples/paper.toml --sg 127.0.0.1:5025 --table 127.0.0.1:5026 --gyro 127.0.0.1:5030\n\n\
     Each instrument line printed on start says where it listens (useful with port 0).\n\
@@ -48,6 +49,8 @@ enum What {
         /// Faults, e.g. disconnect-after=20.
         #[arg(long, value_name = "KIND=N,...")]
         fault: Option<Faults>,
+        #[command(flatten)]
+        vxi11: Vxi11Args,
     },
     /// A rate table (TCP) carrying its own twin.
     Table {
@@ -95,6 +98,29 @@ enum What {
         #[command(flatten)]
         link: GyroLinkArgs,
     },
+}
+
+#[derive(Debug, Args)]
+struct Vxi11Args {
+    /// Also serve VXI-11 (TCPIP::HOST::INSTR): the core channel on this address.
+    #[arg(long, value_name = "HOST:PORT")]
+    vxi11: Option<String>,
+    /// The VXI-11 portmapper's address (instruments and pyvisa-py use port 111).
+    #[arg(long, value_name = "HOST:PORT", requires = "vxi11")]
+    portmapper: Option<String>,
+}
+
+impl Vxi11Args {
+    /// (portmapper, core) listen addresses; the portmapper defaults to port 111 on the core's
+    /// host.
+    fn addresses(&self) -> Option<(String, String)> {
+        let core = self.vxi11.clone()?;
+        let portmapper = self.portmapper.clone().unwrap_or_else(|| {
+            let host = core.rsplit_once(':').map_or(core.as_str(), |(h, _)| h);
+            format!("{host}:111")
+        });
+        Some((portmapper, core))
+    }
 }
 
 #[derive(Debug, Args)]
@@ -222,6 +248,7 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
             listen,
             dialect: d,
             fault,
+            vxi11,
         } => {
             let config = common.config.load()?;
             let spec = BenchEmulator {
@@ -230,6 +257,7 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
                     dialect(*d, &config)?,
                     fault.unwrap_or_default(),
                 )),
+                signal_generator_vxi11: vxi11.addresses(),
                 ..BenchEmulator::default()
             };
             (common, spec)
@@ -282,6 +310,7 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
                     .as_ref()
                     .map(|a| (a.clone(), table(*protocol), table_fault.unwrap_or_default())),
                 gyro: link.emulator()?,
+                ..BenchEmulator::default()
             };
             (common, spec)
         }
@@ -307,6 +336,10 @@ pub fn run(args: &EmulateArgs) -> Result<()> {
         start_bench(twin, config.ramp_limits(), &spec).context("starting the emulators")?;
     if let Some(h) = &running.signal_generator {
         println!("signal generator listening on {}", h.address());
+    }
+    if let Some(h) = &running.signal_generator_vxi11 {
+        println!("signal generator VXI-11 portmapper on {}", h.portmapper);
+        println!("signal generator VXI-11 core channel on {}", h.core);
     }
     if let Some(h) = &running.turntable {
         println!("rate table listening on {}", h.address());

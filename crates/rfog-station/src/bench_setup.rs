@@ -53,8 +53,9 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
                         "plan.bench.signal_generator.dialect is needed for a custom signal generator".into(),
                     )
                 })?;
-            Some(Box::new(ScpiGenerator::connect(
+            Some(Box::new(ScpiGenerator::open(
                 &sg.address,
+                &sg.line(),
                 dialect,
                 plan.config.ramp_limits(),
                 timeout,
@@ -64,8 +65,9 @@ pub fn instrument_bench(plan: &LoadedPlan) -> Result<Bench, StationError> {
         _ => None,
     };
     let table = match (&spec.turntable, methods.contains(&Method::Turntable)) {
-        (Some(t), true) => Some(Box::new(LineTable::connect(
+        (Some(t), true) => Some(Box::new(LineTable::open(
             &t.address,
+            &t.line(),
             t.protocol.clone(),
             table_limits(plan),
             timeout,

@@ -11,6 +11,7 @@ use crate::error::StationError;
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::table::TableProtocol;
+use crate::transport::{LineSettings, SerialSettings};
 
 /// Which engine the simulated bench runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -38,7 +39,10 @@ pub enum BenchKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeneratorSpec {
-    /// `host:port` (raw SCPI; Keysight and Siglent 5025, Rigol 5555).
+    /// Where the generator is: a VISA resource string (`TCPIP::HOST::5025::SOCKET`,
+    /// `TCPIP::HOST::INSTR`, `USB::VID::PID::SERIAL::INSTR`, `ASRL/dev/ttyUSB0::INSTR`), a
+    /// device path (`/dev/usbtmc0`) or `host:port` (raw SCPI ports: Keysight and Siglent 5025,
+    /// Rigol 5555).
     pub address: String,
     /// SCPI dialect; default from `signal_generator.model`.
     #[serde(default)]
@@ -49,19 +53,56 @@ pub struct GeneratorSpec {
     /// Seconds to wait after each setting command (default: 0.1 for Siglent, else 0).
     #[serde(default)]
     pub settle_s: Option<f64>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
 }
 
-/// A rate table on the network.
+/// The line settings of an instrument link.
+fn line(terminator: &Option<String>, serial: &SerialSettings) -> LineSettings {
+    LineSettings {
+        terminator: terminator.clone(),
+        serial: serial.clone(),
+    }
+}
+
+impl GeneratorSpec {
+    /// Terminator and serial settings.
+    pub fn line(&self) -> LineSettings {
+        line(&self.terminator, &self.serial)
+    }
+}
+
+impl TableSpec {
+    /// Terminator and serial settings.
+    pub fn line(&self) -> LineSettings {
+        line(&self.terminator, &self.serial)
+    }
+}
+
+/// A rate table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TableSpec {
-    /// `host:port`.
+    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
+    /// the signal generator).
     pub address: String,
     /// Protocol.
     pub protocol: TableProtocol,
     /// Text the identity must contain, else the run is refused.
     #[serde(default)]
     pub expect_idn: Option<String>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
 }
 
 /// How gyro frames arrive.

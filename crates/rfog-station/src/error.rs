@@ -8,6 +8,9 @@ pub enum StationError {
     /// A gyro frame specification is malformed.
     #[error("frame spec: {0}")]
     FrameSpec(String),
+    /// An instrument address is malformed or of a kind not supported.
+    #[error("`{resource}`: {message}")]
+    Resource { resource: String, message: String },
     /// Connecting to an instrument failed.
     #[error("{address}: cannot connect: {source}")]
     Connect {

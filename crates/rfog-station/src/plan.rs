@@ -391,6 +391,21 @@ impl LoadedPlan {
                     "the turntable method needs a rate table".into(),
                 ));
             }
+            let lines = [
+                (
+                    "bench.signal_generator",
+                    p.bench.signal_generator.as_ref().map(|g| g.line()),
+                ),
+                (
+                    "bench.turntable",
+                    p.bench.turntable.as_ref().map(|t| t.line()),
+                ),
+            ];
+            for (key, line) in lines {
+                if let Some(Err(e)) = line.map(|l| l.validate()) {
+                    return Err(self.invalid(key, e));
+                }
+            }
             if let Some(gyro) = &p.bench.gyro {
                 gyro.frame_spec()
                     .map_err(|e| self.invalid("bench.gyro.frame", e.to_string()))?;

@@ -56,6 +56,7 @@ fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
     };
     let spec = BenchEmulator {
         signal_generator: Some(("127.0.0.1:0".into(), s.dialect, s.sg_faults)),
+        signal_generator_vxi11: None,
         turntable: Some((
             "127.0.0.1:0".into(),
             TableDialect::Acutronic,

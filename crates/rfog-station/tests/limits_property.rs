@@ -97,6 +97,7 @@ fn check_one(
             WIDE,
             &BenchEmulator {
                 signal_generator: Some(("127.0.0.1:0".into(), dialect, Faults::default())),
+                signal_generator_vxi11: None,
                 turntable: Some((
                     "127.0.0.1:0".into(),
                     TableDialect::Acutronic,

@@ -14,7 +14,8 @@ use serialport::SerialPort;
 use super::gyro::{stream_frames, StreamFaults};
 use super::sg::EmulatedGenerator;
 use super::table::{EmulatedTable, TableDialect};
-use super::{serve_lines, EmulatorHandle, Faults};
+use super::vxi11_server::{serve_vxi11, Vxi11Handle};
+use super::{serve_lines, EmulatorHandle, Faults, LineDevice};
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::twin::{drive, SharedTwin, TwinInput};
@@ -46,8 +47,11 @@ pub struct GyroEmulator {
 /// What to emulate.
 #[derive(Debug, Clone, Default)]
 pub struct BenchEmulator {
-    /// Signal generator: listen address, dialect, faults.
+    /// Signal generator: listen address (raw SCPI socket), dialect, faults.
     pub signal_generator: Option<(String, Dialect, Faults)>,
+    /// The same generator over VXI-11 too: the portmapper's and the core channel's listen
+    /// addresses.
+    pub signal_generator_vxi11: Option<(String, String)>,
     /// Rate table: listen address, protocol, faults.
     pub turntable: Option<(String, TableDialect, Faults)>,
     /// Gyro data stream.
@@ -58,6 +62,8 @@ pub struct BenchEmulator {
 pub struct RunningBench {
     /// The generator's server.
     pub signal_generator: Option<EmulatorHandle>,
+    /// The generator's VXI-11 server.
+    pub signal_generator_vxi11: Option<Vxi11Handle>,
     /// The table's server.
     pub turntable: Option<EmulatorHandle>,
     /// Where the gyro's data can be had: `host:port` or the pty's device path.
@@ -81,20 +87,27 @@ pub fn start_bench(
     limits: RampLimits,
     spec: &BenchEmulator,
 ) -> std::io::Result<RunningBench> {
-    let signal_generator = match &spec.signal_generator {
+    let (signal_generator, signal_generator_vxi11) = match &spec.signal_generator {
         Some((address, dialect, faults)) => {
             let sink_twin = twin.clone();
             let sink = Box::new(move |w: Option<rfog_physics::SawtoothSetting>| {
                 drive(&sink_twin, w.map_or(TwinInput::None, TwinInput::Sawtooth));
             });
-            let device = EmulatedGenerator::new(*dialect, limits, sink);
-            Some(serve_lines(
-                TcpListener::bind(address)?,
-                Arc::new(Mutex::new(device)),
-                *faults,
-            )?)
+            let device: Arc<Mutex<dyn LineDevice>> =
+                Arc::new(Mutex::new(EmulatedGenerator::new(*dialect, limits, sink)));
+            let socket = serve_lines(TcpListener::bind(address)?, device.clone(), *faults)?;
+            let vxi11 = match &spec.signal_generator_vxi11 {
+                Some((portmapper, core)) => Some(serve_vxi11(
+                    TcpListener::bind(portmapper)?,
+                    TcpListener::bind(core)?,
+                    device,
+                    *faults,
+                )?),
+                None => None,
+            };
+            (Some(socket), vxi11)
         }
-        None => None,
+        None => (None, None),
     };
     let turntable = match &spec.turntable {
         Some((address, dialect, faults)) => {
@@ -117,6 +130,7 @@ pub fn start_bench(
     };
     Ok(RunningBench {
         signal_generator,
+        signal_generator_vxi11,
         turntable,
         gyro_address,
         stop,

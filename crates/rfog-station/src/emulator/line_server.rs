@@ -61,11 +61,7 @@ pub fn serve_lines(
     let received = Arc::new(Mutex::new(Vec::new()));
     let received_thread = received.clone();
     let thread = std::thread::spawn(move || {
-        let mut state = FaultState {
-            faults,
-            lines: 0,
-            received: received_thread,
-        };
+        let mut state = FaultState::new(faults, received_thread);
         while !stop_thread.load(Ordering::SeqCst) {
             match listener.accept() {
                 Ok((stream, _)) => {
@@ -83,10 +79,62 @@ pub fn serve_lines(
     })
 }
 
-struct FaultState {
+/// The faults and the log of one emulated instrument, over all its connections and transports.
+pub(crate) struct FaultState {
     faults: Faults,
     lines: u64,
     received: Arc<Mutex<Vec<String>>>,
+    stalled: bool,
+}
+
+/// What to do with one received line.
+pub(crate) enum LineOutcome {
+    /// Close the connection (fault).
+    Disconnect,
+    /// Reply with this (if any; a stalled instrument replies nothing).
+    Reply(Option<String>),
+}
+
+impl FaultState {
+    pub(crate) fn new(faults: Faults, received: Arc<Mutex<Vec<String>>>) -> Self {
+        Self {
+            faults,
+            lines: 0,
+            received,
+            stalled: false,
+        }
+    }
+
+    /// A new connection: a stall lasts until the client reconnects.
+    pub(crate) fn connected(&mut self) {
+        self.stalled = false;
+    }
+
+    /// Logs `line`, fires the faults due and lets `device` handle it.
+    pub(crate) fn line(&mut self, device: &Arc<Mutex<dyn LineDevice>>, line: &str) -> LineOutcome {
+        self.lines += 1;
+        let command = line.trim();
+        self.received
+            .lock()
+            .expect("received-lines lock")
+            .push(command.to_owned());
+        let f = &mut self.faults;
+        if take_if_due(&mut f.disconnect_after, self.lines) {
+            return LineOutcome::Disconnect;
+        }
+        if take_if_due(&mut f.stall_after, self.lines) {
+            self.stalled = true;
+        }
+        let mut dev = device.lock().expect("emulated device lock");
+        if take_if_due(&mut f.error_at, self.lines) {
+            dev.inject_error();
+        }
+        if take_if_due(&mut f.wrong_readback_after, self.lines) {
+            dev.inject_wrong_readback();
+        }
+        let answer = dev.handle(command);
+        LineOutcome::Reply(if self.stalled { None } else { answer })
+    }
 }
 
 fn take_if_due(slot: &mut Option<u64>, lines: u64) -> bool {
@@ -109,7 +157,7 @@ fn serve_connection(
     stream.set_read_timeout(Some(Duration::from_millis(50)))?;
     let mut writer = stream.try_clone()?;
     let mut reader = BufReader::new(stream);
-    let mut stalled = false;
+    state.connected();
     let mut line = String::new();
     while !stop.load(Ordering::SeqCst) {
         match reader.read_line(&mut line) {
@@ -125,32 +173,14 @@ fn serve_connection(
             }
             Err(e) => return Err(e),
         }
-        state.lines += 1;
         let command = std::mem::take(&mut line);
-        state
-            .received
-            .lock()
-            .expect("received-lines lock")
-            .push(command.trim().to_owned());
-        let f = &mut state.faults;
-        if take_if_due(&mut f.disconnect_after, state.lines) {
-            return Ok(()); // dropping the stream closes it
-        }
-        if take_if_due(&mut f.stall_after, state.lines) {
-            stalled = true;
-        }
-        let mut dev = device.lock().expect("emulated device lock");
-        if take_if_due(&mut f.error_at, state.lines) {
-            dev.inject_error();
-        }
-        if take_if_due(&mut f.wrong_readback_after, state.lines) {
-            dev.inject_wrong_readback();
-        }
-        let answer = dev.handle(command.trim());
-        drop(dev);
-        if let (Some(answer), false) = (answer, stalled) {
-            writer.write_all(answer.as_bytes())?;
-            writer.write_all(b"\n")?;
+        match state.line(device, &command) {
+            LineOutcome::Disconnect => return Ok(()), // dropping the stream closes it
+            LineOutcome::Reply(Some(answer)) => {
+                writer.write_all(answer.as_bytes())?;
+                writer.write_all(b"\n")?;
+            }
+            LineOutcome::Reply(None) => {}
         }
     }
     Ok(())

@@ -8,6 +8,7 @@ mod line_server;
 pub mod scpi;
 pub mod sg;
 pub mod table;
+pub mod vxi11_server;
 
 pub use faults::Faults;
 pub use line_server::{serve_lines, EmulatorHandle, LineDevice};

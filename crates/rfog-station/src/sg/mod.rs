@@ -10,7 +10,7 @@ use rfog_physics::signal_generator::RampLimits;
 use rfog_physics::{Ramp, SawtoothSetting};
 
 use crate::error::StationError;
-use crate::transport::LineClient;
+use crate::transport::{LineClient, LineSettings};
 
 /// The role of the signal generator in a test: set a sawtooth, or switch it off.
 pub trait RampSource: Send {
@@ -76,6 +76,25 @@ impl ScpiGenerator {
         timeout: Duration,
         settle_s: Option<f64>,
     ) -> Result<Self, StationError> {
+        Self::open(
+            address,
+            &LineSettings::default(),
+            dialect,
+            limits,
+            timeout,
+            settle_s,
+        )
+    }
+
+    /// As [`ScpiGenerator::connect`], with the line's terminator and serial settings.
+    pub fn open(
+        address: &str,
+        line: &LineSettings,
+        dialect: Dialect,
+        limits: RampLimits,
+        timeout: Duration,
+        settle_s: Option<f64>,
+    ) -> Result<Self, StationError> {
         let settle_s = settle_s.unwrap_or_else(|| dialect.default_settle_s());
         if !(0.0..=10.0).contains(&settle_s) {
             return Err(StationError::Limit(format!(
@@ -83,7 +102,7 @@ impl ScpiGenerator {
             )));
         }
         let mut g = Self {
-            client: LineClient::connect(address, timeout)?,
+            client: LineClient::open(address, line, timeout)?,
             dialect,
             limits,
             settle: Duration::from_secs_f64(settle_s),

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::StationError;
 use crate::sg::dialect_number as number;
-use crate::transport::LineClient;
+use crate::transport::{LineClient, LineSettings};
 
 /// The role of the rate table in a test.
 pub trait RateTable: Send {
@@ -105,8 +105,19 @@ impl LineTable {
         limits: TableLimits,
         timeout: Duration,
     ) -> Result<Self, StationError> {
+        Self::open(address, &LineSettings::default(), protocol, limits, timeout)
+    }
+
+    /// As [`LineTable::connect`], with the line's terminator and serial settings.
+    pub fn open(
+        address: &str,
+        line: &LineSettings,
+        protocol: TableProtocol,
+        limits: TableLimits,
+        timeout: Duration,
+    ) -> Result<Self, StationError> {
         Ok(Self {
-            client: LineClient::connect(address, timeout)?,
+            client: LineClient::open(address, line, timeout)?,
             commands: protocol.template(),
             protocol,
             limits,

@@ -1,0 +1,285 @@
+//! Line-oriented transports for SCPI instruments and rate tables, addressed as users address
+//! instruments: VISA resource strings (`TCPIP::HOST::PORT::SOCKET`, `TCPIP::HOST::INSTR`,
+//! `USB::VID::PID::SERIAL::INSTR`, `ASRL/dev/ttyUSB0::INSTR`), a device path (`/dev/usbtmc0`,
+//! `/dev/ttyUSB0`) or `host:port`.
+
+pub mod resource;
+pub mod vxi11;
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, ErrorKind, Read, Write};
+use std::net::{TcpStream, ToSocketAddrs};
+use std::time::Duration;
+
+use crate::error::StationError;
+pub use resource::{LineSettings, Resource, SerialSettings};
+use vxi11::Vxi11Client;
+
+/// A byte stream with read timeouts, cloneable into a reader and a writer half.
+trait Stream: Read + Write + Send + std::fmt::Debug {
+    fn clone_box(&self) -> std::io::Result<Box<dyn Stream>>;
+}
+
+impl Stream for TcpStream {
+    fn clone_box(&self) -> std::io::Result<Box<dyn Stream>> {
+        Ok(Box::new(self.try_clone()?))
+    }
+}
+
+impl Stream for serialport::TTYPort {
+    fn clone_box(&self) -> std::io::Result<Box<dyn Stream>> {
+        self.try_clone_native()
+            .map(|p| Box::new(p) as Box<dyn Stream>)
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    }
+}
+
+/// A character device (the Linux usbtmc driver's `/dev/usbtmcN`) read with `poll` so that a
+/// silent instrument is a timeout, not a hang.
+#[derive(Debug)]
+struct PolledFile {
+    file: File,
+    timeout: Duration,
+}
+
+impl Read for PolledFile {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        use std::os::fd::AsRawFd;
+        let mut fds = libc::pollfd {
+            fd: self.file.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ms = self.timeout.as_millis().min(i32::MAX as u128) as libc::c_int;
+        // SAFETY: one valid pollfd for the duration of the call.
+        let n = unsafe { libc::poll(&mut fds, 1, ms) };
+        match n {
+            0 => Err(std::io::Error::new(ErrorKind::TimedOut, "no data")),
+            n if n < 0 => Err(std::io::Error::last_os_error()),
+            _ => self.file.read(buf),
+        }
+    }
+}
+
+impl Write for PolledFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Stream for PolledFile {
+    fn clone_box(&self) -> std::io::Result<Box<dyn Stream>> {
+        Ok(Box::new(PolledFile {
+            file: self.file.try_clone()?,
+            timeout: self.timeout,
+        }))
+    }
+}
+
+#[derive(Debug)]
+enum Link {
+    Stream {
+        reader: BufReader<Box<dyn Stream>>,
+        writer: Box<dyn Stream>,
+    },
+    Vxi11(Box<Vxi11Client>),
+}
+
+/// A connection to an instrument that speaks in lines (commands and answers end with the
+/// terminator).
+#[derive(Debug)]
+pub struct LineClient {
+    address: String,
+    settings: LineSettings,
+    link: Link,
+    timeout: Duration,
+}
+
+impl LineClient {
+    /// Connects to `address` (a resource string, device path or `host:port`) with the default
+    /// line settings.
+    pub fn connect(address: &str, timeout: Duration) -> Result<Self, StationError> {
+        Self::open(address, &LineSettings::default(), timeout)
+    }
+
+    /// Connects to `address` with `settings` (terminator; serial line settings for serial
+    /// ports), with `timeout` for connecting and for every answer.
+    pub fn open(
+        address: &str,
+        settings: &LineSettings,
+        timeout: Duration,
+    ) -> Result<Self, StationError> {
+        let resource: Resource = address.parse()?;
+        let connect_err = |source| StationError::Connect {
+            address: address.to_owned(),
+            source,
+        };
+        let stream: Box<dyn Stream> = match &resource {
+            Resource::Socket { host, port } => {
+                let addr = (host.as_str(), *port)
+                    .to_socket_addrs()
+                    .map_err(connect_err)?
+                    .next()
+                    .ok_or_else(|| {
+                        connect_err(std::io::Error::new(ErrorKind::NotFound, "no address"))
+                    })?;
+                let stream = TcpStream::connect_timeout(&addr, timeout).map_err(connect_err)?;
+                stream
+                    .set_read_timeout(Some(timeout))
+                    .map_err(connect_err)?;
+                stream
+                    .set_write_timeout(Some(timeout))
+                    .map_err(connect_err)?;
+                stream.set_nodelay(true).map_err(connect_err)?;
+                Box::new(stream)
+            }
+            Resource::Vxi11 { host, device, port } => {
+                let client =
+                    Vxi11Client::connect(host, device, *port, timeout).map_err(connect_err)?;
+                return Ok(Self {
+                    address: address.to_owned(),
+                    settings: settings.clone(),
+                    link: Link::Vxi11(Box::new(client)),
+                    timeout,
+                });
+            }
+            Resource::Usbtmc { .. } => {
+                let path = resource.usbtmc_path()?;
+                let file = std::fs::OpenOptions::new()
+                    .read(true)
+                    .write(true)
+                    .open(&path)
+                    .map_err(connect_err)?;
+                Box::new(PolledFile { file, timeout })
+            }
+            Resource::Serial { path } => {
+                let port = settings
+                    .serial
+                    .builder(path, timeout)
+                    .open_native()
+                    .map_err(|e| connect_err(std::io::Error::other(e.to_string())))?;
+                Box::new(port)
+            }
+        };
+        let writer = stream.clone_box().map_err(connect_err)?;
+        Ok(Self {
+            address: address.to_owned(),
+            settings: settings.clone(),
+            link: Link::Stream {
+                reader: BufReader::new(stream),
+                writer,
+            },
+            timeout,
+        })
+    }
+
+    /// Drops the connection and connects again (after a disconnect or a stall).
+    pub fn reconnect(&mut self) -> Result<(), StationError> {
+        // The old link goes first: a VXI-11 instrument may allow one link at a time.
+        let (address, settings) = (self.address.clone(), self.settings.clone());
+        self.link = Link::Stream {
+            reader: BufReader::new(Box::new(Closed)),
+            writer: Box::new(Closed),
+        };
+        *self = Self::open(&address, &settings, self.timeout)?;
+        Ok(())
+    }
+
+    /// The address connected to.
+    pub fn address(&self) -> &str {
+        &self.address
+    }
+
+    /// Sends one command line.
+    pub fn send(&mut self, command: &str) -> Result<(), StationError> {
+        let mut line = String::with_capacity(command.len() + 2);
+        line.push_str(command);
+        line.push_str(self.settings.terminator());
+        let result = match &mut self.link {
+            Link::Stream { writer, .. } => writer.write_all(line.as_bytes()),
+            Link::Vxi11(c) => c.write_message(line.as_bytes()),
+        };
+        result.map_err(|e| self.io_error(command, e))
+    }
+
+    /// Sends a query and returns its answer line, without the terminator.
+    pub fn query(&mut self, command: &str) -> Result<String, StationError> {
+        self.send(command)?;
+        let last = *self
+            .settings
+            .terminator()
+            .as_bytes()
+            .last()
+            .unwrap_or(&b'\n');
+        let mut answer = Vec::new();
+        let result = match &mut self.link {
+            Link::Stream { reader, .. } => reader.read_until(last, &mut answer).map(|n| n > 0),
+            Link::Vxi11(c) => c.read_message(Some(last)).map(|a| {
+                answer = a;
+                true
+            }),
+        };
+        match result {
+            Ok(false) => Err(StationError::Disconnected {
+                address: self.address.clone(),
+                command: command.to_owned(),
+            }),
+            Ok(true) => Ok(String::from_utf8_lossy(&answer)
+                .trim_end_matches(['\r', '\n'])
+                .to_owned()),
+            Err(e) => Err(self.io_error(command, e)),
+        }
+    }
+
+    fn io_error(&self, command: &str, e: std::io::Error) -> StationError {
+        match e.kind() {
+            ErrorKind::WouldBlock | ErrorKind::TimedOut => StationError::Timeout {
+                address: self.address.clone(),
+                command: command.to_owned(),
+                timeout: self.timeout,
+            },
+            ErrorKind::BrokenPipe
+            | ErrorKind::ConnectionReset
+            | ErrorKind::ConnectionAborted
+            | ErrorKind::UnexpectedEof => StationError::Disconnected {
+                address: self.address.clone(),
+                command: command.to_owned(),
+            },
+            _ => StationError::Io {
+                address: self.address.clone(),
+                command: command.to_owned(),
+                source: e,
+            },
+        }
+    }
+}
+
+/// A link that is gone (between dropping a connection and making the next).
+#[derive(Debug)]
+struct Closed;
+
+impl Read for Closed {
+    fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+        Ok(0)
+    }
+}
+
+impl Write for Closed {
+    fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+        Err(ErrorKind::BrokenPipe.into())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Stream for Closed {
+    fn clone_box(&self) -> std::io::Result<Box<dyn Stream>> {
+        Ok(Box::new(Closed))
+    }
+}
