@@ -1,5 +1,5 @@
 """Clients nobody here wrote drive rfog's emulated signal generators: pymeasure's instrument
-classes and plain pyvisa (pyvisa-py backend) over a raw SCPI socket. What they set must read back
+classes and plain pyvisa (pyvisa-py backend) over a raw SCPI socket and over VXI-11. What they set must read back
 as the vendors' manuals document, with an empty error queue."""
 
 import math
@@ -58,6 +58,7 @@ def test_pymeasure_agilent33500_sets_the_papers_ramp(emulate):
     assert gen.output is True
     assert gen.check_errors() == []
     assert "33522B" in gen.id
+    gen.adapter.close()
 
 
 def test_plain_pyvisa_long_forms_compound_messages_and_suffix_units(emulate):
@@ -112,6 +113,7 @@ def test_pymeasure_dg800_on_the_rigol_dialect(emulate):
     raw = gen.ask(":SOUR1:APPL?").strip()
     assert raw == '"RAMP,8.160000E+03,1.368000E+01,0.000000E+00,0.000000E+00"'
     assert gen.check_errors() == []
+    gen.adapter.close()
 
 
 def test_pymeasure_t3afg_on_the_siglent_dialect(emulate):
@@ -138,3 +140,90 @@ def test_pymeasure_t3afg_on_the_siglent_dialect(emulate):
     gen.write("C1:BSWV FRQ,8.16KHZ")
     assert ch.frequency == pytest.approx(8160)
     assert not math.isnan(ch.offset)
+    gen.adapter.close()
+
+
+def port_free(port):
+    import socket
+
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+            return True
+        except OSError:
+            return False
+
+
+def start_vxi11(emulate, dialect, portmapper):
+    e = emulate(
+        [
+            "sg",
+            *CONFIG,
+            "--listen",
+            "127.0.0.1:0",
+            "--dialect",
+            dialect,
+            "--vxi11",
+            "127.0.0.1:0",
+            "--portmapper",
+            portmapper,
+        ],
+        expect_lines=3,
+    )
+    return e.address("signal generator VXI-11 core channel on")
+
+
+def drive_ramp_over(inst):
+    inst.write("*CLS;*RST")
+    inst.write("FUNC RAMP;:OUTP:LOAD INF;:VOLT:UNIT VPP;:FREQ 8.16 KHZ;:VOLT 13.68")
+    inst.write("FUNC:RAMP:SYMM 100;:OUTP ON")
+    assert float(inst.query("FREQ?")) == 8160.0
+    assert float(inst.query("VOLT?")) == 13.68
+    assert float(inst.query("OUTP:LOAD?")) == pytest.approx(9.9e37)
+    assert inst.query("OUTP?;:FUNC?") == "1;RAMP"
+    assert inst.query("SYST:ERR?") == '+0,"No error"'
+    inst.write("NO:SUCH:HEADER")
+    assert inst.query("SYST:ERR?") == '-113,"Undefined header"'
+
+
+def test_pyvisa_vxi11_instr_through_the_portmapper_on_111(emulate):
+    # pyvisa-py asks the portmapper on port 111, as on a real instrument; the tests run as
+    # root, so the emulator can serve it there.
+    if not port_free(111):
+        pytest.skip("port 111 is taken (an rpcbind is running)")
+    start_vxi11(emulate, "keysight", "127.0.0.1:111")
+    rm = pyvisa.ResourceManager("@py")
+    inst = rm.open_resource("TCPIP0::127.0.0.1::inst0::INSTR", read_termination="\n")
+    inst.timeout = 3000
+    assert "33522B" in inst.query("*IDN?")
+    drive_ramp_over(inst)
+    inst.clear()  # VXI-11 device_clear
+    inst.close()
+
+
+def test_pyvisa_vxi11_instr_on_a_given_core_port(emulate):
+    core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
+    host, port = core.rsplit(":", 1)
+    rm = pyvisa.ResourceManager("@py")
+    inst = rm.open_resource(f"TCPIP::{host},{port}::INSTR", read_termination="\n")
+    inst.timeout = 3000
+    drive_ramp_over(inst)
+    inst.close()
+
+
+def test_pymeasure_agilent33500_over_vxi11(emulate):
+    core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
+    host, port = core.rsplit(":", 1)
+    gen = Agilent33500(
+        f"TCPIP::{host},{port}::inst0::INSTR", visa_library="@py", read_termination="\n"
+    )
+    gen.shape = "RAMP"
+    gen.output_load = "INF"
+    gen.amplitude_values = [10e-3, 20]
+    gen.amplitude = 13.68
+    gen.frequency = 8160
+    gen.output = True
+    assert (gen.shape, gen.output) == ("RAMP", True)
+    assert gen.amplitude == pytest.approx(13.68)
+    assert gen.check_errors() == []
+    gen.adapter.close()
