@@ -56,6 +56,10 @@ fn each_protocol_commands_reads_and_stops() {
         set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
         read_rate: ":read:rate? 1".into(),
         stop: vec![":mode:off 1".into()],
+        mode_query: Some(":read:mode? 1".into()),
+        rate_mode_reply: Some("RATE".into()),
+        error_query: None,
+        no_error_reply: None,
     };
     for (dialect, protocol, idn) in [
         (
@@ -148,4 +152,104 @@ fn an_unexpected_identity_refuses_to_run() {
         ["*CLS", "*OPC?", "*IDN?"],
         "nothing but connecting's status clear and the identity query was sent"
     );
+}
+
+/// A raw line to the emulated controller and its answer, if it gives one within 200 ms.
+fn raw(emu: &rfog_station::emulator::EmulatorHandle, lines: &[&str]) -> Vec<String> {
+    use std::io::{BufRead, BufReader, Write};
+    let mut s = std::net::TcpStream::connect(emu.address()).unwrap();
+    s.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let mut reader = BufReader::new(s.try_clone().unwrap());
+    let mut answers = Vec::new();
+    for l in lines {
+        s.write_all(format!("{l}\n").as_bytes()).unwrap();
+        let mut a = String::new();
+        if reader.read_line(&mut a).is_ok() && !a.is_empty() {
+            answers.push(a.trim().to_owned());
+        }
+    }
+    answers
+}
+
+#[test]
+fn the_controllers_refuse_what_they_do_not_know() {
+    let (emu, _) = table(
+        TableDialect::Acutronic,
+        TableProtocol::Acutronic,
+        LineTwin::shared(),
+    );
+    let answers = raw(
+        &emu,
+        &[
+            ":spin:fast 1",
+            ":syst:err?",
+            ":demand:rate 1,10",
+            ":syst:err?",
+            ":syst:err?",
+        ],
+    );
+    assert_eq!(
+        answers,
+        [
+            "-113,\"Undefined header\"",
+            "-221,\"Settings conflict;axis 1 not in rate mode\"",
+            "0,\"No error\""
+        ]
+    );
+    let (emu, _) = table(
+        TableDialect::Aerosmith,
+        TableProtocol::Aerosmith,
+        LineTwin::shared(),
+    );
+    assert_eq!(raw(&emu, &["SPN 10", "JOG fast"]), ["?", "?"]);
+}
+
+#[test]
+fn a_table_that_does_not_enter_rate_mode_is_an_error() {
+    // The controller trips out of rate mode as the demand arrives (line 2).
+    let tripping = |protocol: TableProtocol| {
+        let device = EmulatedTable::new(TableDialect::Acutronic, LineTwin::shared());
+        let emu = serve_lines(
+            TcpListener::bind("127.0.0.1:0").unwrap(),
+            Arc::new(Mutex::new(device)),
+            Faults {
+                error_at: Some(2),
+                ..Faults::default()
+            },
+        )
+        .unwrap();
+        let t = LineTable::connect(
+            &emu.address().to_string(),
+            protocol,
+            TableLimits {
+                max_rate_deg_s: 100.0,
+            },
+            Duration::from_millis(500),
+        )
+        .unwrap();
+        (emu, t)
+    };
+    // The error queue tells.
+    let (_emu, mut t) = tripping(TableProtocol::Acutronic);
+    let e = t.command_rate(10.0).unwrap_err().to_string();
+    assert!(e.contains("-221") && e.contains(":demand:rate 1,10"), "{e}");
+    // Without an error query, the mode read back tells.
+    let mut template = CommandTemplate {
+        identity: "*IDN?".into(),
+        set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
+        read_rate: ":read:rate? 1".into(),
+        stop: vec![":mode:off 1".into()],
+        mode_query: Some(":read:mode? 1".into()),
+        rate_mode_reply: Some("RATE".into()),
+        error_query: None,
+        no_error_reply: None,
+    };
+    let (_emu, mut t) = tripping(TableProtocol::Template(template.clone()));
+    let e = t.command_rate(10.0).unwrap_err().to_string();
+    assert!(e.contains("axis mode reads back OFF"), "{e}");
+    // And with neither, the trip goes unnoticed here (the sequencer's rate read-back is left).
+    template.mode_query = None;
+    let (_emu, mut t) = tripping(TableProtocol::Template(template));
+    assert!(t.command_rate(10.0).is_ok());
 }

@@ -20,6 +20,8 @@ pub struct EmulatedTable {
     rate_mode: bool,
     commanded_deg_s: f64,
     wrong_readback: bool,
+    /// The ACL controller's error queue.
+    errors: Vec<String>,
 }
 
 impl EmulatedTable {
@@ -31,6 +33,7 @@ impl EmulatedTable {
             rate_mode: false,
             commanded_deg_s: 0.0,
             wrong_readback: false,
+            errors: Vec::new(),
         }
     }
 
@@ -62,33 +65,48 @@ impl LineDevice for EmulatedTable {
                     return Some("ACUTRONIC,ACL-EMULATOR,0001,rfog".into());
                 } else if lower == ":mode:rate 1" {
                     self.rate_mode = true;
-                } else if let Some(rate) = lower.strip_prefix(":demand:rate 1,").and_then(number) {
-                    if self.rate_mode {
-                        self.drive(rate);
+                } else if let Some(arg) = lower.strip_prefix(":demand:rate 1,") {
+                    match number(arg) {
+                        Some(rate) if self.rate_mode => self.drive(rate),
+                        Some(_) => self
+                            .errors
+                            .push("-221,\"Settings conflict;axis 1 not in rate mode\"".into()),
+                        None => self.errors.push("-104,\"Data type error\"".into()),
                     }
                 } else if lower == ":read:rate? 1" {
                     return Some(format!("{:.6}", self.measured()));
+                } else if lower == ":read:mode? 1" {
+                    return Some(if self.rate_mode { "RATE" } else { "OFF" }.into());
                 } else if lower == ":mode:off 1" {
                     self.rate_mode = false;
                     self.drive(0.0);
+                } else if lower == ":syst:err?" {
+                    return Some(if self.errors.is_empty() {
+                        "0,\"No error\"".into()
+                    } else {
+                        self.errors.remove(0)
+                    });
+                } else {
+                    // Unknown commands are refused into the error queue, not ignored.
+                    self.errors.push("-113,\"Undefined header\"".into());
                 }
             }
             TableDialect::Aerosmith => {
                 let (cmd, arg) = lower.split_once(' ').unwrap_or((&lower, ""));
                 match cmd {
                     "ver" => return Some("IDEAL AEROSMITH 1291BR EMULATOR V1.0 rfog".into()),
-                    "jog" => {
-                        if let Some(rate) = number(arg) {
-                            self.drive(rate);
-                        }
-                    }
+                    "jog" => match number(arg) {
+                        Some(rate) => self.drive(rate),
+                        None => return Some("?".into()),
+                    },
                     "sto" => self.drive(0.0),
                     "pve" => {
                         let v = self.measured();
                         // Position is not modelled: the gyro only senses rate.
                         return Some(format!("P=0.0000,V={v:.6}"));
                     }
-                    _ => {}
+                    // The controller answers `?` to a line it does not know.
+                    _ => return Some("?".into()),
                 }
             }
         }

@@ -53,6 +53,18 @@ pub struct CommandTemplate {
     pub read_rate: String,
     /// Commands that stop the table.
     pub stop: Vec<String>,
+    /// Query whose answer tells the axis mode, asked after the rate commands.
+    #[serde(default)]
+    pub mode_query: Option<String>,
+    /// Text the mode answer contains once the axis is in rate mode (case ignored).
+    #[serde(default)]
+    pub rate_mode_reply: Option<String>,
+    /// Query that pops the controller's error queue, asked after every command group.
+    #[serde(default)]
+    pub error_query: Option<String>,
+    /// How the error query's answer starts when there is no error (`0`).
+    #[serde(default)]
+    pub no_error_reply: Option<String>,
 }
 
 /// Table protocol.
@@ -76,12 +88,22 @@ impl TableProtocol {
                 set_rate: v(&[":mode:rate 1", ":demand:rate 1,{rate_deg_s}"]),
                 read_rate: ":read:rate? 1".into(),
                 stop: v(&[":demand:rate 1,0", ":mode:off 1"]),
+                mode_query: Some(":read:mode? 1".into()),
+                rate_mode_reply: Some("rate".into()),
+                error_query: Some(":syst:err?".into()),
+                no_error_reply: Some("0".into()),
             },
+            // The 3-letter protocol has no error queue; a controller that did not take `JOG`
+            // answers `?` to the next line, which the rate read-back then refuses.
             Self::Aerosmith => CommandTemplate {
                 identity: "VER".into(),
                 set_rate: v(&["JOG {rate_deg_s}"]),
                 read_rate: "PVE".into(),
                 stop: v(&["STO"]),
+                mode_query: None,
+                rate_mode_reply: None,
+                error_query: None,
+                no_error_reply: None,
             },
             Self::Template(t) => t.clone(),
         }
@@ -139,6 +161,39 @@ fn parse_rate(protocol: &TableProtocol, answer: &str) -> Option<f64> {
         .find_map(number)
 }
 
+impl LineTable {
+    /// Pops the controller's error queue (where the protocol has one) after `command`.
+    fn check_errors(&mut self, command: &str) -> Result<(), StationError> {
+        let (Some(q), Some(ok)) = (
+            self.commands.error_query.clone(),
+            self.commands.no_error_reply.clone(),
+        ) else {
+            return Ok(());
+        };
+        let mut errors = Vec::new();
+        for _ in 0..16 {
+            let answer = self.client.query(&q)?;
+            if answer
+                .trim()
+                .trim_start_matches('+')
+                .starts_with(ok.as_str())
+            {
+                break;
+            }
+            errors.push(answer);
+        }
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(StationError::Instrument {
+                address: self.client.address().to_owned(),
+                command: command.to_owned(),
+                message: errors.join("; "),
+            })
+        }
+    }
+}
+
 impl RateTable for LineTable {
     fn identity(&mut self) -> Result<String, StationError> {
         self.client.query(&self.commands.identity)
@@ -146,9 +201,28 @@ impl RateTable for LineTable {
 
     fn command_rate(&mut self, rate_deg_s: f64) -> Result<(), StationError> {
         check_rate_limit(rate_deg_s, &self.limits)?;
+        let mut last = String::new();
         for c in &self.commands.set_rate {
-            self.client
-                .send(&c.replace("{rate_deg_s}", &rate_deg_s.to_string()))?;
+            last = c.replace("{rate_deg_s}", &rate_deg_s.to_string());
+            self.client.send(&last)?;
+        }
+        self.check_errors(&last)?;
+        if let (Some(q), Some(want)) = (
+            self.commands.mode_query.clone(),
+            self.commands.rate_mode_reply.clone(),
+        ) {
+            let mode = self.client.query(&q)?;
+            if !mode
+                .to_ascii_lowercase()
+                .contains(&want.to_ascii_lowercase())
+            {
+                return Err(StationError::Readback {
+                    address: self.client.address().to_owned(),
+                    setting: "axis mode".into(),
+                    sent: want,
+                    read: mode,
+                });
+            }
         }
         Ok(())
     }
@@ -166,9 +240,11 @@ impl RateTable for LineTable {
     /// Stops; after a lost connection it reconnects once and tries again.
     fn stop(&mut self) -> Result<(), StationError> {
         let stop = |t: &mut Self| -> Result<(), StationError> {
-            for c in t.commands.stop.clone() {
-                t.client.send(&c)?;
+            let stop = t.commands.stop.clone();
+            for c in &stop {
+                t.client.send(c)?;
             }
+            t.check_errors(stop.last().map_or("", String::as_str))?;
             // A query proves the controller took the commands.
             t.read_rate().map(|_| ())
         };
