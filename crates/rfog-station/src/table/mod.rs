@@ -87,7 +87,9 @@ impl TableProtocol {
                 identity: "*IDN?".into(),
                 set_rate: v(&[":mode:rate 1", ":demand:rate 1,{rate_deg_s}"]),
                 read_rate: ":read:rate? 1".into(),
-                stop: v(&[":demand:rate 1,0", ":mode:off 1"]),
+                // Leaving rate mode brings the axis to rest; a zero demand would be refused
+                // (-221) by a controller whose axis is already off.
+                stop: v(&[":mode:off 1"]),
                 mode_query: Some(":read:mode? 1".into()),
                 rate_mode_reply: Some("rate".into()),
                 error_query: Some(":syst:err?".into()),
