@@ -203,3 +203,44 @@ impl Default for BenchSpec {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The README's worked examples of `[plan.bench]` sections parse.
+    #[test]
+    fn the_readmes_instrument_examples_parse() {
+        let sg: GeneratorSpec = toml::from_str(
+            "address = \"TCPIP::192.168.1.21::INSTR\"\ndialect = \"siglent\"\nsettle_s = 0.2",
+        )
+        .unwrap();
+        assert_eq!(sg.settle_s, Some(0.2));
+        let t: TableSpec = toml::from_str(
+            r#"
+            address = "ASRL/dev/ttyUSB0::INSTR"
+            protocol = "acutronic"
+            terminator = "\r\n"
+            serial = { baud_rate = 38400, data_bits = 8, parity = "none", stop_bits = 1 }
+            "#,
+        )
+        .unwrap();
+        assert_eq!(t.line().terminator(), "\r\n");
+        assert_eq!(t.serial.baud_rate, 38400);
+        t.line().validate().unwrap();
+        let bad: TableSpec = toml::from_str(
+            "address = \"/dev/ttyS0\"\nprotocol = \"aerosmith\"\nserial = { data_bits = 9 }",
+        )
+        .unwrap();
+        assert!(bad.line().validate().unwrap_err().contains("data_bits"));
+        let g: GyroLinkSpec = toml::from_str(
+            "transport = \"serial\"\naddress = \"/dev/ttyUSB1\"\nframe_file = \"frames/kvh-dsp1750.toml\"",
+        )
+        .unwrap();
+        let mut g2 = g.clone();
+        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+        g2.inline_frame_file(&examples).unwrap();
+        assert_eq!(g2.frame_spec().unwrap().counter_modulus, Some(128));
+        assert!(g2.frame_file.is_none());
+    }
+}
