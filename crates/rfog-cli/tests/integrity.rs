@@ -238,9 +238,11 @@ fn instruments(addresses: &[String]) -> Vec<String> {
         .collect()
 }
 
-#[test]
-fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
-    let (mut emulator, addresses) = emulate(&["--table-fault", "error-at=40"]);
+/// One turntable run behind emulators whose table drops out of rate mode at command line
+/// `line`; the run's journal and results.
+fn table_fault_run(line: u64) -> (Output, Vec<serde_json::Value>, Option<serde_json::Value>) {
+    let fault = format!("error-at={line}");
+    let (mut emulator, addresses) = emulate(&["--table-fault", &fault]);
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
     let mut args = paper_test(tmp.path(), &db, &SHORT);
@@ -254,34 +256,59 @@ fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
     let _ = emulator.kill();
     let _ = emulator.wait();
     let dir = only_run_dir(tmp.path());
-    let events = journal(&dir);
-    let retried: Vec<&serde_json::Value> = events
-        .iter()
-        .filter(|e| e["event"] == "step_retried")
-        .collect();
-    assert!(!retried.is_empty(), "the lost rate is seen: {events:?}");
-    assert!(retried[0]["reason"]
-        .as_str()
-        .unwrap()
-        .contains("left its rate"));
-    assert!(
-        out.status.success(),
-        "retried, then completed: {}",
-        text(&out)
-    );
-    let r = json_file(&dir.join("results.json"));
-    let group = &r["methods"][0]["groups"][0];
-    let k = group["fit"]["scale_factor"].as_f64().unwrap();
-    for p in group["plateaus"].as_array().unwrap() {
-        let rate = p["rate_deg_s"].as_f64().unwrap();
-        let mean = p["mean"].as_f64().unwrap();
-        assert!(
-            (mean - k * rate).abs() < 0.01 * k * 50.0,
-            "plateau at {rate} °/s reads {mean}: the table's fault leaked into it"
+    let results = dir.join("results.json");
+    let results = results.is_file().then(|| json_file(&results));
+    (out, journal(&dir), results)
+}
+
+#[test]
+fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
+    // The fault lands in a transition, a settle or a dwell depending on the line: each must
+    // end in a retried step or a complete run, and never in a plateau the table did not hold.
+    let mut retried_runs = 0;
+    for line in [50, 90, 150, 60, 120] {
+        let (out, events, results) = table_fault_run(line);
+        let retried: Vec<&serde_json::Value> = events
+            .iter()
+            .filter(|e| e["event"] == "step_retried")
+            .collect();
+        if let Some(first) = retried.first() {
+            retried_runs += 1;
+            assert!(
+                first["reason"].as_str().unwrap().contains("left its rate"),
+                "{first}"
+            );
+        }
+        if !out.status.success() {
+            // Or the driver saw the table refuse rate mode: a loud stop naming the step.
+            let t = text(&out);
+            assert!(
+                t.contains("step ") && t.contains("mode"),
+                "fault at line {line}: {t}"
+            );
+            continue;
+        }
+        let r = results.expect("a completed run has results");
+        let group = &r["methods"][0]["groups"][0];
+        let k = group["fit"]["scale_factor"].as_f64().unwrap();
+        for p in group["plateaus"].as_array().unwrap() {
+            let rate = p["rate_deg_s"].as_f64().unwrap();
+            let mean = p["mean"].as_f64().unwrap();
+            assert!(
+                (mean - k * rate).abs() < 0.01 * k * 50.0,
+                "fault at line {line}: plateau at {rate} °/s reads {mean}: the fault leaked in"
+            );
+        }
+        let quality = group["quality"].as_array().unwrap();
+        assert_eq!(
+            quality.iter().any(|q| q["retries"].as_u64().unwrap() > 0),
+            !retried.is_empty()
         );
     }
-    let quality = group["quality"].as_array().unwrap();
-    assert!(quality.iter().any(|q| q["retries"].as_u64().unwrap() > 0));
+    assert!(
+        retried_runs > 0,
+        "no fault landed inside a step: move the lines"
+    );
 }
 
 #[test]

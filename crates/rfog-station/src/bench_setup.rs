@@ -5,7 +5,6 @@ use std::net::{TcpStream, ToSocketAddrs, UdpSocket};
 use std::time::Duration;
 
 use crate::error::StationError;
-use crate::frame::FrameSpec;
 use crate::gyro::{FramedGyro, GyroSource, UdpStream};
 use rfog_run::{LoadedPlan, Method};
 
@@ -56,18 +55,21 @@ pub fn instrument_bench(plan: &LoadedPlan, spec: &BenchSpec) -> Result<Bench, St
                         "plan.bench.signal_generator.dialect is needed for a custom signal generator".into(),
                     )
                 })?;
-            Some(Box::new(ScpiGenerator::connect(
+            Some(Box::new(ScpiGenerator::open(
                 &sg.address,
+                &sg.line(),
                 dialect,
                 plan.config.ramp_limits(),
                 timeout,
+                sg.settle_s,
             )?) as _)
         }
         _ => None,
     };
     let table = match (&spec.turntable, methods.contains(&Method::Turntable)) {
-        (Some(t), true) => Some(Box::new(LineTable::connect(
+        (Some(t), true) => Some(Box::new(LineTable::open(
             &t.address,
+            &t.line(),
             t.protocol.clone(),
             table_limits(plan),
             timeout,
@@ -78,7 +80,7 @@ pub fn instrument_bench(plan: &LoadedPlan, spec: &BenchSpec) -> Result<Bench, St
         .gyro
         .as_ref()
         .expect("validated: instruments bench has a gyro link");
-    let frame = link.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
+    let frame = link.frame_spec()?;
     let rate_hz = plan.config.output.rate_hz;
     let connect_err = |source| StationError::Connect {
         address: link.address.clone(),

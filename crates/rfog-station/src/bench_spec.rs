@@ -1,14 +1,20 @@
-//! The bench of a plan (`[plan.bench]`): simulated, or the instruments' addresses, protocols and
-//! the gyro's data link. The run format keeps this section as TOML; the station reads it here.
+//! The `[plan.bench]` section of a test plan: which bench runs (simulated or instruments) and
+//! where each instrument is reached. The rest of the plan lives elsewhere; this part stays with
+//! the station because it names the station's drivers and transports.
+
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use rfog_run::{LoadedPlan, Method, PlanError};
 use rfog_sim::Engine;
 
+use crate::error::StationError;
+
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::table::TableProtocol;
+use crate::transport::{LineSettings, SerialSettings};
 
 /// What the sequencer drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -35,7 +41,10 @@ impl BenchKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GeneratorSpec {
-    /// `host:port` (raw SCPI; Keysight and Siglent 5025, Rigol 5555).
+    /// Where the generator is: a VISA resource string (`TCPIP::HOST::5025::SOCKET`,
+    /// `TCPIP::HOST::INSTR`, `USB::VID::PID::SERIAL::INSTR`, `ASRL/dev/ttyUSB0::INSTR`), a
+    /// device path (`/dev/usbtmc0`) or `host:port` (raw SCPI ports: Keysight and Siglent 5025,
+    /// Rigol 5555).
     pub address: String,
     /// SCPI dialect; default from `signal_generator.model`.
     #[serde(default)]
@@ -43,19 +52,59 @@ pub struct GeneratorSpec {
     /// Text `*IDN?` must contain, else the run is refused.
     #[serde(default)]
     pub expect_idn: Option<String>,
+    /// Seconds to wait after each setting command (default: 0.1 for Siglent, else 0).
+    #[serde(default)]
+    pub settle_s: Option<f64>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
 }
 
-/// A rate table on the network.
+/// The line settings of an instrument link.
+fn line(terminator: &Option<String>, serial: &SerialSettings) -> LineSettings {
+    LineSettings {
+        terminator: terminator.clone(),
+        serial: serial.clone(),
+    }
+}
+
+impl GeneratorSpec {
+    /// Terminator and serial settings.
+    pub fn line(&self) -> LineSettings {
+        line(&self.terminator, &self.serial)
+    }
+}
+
+impl TableSpec {
+    /// Terminator and serial settings.
+    pub fn line(&self) -> LineSettings {
+        line(&self.terminator, &self.serial)
+    }
+}
+
+/// A rate table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TableSpec {
-    /// `host:port`.
+    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
+    /// the signal generator).
     pub address: String,
     /// Protocol.
     pub protocol: TableProtocol,
     /// Text the identity must contain, else the run is refused.
     #[serde(default)]
     pub expect_idn: Option<String>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
 }
 
 /// How gyro frames arrive.
@@ -84,8 +133,34 @@ pub struct GyroLinkSpec {
     /// Frame format; default: the rfog emulator's frame.
     #[serde(default)]
     pub frame: Option<FrameSpec>,
+    /// A file holding the frame format (as examples/frames/*.toml), relative to the plan file;
+    /// instead of `frame`. Read when the plan is loaded (the loaded plan holds its `frame`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_file: Option<PathBuf>,
 }
 
+impl GyroLinkSpec {
+    /// Replaces `frame_file` (relative to `base_dir`) by the frame it holds, so that the plan
+    /// (and the run directory's copy of it) carries the frame format itself.
+    pub fn inline_frame_file(&mut self, base_dir: &Path) -> Result<(), StationError> {
+        if let Some(file) = self.frame_file.take() {
+            if self.frame.is_some() {
+                return Err(StationError::FrameSpec(
+                    "give `frame` or `frame_file`, not both".into(),
+                ));
+            }
+            self.frame = Some(FrameSpec::load(&base_dir.join(file))?);
+        }
+        Ok(())
+    }
+
+    /// The frame format: `frame`, or the rfog emulator's frame; validated.
+    pub fn frame_spec(&self) -> Result<FrameSpec, StationError> {
+        let spec = self.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
+        spec.validate()?;
+        Ok(spec)
+    }
+}
 fn default_baud() -> u32 {
     921_600
 }
@@ -183,9 +258,20 @@ impl BenchSpec {
                     "the turntable method needs a rate table".into(),
                 ));
             }
-            if let Some(frame) = self.gyro.as_ref().and_then(|g| g.frame.as_ref()) {
-                frame
-                    .validate()
+            let lines = [
+                (
+                    "bench.signal_generator",
+                    self.signal_generator.as_ref().map(|g| g.line()),
+                ),
+                ("bench.turntable", self.turntable.as_ref().map(|t| t.line())),
+            ];
+            for (key, line) in lines {
+                if let Some(Err(e)) = line.map(|l| l.validate()) {
+                    return Err(invalid(key, e));
+                }
+            }
+            if let Some(gyro) = &self.gyro {
+                gyro.frame_spec()
                     .map_err(|e| invalid("bench.gyro.frame", e.to_string()))?;
             }
         }
@@ -193,19 +279,27 @@ impl BenchSpec {
     }
 }
 
-/// Reads a plan with [`rfog_run::load_plan`] and its bench: what `rfog test` runs.
-pub fn load_plan(
-    path: &std::path::Path,
-    overrides: &[String],
-) -> Result<(LoadedPlan, BenchSpec), PlanError> {
-    let plan = rfog_run::load_plan(path, overrides)?;
+/// Reads a plan with [`rfog_run::load_plan`] and its bench: what `rfog test` runs. A gyro
+/// `frame_file` is read into the plan's `frame`, so that the run directory's copy of the plan
+/// carries the frame format itself.
+pub fn load_plan(path: &Path, overrides: &[String]) -> Result<(LoadedPlan, BenchSpec), PlanError> {
+    let mut plan = rfog_run::load_plan(path, overrides)?;
     let bench = BenchSpec::of(&plan)?;
+    if let (Some(gyro), Some(toml::Value::Table(table))) =
+        (&bench.gyro, plan.plan.bench.get_mut("gyro"))
+    {
+        if table.remove("frame_file").is_some() {
+            let frame = toml::Value::try_from(gyro.frame.as_ref().expect("inlined above"))
+                .expect("a frame spec serializes");
+            table.insert("frame".into(), frame);
+        }
+    }
     Ok((plan, bench))
 }
 
 #[cfg(test)]
 mod tests {
-    use std::path::{Path, PathBuf};
+    use std::path::PathBuf;
 
     use super::*;
     use crate::sg::Dialect;
@@ -249,5 +343,41 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("paper.toml") && e.contains("kindd"), "{e}");
+    }
+
+    /// The README's worked examples of `[plan.bench]` sections parse.
+    #[test]
+    fn the_readmes_instrument_examples_parse() {
+        let sg: GeneratorSpec = toml::from_str(
+            "address = \"TCPIP::192.168.1.21::INSTR\"\ndialect = \"siglent\"\nsettle_s = 0.2",
+        )
+        .unwrap();
+        assert_eq!(sg.settle_s, Some(0.2));
+        let t: TableSpec = toml::from_str(
+            r#"
+            address = "ASRL/dev/ttyUSB0::INSTR"
+            protocol = "acutronic"
+            terminator = "\r\n"
+            serial = { baud_rate = 38400, data_bits = 8, parity = "none", stop_bits = 1 }
+            "#,
+        )
+        .unwrap();
+        assert_eq!(t.line().terminator(), "\r\n");
+        assert_eq!(t.serial.baud_rate, 38400);
+        t.line().validate().unwrap();
+        let bad: TableSpec = toml::from_str(
+            "address = \"/dev/ttyS0\"\nprotocol = \"aerosmith\"\nserial = { data_bits = 9 }",
+        )
+        .unwrap();
+        assert!(bad.line().validate().unwrap_err().contains("data_bits"));
+        let g: GyroLinkSpec = toml::from_str(
+            "transport = \"serial\"\naddress = \"/dev/ttyUSB1\"\nframe_file = \"frames/kvh-dsp1750.toml\"",
+        )
+        .unwrap();
+        let mut g2 = g.clone();
+        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+        g2.inline_frame_file(&examples).unwrap();
+        assert_eq!(g2.frame_spec().unwrap().counter_modulus, Some(128));
+        assert!(g2.frame_file.is_none());
     }
 }

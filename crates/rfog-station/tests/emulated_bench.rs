@@ -58,6 +58,7 @@ fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
     };
     let spec = BenchEmulator {
         signal_generator: Some(("127.0.0.1:0".into(), s.dialect, s.sg_faults)),
+        signal_generator_vxi11: None,
         turntable: Some((
             "127.0.0.1:0".into(),
             TableDialect::Acutronic,
@@ -223,7 +224,7 @@ fn generator_disconnect_mid_run() {
     fault_then_resume(
         Setup {
             sg_faults: Faults {
-                disconnect_after: Some(40),
+                disconnect_after: Some(25),
                 ..Faults::default()
             },
             ..Setup::default()
@@ -237,7 +238,7 @@ fn generator_stall_past_the_timeout() {
     fault_then_resume(
         Setup {
             sg_faults: Faults {
-                stall_after: Some(40),
+                stall_after: Some(25),
                 ..Faults::default()
             },
             ..Setup::default()

@@ -5,8 +5,10 @@ pub mod bench;
 mod faults;
 pub mod gyro;
 mod line_server;
+pub mod scpi;
 pub mod sg;
 pub mod table;
+pub mod vxi11_server;
 
 pub use faults::Faults;
 pub use line_server::{serve_lines, EmulatorHandle, LineDevice};
