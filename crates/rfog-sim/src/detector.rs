@@ -80,6 +80,12 @@ impl Detector {
         })
     }
 
+    /// Negates the noise draws from now on (the antithetic twin, see
+    /// [`crate::Gyro::new_mirrored`]).
+    pub fn mirror_noise(&mut self) {
+        self.rng.mirror();
+    }
+
     /// Analog noise per sample with no light (thermal only), in ADC LSBs: the additive
     /// quantization model holds when the noise at the signal level is above about 0.5.
     pub fn dither_lsb(&self) -> f64 {

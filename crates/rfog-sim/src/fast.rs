@@ -1,22 +1,29 @@
 //! The `fast` engine: one step per modulation period, from a table of the demodulator's half
-//! sums against detuning that the `field` engine computes once (noise off, periodic steady
-//! state), so the transient physics inside each half period is the field engine's.
+//! sums against detuning that the `field` engine computes once (periodic steady state), so the
+//! transient physics inside each half period is the field engine's.
 //!
 //! Per period each direction's light detuning is looked up (linear interpolation on a uniform
 //! grid over one free spectral range). The table is the field recursion averaged over the
-//! laser's phase noise, which broadens the resonance by about the linewidth; the fluctuations
-//! enter as the laser's white frequency noise averaged over each period, variance Δν/(2π·T)
-//! (their curvature effect on the mean, (σ/FWHM)² ≈ 6e-4 of the slope for the paper's gyro,
-//! is then counted twice: well inside the engines' agreement). A sawtooth is an exact shift when ideal (a = 1, no
-//! flyback); otherwise the direction it drives uses an effective table Σ P_n·S(δ + n·f) over
-//! the ramp's serrodyne orders (the beats between orders average out in the demodulator, as in
-//! `rfog_physics::serrodyne`). The detector noise is the `field` engine's, from the same sums.
+//! laser's phase noise ([`PhaseNoise::Expected`]): the exact mean of a period's half sums at a
+//! given laser setting, the broadening of the resonance by the linewidth included. The
+//! fluctuations about that mean are therefore added to the looked-up errors, never to the
+//! detuning they are looked up at (that would count the broadening twice: about -600 ppm of
+//! the output at 30 °/s for the paper's gyro). Their size is the field engine's too: the
+//! first-order response of each direction's error to every phase increment of the laser within
+//! the period, cavity transients included ([`FieldOptics::phase_noise_response`]), gives the
+//! variance of each direction's per-period noise and their covariance (one laser feeds both),
+//! exact at the low frequencies that reach the lock and the output (a flat per-period mean of
+//! the frequency noise would leave the output noise 15-25 % low). A sawtooth is an exact shift
+//! when ideal (a = 1, no flyback); otherwise the direction it drives uses an effective table
+//! Σ P_n·S(δ + n·f) over the ramp's serrodyne orders (the beats between orders average out in
+//! the demodulator, as in `rfog_physics::serrodyne`), and the noise response the same sum over
+//! the strongest orders. The detector noise is the `field` engine's, from the same sums.
 
 use std::f64::consts::PI;
 
 use rfog_physics::serrodyne::SerrodyneSpectrum;
 
-use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
+use crate::field::{FieldOptics, HalfSums, NoiseResponse, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::noise::NoiseSource;
 use crate::timing::Timing;
@@ -33,6 +40,16 @@ pub struct DiscriminantTable {
     /// interpolation, O(step²·D''): about 1e-6 of the peak signal with 8192 points.
     errors: Vec<(f64, f64)>,
     step_hz: f64,
+    origin: TableOrigin,
+}
+
+/// What a table was computed for.
+#[derive(Debug, Clone, Copy)]
+struct TableOrigin {
+    timing: Timing,
+    round_trip_amplitude: f64,
+    deviation_hz: f64,
+    linewidth_hz: f64,
 }
 
 impl DiscriminantTable {
@@ -62,10 +79,16 @@ impl DiscriminantTable {
                 [s[0] * per_sample, s[1] * per_sample]
             })
             .collect();
-        Self::from_points(points, step_hz)
+        let origin = TableOrigin {
+            timing,
+            round_trip_amplitude,
+            deviation_hz,
+            linewidth_hz,
+        };
+        Self::from_points(points, step_hz, origin)
     }
 
-    fn from_points(points: Vec<[f64; 2]>, step_hz: f64) -> Self {
+    fn from_points(points: Vec<[f64; 2]>, step_hz: f64, origin: TableOrigin) -> Self {
         let len = points.len();
         let error = |i: usize| points[i & (len - 1)][0] - points[i & (len - 1)][1];
         let errors = (0..len)
@@ -75,6 +98,7 @@ impl DiscriminantTable {
             points,
             errors,
             step_hz,
+            origin,
         }
     }
 
@@ -154,7 +178,7 @@ impl DiscriminantTable {
                 })
             })
             .collect();
-        Self::from_points(points, self.step_hz)
+        Self::from_points(points, self.step_hz, self.origin)
     }
 }
 
@@ -171,32 +195,116 @@ pub struct FastOptics {
     spread: [Option<DiscriminantTable>; 2],
     /// Light shift of each direction by an ideal sawtooth, Hz.
     shift_hz: [f64; 2],
+    /// The light's spectral orders per direction: (offset from the table detuning, Hz; power).
+    /// One order (0, 1) without a sawtooth or with an ideal one.
+    orders: [Vec<(f64, f64)>; 2],
     samples_per_half: f64,
-    laser_sigma_hz: f64,
-    linewidth_hz: f64,
-    period_s: f64,
-    /// Detector noise of each direction's demodulated error per period (see
-    /// [`FastOptics::set_noise`]).
-    detector_sd: [f64; 2],
+    /// Variance of the laser's phase increment per field sub-step, rad².
+    substep_variance: f64,
+    /// The field optics (noiseless) that compute the noise responses.
+    responder: FieldOptics,
+    /// CW detuning at which the CW table's error vanishes (the lock point), Hz.
+    lock_point_hz: f64,
+    /// Laser tuning per unit CW error of the previous period (the lock's step gain), Hz.
+    lock_step_hz: f64,
+    /// The CW error's responses to the laser's phase increments at the lock point.
+    cw_response: NoiseResponse,
+    /// The CW light's orders at the lock point: (detuning, Hz; power).
+    cw_orders: Vec<(f64, f64)>,
+    /// CCW-minus-CW detuning (in quarter grid steps) the laser noise below was computed for.
+    noise_key: Option<i64>,
+    /// Laser-noise variance of the [CW, CCW] per-period errors and their covariance.
+    laser_noise: LaserNoise,
+    /// Per-period noise (see [`FastOptics::set_noise`]): the CW noise's weights on this and the
+    /// previous period's draw, the CCW noise's regression on the CW noise and its own
+    /// remaining standard deviation, and the CW draw of the previous period.
+    cw_weights: [f64; 2],
+    ccw_on_cw: f64,
+    ccw_own_sd: f64,
+    previous_draw: f64,
+    /// A non-ideal sawtooth (its beat with the modulation is computed by the field engine).
+    ramp: Option<RampSignal>,
+    /// The beat: each direction's error minus its mean against the sawtooth's position in its
+    /// period at the start of a modulation period, [`BEAT_BINS`] bins (one zero bin without).
+    beat: [Vec<f64>; 2],
+    /// The sawtooth's position at the next period's start, and its advance per period.
+    ramp_phase: f64,
+    ramp_step: f64,
     rng: NoiseSource,
     fused: bool,
 }
 
+/// What the laser's phase noise does to the per-period errors: low-frequency variances of the
+/// two directions and their covariance, the CW error's variance and lag-one covariance per
+/// period, and the mean errors from the lock's correlation with the carried-over field.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct LaserNoise {
+    cw: f64,
+    ccw: f64,
+    covariance: f64,
+    cw_period: f64,
+    cw_lag: f64,
+    bias: [f64; 2],
+}
+
+/// Bins of the sawtooth's position for its beat with the modulation.
+const BEAT_BINS: usize = 512;
+
+/// Modulation periods the field engine runs to measure the beat (about 8 per bin).
+const BEAT_PERIODS: usize = 16 * BEAT_BINS;
+
+/// Orders weaker than this fraction of the light are left out of the noise response.
+const ORDER_POWER_FLOOR: f64 = 1e-4;
+
 impl FastOptics {
-    /// Fast optics over a field-computed table; `linewidth_hz` sets the laser frequency noise.
-    pub fn new(table: DiscriminantTable, timing: &Timing, linewidth_hz: f64, seed: u64) -> Self {
-        Self {
+    /// Fast optics over a field-computed table (whose linewidth sets the laser noise), seeded.
+    pub fn new(table: DiscriminantTable, lock: &Lock, seed: u64) -> Self {
+        let origin = table.origin;
+        let substep_s = origin.timing.round_trip_s / origin.timing.substeps as f64;
+        let responder = FieldOptics::new(
+            origin.timing,
+            origin.round_trip_amplitude,
+            origin.deviation_hz,
+            (origin.linewidth_hz, PhaseNoise::Expected),
+            0.0,
+            0,
+        );
+        let mut optics = Self {
             table,
             spread: [None, None],
             shift_hz: [0.0; 2],
-            samples_per_half: timing.samples_per_half() as f64,
-            laser_sigma_hz: (linewidth_hz / (2.0 * PI * timing.period_s())).sqrt(),
-            linewidth_hz,
-            period_s: timing.period_s(),
-            detector_sd: [0.0; 2],
+            orders: [vec![(0.0, 1.0)], vec![(0.0, 1.0)]],
+            samples_per_half: origin.timing.samples_per_half() as f64,
+            substep_variance: 2.0 * PI * origin.linewidth_hz * substep_s,
+            responder,
+            lock_point_hz: 0.0,
+            lock_step_hz: lock.gain_hz * lock.alpha * (1.0 + lock.period_over_integral),
+            cw_response: NoiseResponse {
+                own: [Vec::new(), Vec::new()],
+                carry: [Vec::new(), Vec::new()],
+            },
+            cw_orders: Vec::new(),
+            noise_key: None,
+            laser_noise: LaserNoise::default(),
+            cw_weights: [0.0; 2],
+            ccw_on_cw: 0.0,
+            ccw_own_sd: 0.0,
+            previous_draw: 0.0,
+            ramp: None,
+            beat: [vec![0.0], vec![0.0]],
+            ramp_phase: 0.0,
+            ramp_step: 0.0,
             fused: crate::field::has_fma(),
             rng: NoiseSource::new(seed, "laser frequency noise"),
-        }
+        };
+        optics.set_ramp(None, 0.0);
+        optics
+    }
+
+    /// Negates the noise draws from now on (the antithetic twin, see
+    /// [`crate::Gyro::new_mirrored`]).
+    pub fn mirror_noise(&mut self) {
+        self.rng.mirror();
     }
 
     /// The field-computed table.
@@ -208,64 +316,222 @@ impl FastOptics {
     pub fn set_ramp(&mut self, ramp: Option<&RampSignal>, fsr_hz: f64) {
         self.spread = [None, None];
         self.shift_hz = [0.0; 2];
-        let Some(ramp) = ramp else { return };
-        let ideal = ramp.waveform.amplitude_ratio == 1.0 && ramp.waveform.flyback_fraction == 0.0;
-        for d in 0..2 {
-            let shift = ramp.direction_gain[d] * ramp.ramp_sign * ramp.frequency_hz;
-            if shift == 0.0 {
-                continue;
-            }
-            if ideal {
-                self.shift_hz[d] = shift;
-            } else {
-                // Orders out to three times the flyback's sweep rate, and several FSRs.
-                let sweep_hz = if ramp.waveform.flyback_fraction > 0.0 {
-                    ramp.frequency_hz / ramp.waveform.flyback_fraction
+        self.orders = [vec![(0.0, 1.0)], vec![(0.0, 1.0)]];
+        self.ramp = None;
+        self.beat = [vec![0.0], vec![0.0]];
+        self.ramp_phase = 0.0;
+        self.ramp_step = 0.0;
+        if let Some(ramp) = ramp {
+            let ideal =
+                ramp.waveform.amplitude_ratio == 1.0 && ramp.waveform.flyback_fraction == 0.0;
+            for d in 0..2 {
+                let shift = ramp.direction_gain[d] * ramp.ramp_sign * ramp.frequency_hz;
+                if shift == 0.0 {
+                    continue;
+                }
+                if ideal {
+                    self.shift_hz[d] = shift;
                 } else {
-                    0.0
-                };
-                let reach_hz = (3.0 * sweep_hz).max(4.0 * fsr_hz);
-                let max_order = (reach_hz / ramp.frequency_hz).ceil() as i64;
-                let spectrum = SerrodyneSpectrum::new(ramp.waveform, max_order);
-                self.spread[d] = Some(self.table.spread(&spectrum, shift));
+                    // Orders out to three times the flyback's sweep rate, and several FSRs.
+                    let sweep_hz = if ramp.waveform.flyback_fraction > 0.0 {
+                        ramp.frequency_hz / ramp.waveform.flyback_fraction
+                    } else {
+                        0.0
+                    };
+                    let reach_hz = (3.0 * sweep_hz).max(4.0 * fsr_hz);
+                    let max_order = (reach_hz / ramp.frequency_hz).ceil() as i64;
+                    let spectrum = SerrodyneSpectrum::new(ramp.waveform, max_order);
+                    self.spread[d] = Some(self.table.spread(&spectrum, shift));
+                    self.orders[d] = strongest_orders(&spectrum, shift);
+                    self.ramp = Some(*ramp);
+                    let period_s = self.table.origin.timing.period_s();
+                    self.ramp_step = (ramp.frequency_hz * period_s).fract();
+                }
             }
         }
+        self.lock_point_hz = zero_near(self.table_of(0), 0.0);
+        let cw: Vec<_> = self.orders[0]
+            .iter()
+            .map(|&(o, p)| (self.lock_point_hz + o, p))
+            .collect();
+        self.cw_response = response(&mut self.responder, &cw, 0.0);
+        self.cw_orders = cw;
+        self.noise_key = None;
     }
 
     /// Noise-free half sums for a period (for the detector noise level).
     pub fn half_sums(&self, drive: &PeriodDrive) -> HalfSums {
         let mut out = HalfSums::default();
         for d in 0..2 {
-            let [up, down] = self.table_of(d).at(self.detuning_hz(drive, 0.0, d));
+            let [up, down] = self.table_of(d).at(self.detuning_hz(drive, d));
             out.sums[d] = [up * self.samples_per_half, down * self.samples_per_half];
         }
         out
     }
 
-    /// Sets the white noise of the demodulated errors at the current operating point
-    /// (refreshed once per output sample): the detector's (`detector_sd`, from
-    /// [`crate::Gyro`]'s detector) and the laser's frequency noise at the modulation's odd
-    /// harmonics. The latter: with slopes s_up, s_down of the mean intensity against detuning
-    /// in the two halves, the demodulated error picks up (2/T)∫sq(t)·(s̄ + s_d·sq(t))·ν(t)dt of
-    /// frequency noise ν, s̄ = (s_up + s_down)/2. The s_d part is the period's mean frequency
-    /// (drawn in the loop); the s̄ part, zero at the symmetric lock point and growing with the
-    /// detuning, demodulates the noise at f_m, 3f_m, … to DC: variance 2·s̄²·S_ν/T with the
-    /// one-sided S_ν = Δν/π (slopes from the table's half means). What it leaves out, the
-    /// cavity's dynamic response to the noise within each half, leaves the fast engine's
-    /// output noise 13 % (0 °/s) to 30 % (50 °/s) below the field engine's for the paper's
-    /// gyro; its mean output, which tests compare, is unaffected.
+    /// Sets the per-period noise of the demodulated errors at the current operating point
+    /// (refreshed once per output sample): the detector's (`detector_sd`, from [`crate::Gyro`]'s
+    /// detector, white and independent per direction) and the laser's. The laser's is evaluated
+    /// with the CW direction at its lock point and the CCW direction at the drive's
+    /// CCW-minus-CW detuning from there (to a quarter grid step; recomputed when that moves),
+    /// from the responses r = own + carry of [`FieldOptics::noise_response`] (summed over the
+    /// strongest orders of a non-ideal sawtooth), σ² the variance per sub-step:
+    /// - the CW noise is a moving average a·z_k + b·z_{k-1} of unit draws with the CW error's
+    ///   variance σ²·Σ(own² + carry²) + detector² per period and lag-one covariance
+    ///   σ²·Σ own·carry (the loop sees the spectrum up to its bandwidth and beyond);
+    /// - the CCW noise is (cov/var)·n_CW plus an independent remainder, with the
+    ///   low-frequency variances σ²·Σr² and covariance σ²·Σr_CW·r_CCW (what the output
+    ///   averages);
+    /// - a mean error per direction from the one correlation a per-period table misses: the
+    ///   lock moves the laser by `lock_step`·e_{k-1} at the period boundary, while the field
+    ///   the cavity carries into period k holds the same noise. To second order this adds
+    ///   `lock_step`·σ²·Σ own_CW·∂carry/∂ν to each direction's mean error (∂/∂ν: the second
+    ///   period's laser frequency); it moves the lock point by about 0.5 Hz for the paper's
+    ///   gyro, 17 ppm of the output at 30 °/s.
     pub fn set_noise(&mut self, detector_sd: [f64; 2], drive: &PeriodDrive) {
-        let harmonic = (2.0 * self.linewidth_hz / PI / self.period_s).sqrt();
-        for (d, sd) in self.detector_sd.iter_mut().enumerate() {
-            let table = self.spread[d].as_ref().unwrap_or(&self.table);
-            let detuning = drive.laser_hz + self.shift_hz[d] - drive.resonance_hz[d];
-            let h = table.step_hz;
-            let mean = |x: f64| {
-                let [up, down] = table.at(x);
-                0.5 * (up + down)
+        let offset_hz = self.detuning_hz(drive, 1) - self.detuning_hz(drive, 0);
+        let key = (offset_hz * 4.0 / self.table.step_hz).round() as i64;
+        if self.noise_key != Some(key) {
+            let at = self.lock_point_hz + key as f64 * self.table.step_hz / 4.0;
+            if self.substep_variance > 0.0 {
+                let ccw: Vec<_> = self.orders[1].iter().map(|&(o, p)| (at + o, p)).collect();
+                self.laser_noise = self.laser_noise_at(&ccw);
+            }
+            if let Some(ramp) = self.ramp {
+                self.beat = self.beat_at([self.lock_point_hz, at], &ramp);
+            }
+        }
+        self.noise_key = Some(key);
+        let n = self.laser_noise;
+        // CW: a² + b² = variance, a·b = lag covariance, (a + b)² the low-frequency variance.
+        let cw_period = n.cw_period + detector_sd[0].powi(2);
+        let low = (cw_period + 2.0 * n.cw_lag).max(0.0).sqrt();
+        let high = (cw_period - 2.0 * n.cw_lag).max(0.0).sqrt();
+        self.cw_weights = [(low + high) / 2.0, (low - high) / 2.0];
+        let cw_low = n.cw + detector_sd[0].powi(2);
+        self.ccw_on_cw = if cw_low > 0.0 {
+            n.covariance / cw_low
+        } else {
+            0.0
+        };
+        let own = n.ccw + detector_sd[1].powi(2) - self.ccw_on_cw * n.covariance;
+        self.ccw_own_sd = own.max(0.0).sqrt();
+    }
+
+    /// The beat of a non-ideal sawtooth with the modulation, directions at `detuning_hz`: the
+    /// serrodyne orders' cross terms, which the table's average over the sawtooth's position
+    /// leaves out, make each period's error depend on where in its own period the sawtooth is
+    /// (the flyback's transient falls in the up or the down half); the output sees that as a
+    /// deterministic fluctuation at the beat frequencies (for the paper's gyro at 30 °/s, with
+    /// all noise off: 3 640 counts rms with a 0.1 µs flyback, of which the binned beat here
+    /// carries 3 120; 1 450 with a = 0.95, all of it). Measured by the field engine (mean
+    /// dynamics) over [`BEAT_PERIODS`] periods, binned by the position; zero mean over a
+    /// uniform position, so the mean output stays the table's.
+    fn beat_at(&self, detuning_hz: [f64; 2], ramp: &RampSignal) -> [Vec<f64>; 2] {
+        let o = self.table.origin;
+        let mut field = FieldOptics::new(
+            o.timing,
+            o.round_trip_amplitude,
+            o.deviation_hz,
+            (o.linewidth_hz, PhaseNoise::Expected),
+            ramp.frequency_hz,
+            0,
+        );
+        let per_sample = 1.0 / self.samples_per_half;
+        let mut sums = [vec![0.0; BEAT_BINS], vec![0.0; BEAT_BINS]];
+        let mut counts = vec![0usize; BEAT_BINS];
+        let mut position = 0.0;
+        for k in 0..BEAT_PERIODS + 8 {
+            let drive = PeriodDrive {
+                laser_prev_hz: 0.0,
+                laser_hz: 0.0,
+                resonance_hz: [-detuning_hz[0], -detuning_hz[1]],
+                ramp: Some((ramp, position)),
             };
-            let s_mean = (mean(detuning + h) - mean(detuning - h)) / (2.0 * h);
-            *sd = detector_sd[d].hypot(harmonic * s_mean);
+            let s = field.run_period(&drive).sums;
+            if k >= 8 {
+                let bin = ((position * BEAT_BINS as f64) as usize).min(BEAT_BINS - 1);
+                counts[bin] += 1;
+                for d in 0..2 {
+                    sums[d][bin] += (s[d][0] - s[d][1]) * per_sample;
+                }
+            }
+            position = (position + self.ramp_step).fract();
+        }
+        sums.map(|sum| {
+            let mut beat: Vec<f64> = sum
+                .iter()
+                .zip(&counts)
+                .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
+                .collect();
+            // Empty bins (a sawtooth nearly synchronous with the modulation) take the nearest
+            // filled one's value.
+            for i in 0..BEAT_BINS {
+                if beat[i].is_nan() {
+                    beat[i] = (1..BEAT_BINS)
+                        .flat_map(|j| {
+                            [
+                                beat[(i + j) % BEAT_BINS],
+                                beat[(i + BEAT_BINS - j) % BEAT_BINS],
+                            ]
+                        })
+                        .find(|v| !v.is_nan())
+                        .unwrap_or(0.0);
+                }
+            }
+            // Over a long run the position is uniform in its period.
+            let mean = beat.iter().sum::<f64>() / BEAT_BINS as f64;
+            beat.iter_mut().for_each(|b| *b -= mean);
+            beat
+        })
+    }
+
+    /// The beat of each direction at the sawtooth's present position, and the position's step
+    /// to the next period.
+    #[inline(always)]
+    fn next_beat(&mut self) -> [f64; 2] {
+        let b = [0, 1].map(|d| {
+            let len = self.beat[d].len();
+            self.beat[d][((self.ramp_phase * len as f64) as usize).min(len - 1)]
+        });
+        self.ramp_phase += self.ramp_step;
+        if self.ramp_phase >= 1.0 {
+            self.ramp_phase -= 1.0;
+        }
+        b
+    }
+
+    /// The laser noise's statistics with the CCW light at these orders (detuning, power).
+    fn laser_noise_at(&mut self, ccw: &[(f64, f64)]) -> LaserNoise {
+        let h = self.table.step_hz;
+        let r_ccw = response(&mut self.responder, ccw, 0.0);
+        let [cw_up, ccw_up] =
+            [&self.cw_orders[..], ccw].map(|o| response(&mut self.responder, o, h));
+        let [cw_down, ccw_down] =
+            [&self.cw_orders[..], ccw].map(|o| response(&mut self.responder, o, -h));
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let sum = |r: &NoiseResponse| -> Vec<f64> {
+            r.own[0]
+                .iter()
+                .zip(&r.carry[0])
+                .map(|(a, b)| a + b)
+                .collect()
+        };
+        let v = self.substep_variance;
+        let cw = &self.cw_response;
+        let (r_cw, r_ccw_total) = (sum(cw), sum(&r_ccw));
+        let bias = [(cw_up, cw_down), (ccw_up, ccw_down)].map(|(up, down)| {
+            let slope =
+                (dot(&cw.own[0], &up.carry[0]) - dot(&cw.own[0], &down.carry[0])) / (2.0 * h);
+            self.lock_step_hz * v * slope
+        });
+        LaserNoise {
+            cw: v * dot(&r_cw, &r_cw),
+            ccw: v * dot(&r_ccw_total, &r_ccw_total),
+            covariance: v * dot(&r_cw, &r_ccw_total),
+            cw_period: v * (dot(&cw.own[0], &cw.own[0]) + dot(&cw.carry[0], &cw.carry[0])),
+            cw_lag: v * dot(&cw.own[0], &cw.carry[0]),
+            bias,
         }
     }
 
@@ -275,8 +541,8 @@ impl FastOptics {
     }
 
     #[inline(always)]
-    fn detuning_hz(&self, drive: &PeriodDrive, noise_hz: f64, d: usize) -> f64 {
-        drive.laser_hz + noise_hz + self.shift_hz[d] - drive.resonance_hz[d]
+    fn detuning_hz(&self, drive: &PeriodDrive, d: usize) -> f64 {
+        drive.laser_hz + self.shift_hz[d] - drive.resonance_hz[d]
     }
 
     /// `periods` modulation periods at a constant operating point (resonances fixed, lock
@@ -295,7 +561,12 @@ impl FastOptics {
             // SAFETY: `fused` is true only when the CPU reported FMA.
             return unsafe { self.run_steady_fma(lock, resonance_hz, periods) };
         }
-        self.steady_loop(lock, resonance_hz, periods, |a, b, c| a * b + c)
+        let plain = |a: f64, b: f64, c: f64| a * b + c;
+        if self.ramp.is_some() {
+            self.steady_loop::<true>(lock, resonance_hz, periods, plain)
+        } else {
+            self.steady_loop::<false>(lock, resonance_hz, periods, plain)
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -306,11 +577,16 @@ impl FastOptics {
         resonance_hz: [f64; 2],
         periods: usize,
     ) -> [f64; 2] {
-        self.steady_loop(lock, resonance_hz, periods, f64::mul_add)
+        if self.ramp.is_some() {
+            self.steady_loop::<true>(lock, resonance_hz, periods, f64::mul_add)
+        } else {
+            self.steady_loop::<false>(lock, resonance_hz, periods, f64::mul_add)
+        }
     }
 
+    /// The loop; `BEAT`: a non-ideal sawtooth's beat is added (see [`Self::beat_at`]).
     #[inline(always)]
-    fn steady_loop(
+    fn steady_loop<const BEAT: bool>(
         &mut self,
         lock: &mut Lock,
         resonance_hz: [f64; 2],
@@ -325,63 +601,145 @@ impl FastOptics {
         let (alpha, beta) = (lock.alpha, lock.period_over_integral);
         let gain = lock.gain_hz * inv_step;
         let free = lock.free_running_hz * inv_step;
-        let laser_sigma = self.laser_sigma_hz * inv_step;
-        let sd = self.detector_sd;
+        let [a, b] = self.cw_weights;
+        let bias = self.laser_noise.bias;
+        let mut previous = self.previous_draw;
+        let beats = [&self.beat[0][..], &self.beat[1][..]];
+        let beat_len = beats.map(|b| b.len() as f64);
+        let (mut phase, step) = (self.ramp_phase, self.ramp_step);
         let (mut y, mut integral) = (lock.filtered, lock.integral);
         let g1 = gain * (1.0 + beta);
-        let mut sums = [0.0; 2];
         let error = |table: &DiscriminantTable, x: f64| {
             let (i, w) = table.nearest_grid(x);
             let (value, slope) = table.errors[i];
             mul_add(w, slope, value)
         };
-        // The CCW detector noise feeds nothing back: its sum over the periods is one draw.
-        sums[1] += sd[1] * (periods as f64).sqrt() * rng.normal();
-        // x: the CW light's position on the table grid, laser frequency noise included.
-        let mut x = free + gain * (y + integral) + laser_sigma * rng.normal() + base[0];
+        // x: the CW light's position on the table grid.
+        let mut x = free + gain * (y + integral) + base[0];
         let ccw_offset = base[1] - base[0];
         let mut normals = [0.0; 4];
+        let (mut cw_sum, mut ccw_sum, mut cw_noise_sum) = (0.0, 0.0, 0.0);
         for k in 0..periods {
-            if k % 2 == 0 {
+            if k % 4 == 0 {
                 normals = rng.normal4();
             }
-            let pair = 2 * (k % 2);
-            let cw_noise = sd[0] * normals[pair];
-            let next_noise = laser_sigma * normals[pair + 1];
+            let draw = normals[k % 4];
+            let mut beat = [0.0; 2];
+            if BEAT {
+                beat =
+                    [0, 1].map(|d| beats[d][((phase * beat_len[d]) as usize).min(BEAT_BINS - 1)]);
+                phase += step;
+                if phase >= 1.0 {
+                    phase -= 1.0;
+                }
+            }
+            let cw_noise = mul_add(a, draw, mul_add(b, previous, bias[0]));
+            let cw_beat = beat[0];
+            previous = draw;
             let cw = error(tables[0], x);
             let ccw = error(tables[1], x + ccw_offset);
             // The loop's update, arranged so the serial chain x -> lookup -> x is the lookup
             // and one multiply-add: with y' = (1-α)y + α(e + n) and the laser
             // free + gain·(integral + β·y') + gain·y', the next position is
             // x' = gain·(1+β)·α·e + (everything that does not depend on e).
-            let y_rest = mul_add(1.0 - alpha, y, alpha * cw_noise);
-            let x_rest = mul_add(gain, integral, free) + mul_add(g1, y_rest, next_noise + base[0]);
+            let y_rest = mul_add(1.0 - alpha, y, alpha * (cw_noise + cw_beat));
+            let x_rest = mul_add(gain, integral, free) + mul_add(g1, y_rest, base[0]);
             x = mul_add(g1 * alpha, cw, x_rest);
             y = mul_add(alpha, cw, y_rest);
             integral = mul_add(beta, y, integral);
-            sums[0] += cw + cw_noise;
-            sums[1] += ccw;
+            cw_sum += cw;
+            cw_noise_sum += cw_noise;
+            cw_sum += cw_beat;
+            ccw_sum += ccw + beat[1];
         }
         lock.filtered = y;
         lock.integral = integral;
-        sums
+        self.previous_draw = previous;
+        self.ramp_phase = phase;
+        // The CCW noise feeds nothing back: its part correlated with the CW noise follows the
+        // CW noise's sum, and its own part over the periods is one draw.
+        let periods = periods as f64;
+        let ccw_own = self.ccw_own_sd * periods.sqrt() * rng.normal();
+        let ccw_noise = self.ccw_on_cw * (cw_noise_sum - periods * bias[0]);
+        [
+            cw_sum + cw_noise_sum,
+            ccw_sum + ccw_noise + ccw_own + periods * bias[1],
+        ]
     }
 
     /// One modulation period: the [CW, CCW] demodulated errors with their noise.
     #[inline]
     pub fn run_period(&mut self, drive: &PeriodDrive) -> [f64; 2] {
-        let noise_hz = if self.laser_sigma_hz > 0.0 {
-            self.laser_sigma_hz * self.rng.normal()
-        } else {
-            0.0
-        };
-        let mut out = [0.0; 2];
-        for (d, e) in out.iter_mut().enumerate() {
-            *e = self.table_of(d).error(self.detuning_hz(drive, noise_hz, d));
-            if self.detector_sd[d] > 0.0 {
-                *e += self.detector_sd[d] * self.rng.normal();
+        let [a, b] = self.cw_weights;
+        let bias = self.laser_noise.bias;
+        let draw = self.rng.normal();
+        let cw_noise = a * draw + b * self.previous_draw;
+        self.previous_draw = draw;
+        let ccw_noise = self.ccw_on_cw * cw_noise + self.ccw_own_sd * self.rng.normal();
+        let beat = self.next_beat();
+        let noise = [cw_noise + bias[0] + beat[0], ccw_noise + bias[1] + beat[1]];
+        [0, 1].map(|d| self.table_of(d).error(self.detuning_hz(drive, d)) + noise[d])
+    }
+}
+
+/// The orders of a serrodyne spectrum, strongest first, until the rest carry less than
+/// [`ORDER_POWER_FLOOR`] of the light: (offset n·`shift_hz`, power), powers rescaled to the
+/// total kept so the response's slope stays the table's.
+fn strongest_orders(spectrum: &SerrodyneSpectrum, shift_hz: f64) -> Vec<(f64, f64)> {
+    let mut orders: Vec<(i64, f64)> = spectrum.orders.clone();
+    orders.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let total: f64 = orders.iter().map(|o| o.1).sum();
+    let mut kept = Vec::new();
+    let mut power = 0.0;
+    for (n, p) in orders {
+        if power >= total * (1.0 - ORDER_POWER_FLOOR) {
+            break;
+        }
+        power += p;
+        kept.push((n as f64 * shift_hz, p));
+    }
+    kept.iter().map(|&(o, p)| (o, p * total / power)).collect()
+}
+
+/// The phase-noise responses (own and carry, in lane 0) of one direction's light spread over
+/// orders at detunings with powers, the laser stepping by `laser_step_hz` into the second
+/// period: Σ P·r(δ), two orders per field run.
+fn response(
+    responder: &mut FieldOptics,
+    orders: &[(f64, f64)],
+    laser_step_hz: f64,
+) -> NoiseResponse {
+    let mut total: Option<NoiseResponse> = None;
+    for pair in orders.chunks(2) {
+        let second = pair.get(1).copied().unwrap_or((pair[0].0, 0.0));
+        let r = responder.noise_response([-pair[0].0, -second.0], laser_step_hz);
+        let t = total.get_or_insert_with(|| NoiseResponse {
+            own: [vec![0.0; r.own[0].len()], Vec::new()],
+            carry: [vec![0.0; r.own[0].len()], Vec::new()],
+        });
+        for (t, r) in [(&mut t.own[0], &r.own), (&mut t.carry[0], &r.carry)] {
+            for (t, (a, b)) in t.iter_mut().zip(r[0].iter().zip(&r[1])) {
+                *t += pair[0].1 * a + second.1 * b;
             }
         }
-        out
     }
+    total.expect("a light has at least one order")
+}
+
+/// The detuning nearest `guess` at which a table's error vanishes (Newton on the table).
+fn zero_near(table: &DiscriminantTable, guess: f64) -> f64 {
+    let h = table.step_hz;
+    let mut x = guess;
+    for _ in 0..20 {
+        let slope = (table.error(x + h) - table.error(x - h)) / (2.0 * h);
+        if slope == 0.0 {
+            break;
+        }
+        let dx = table.error(x) / slope;
+        x -= dx;
+        if dx.abs() < 1e-6 * h {
+            break;
+        }
+    }
+    x
 }

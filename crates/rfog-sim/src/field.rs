@@ -63,6 +63,17 @@ pub struct HalfSums {
     pub sums: [[f64; 2]; 2],
 }
 
+/// First-order responses of two consecutive periods' errors to the laser's phase increments
+/// in the first (see [`FieldOptics::noise_response`]): per direction [CW, CCW] and sub-step of
+/// the first period, error per rad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseResponse {
+    /// Of the first period's error.
+    pub own: [Vec<f64>; 2],
+    /// Of the second period's error (through the field the cavity carries over).
+    pub carry: [Vec<f64>; 2],
+}
+
 /// How the laser's phase noise enters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PhaseNoise {
@@ -155,6 +166,140 @@ impl FieldOptics {
     /// Round-trip steps done so far, counting each direction and sub-grid.
     pub fn steps_done(&self) -> u64 {
         self.steps_done
+    }
+
+    /// Negates the laser's phase-noise draws from now on (the antithetic twin, see
+    /// [`crate::Gyro::new_mirrored`]).
+    pub fn mirror_noise(&mut self) {
+        self.rng.mirror();
+    }
+
+    /// How each direction's demodulated error (up-half minus down-half sum per sample, the
+    /// detector's normalization) responds to the laser's phase noise, to first order about the
+    /// mean dynamics ([`PhaseNoise::Expected`], the resonance broadened by this optics'
+    /// linewidth; a noiseless laser for linewidth 0), in the periodic steady state at
+    /// `detuning_hz` = [CW, CCW] from the resonances (no sawtooth): element s is
+    /// ∂(Σ over all periods of the error)/∂w_s for a phase increment w_s of the laser in sub-step
+    /// s of a period (rad), the periodized sensitivity: [`NoiseResponse::own`] plus
+    /// [`NoiseResponse::carry`] (the cavity forgets within a period). White increments of
+    /// variance σ² per sub-step then give the error sequence the low-frequency spectrum of
+    /// white noise of variance σ²·Σ_s r_s² per period, and the two directions the covariance
+    /// σ²·Σ_s r_CW·r_CCW (one laser); the field engine's sampled noise agrees within about 1 %
+    /// (linearizing about the noiseless field instead overstates it by the broadening, 4 % for
+    /// the paper's gyro). Σ_s r_s·2πν·τ/M is the slope of the mean error against detuning.
+    pub fn phase_noise_response(&mut self, detuning_hz: [f64; 2]) -> [Vec<f64>; 2] {
+        let r = self.noise_response([-detuning_hz[0], -detuning_hz[1]], 0.0);
+        [0, 1].map(|l| {
+            r.own[l]
+                .iter()
+                .zip(&r.carry[l])
+                .map(|(a, b)| a + b)
+                .collect()
+        })
+    }
+
+    /// The first-order response of two consecutive periods' errors to the laser's phase
+    /// increments in the first of them: the laser at the frame frequency in the first period
+    /// (after it has settled there) and `laser_step_hz` above it in the second, resonances at
+    /// `resonance_hz` = [CW, CCW]. See [`Self::phase_noise_response`] for the mean dynamics and
+    /// units.
+    ///
+    /// The adjoint of the mean recursion μ_n = b_n·μ_{n-1} + κ1,
+    /// P_n = g_n·P_{n-1} + 2κ1·Re(b_n·μ_{n-1}) + κ1² (see [`PhaseNoise::Expected`]) for an error
+    /// Σ q_n·P_n, q_n = ±1/samples in the up/down half: ρ_n = q_n + g_{n+1}·ρ_{n+1},
+    /// ξ_n = b_{n+1}·(2κ1·ρ_{n+1} + ξ_{n+1}), and a kick e^{-iw} of step m's multiplier gives
+    /// ∂/∂w = 2κ1·ρ_m·Im(μ_m - κ1) + Im(ξ_m·(μ_m - κ1)). Each sub-grid's round trip spans M
+    /// sub-steps of the laser; the first period's sub-steps are counted.
+    pub fn noise_response(&mut self, resonance_hz: [f64; 2], laser_step_hz: f64) -> NoiseResponse {
+        let t = self.timing;
+        let (m, n) = (t.substeps, t.steps_per_period);
+        let saved = (self.phase_noise, self.cavities.clone(), self.steps_done);
+        self.phase_noise = PhaseNoise::Expected;
+        let first = PeriodDrive {
+            laser_prev_hz: 0.0,
+            laser_hz: 0.0,
+            resonance_hz,
+            ramp: None,
+        };
+        let second = PeriodDrive {
+            laser_hz: laser_step_hz,
+            ..first
+        };
+        // Settle into the periodic steady state (the cavity forgets within tens of trips).
+        for _ in 0..2 {
+            self.run_period(&first);
+        }
+        let (shrink, power_gain) = self.expected_factors();
+        let q_scale = 1.0 / t.samples_per_half() as f64;
+        let c = self.input_amplitude;
+        let mut out = NoiseResponse {
+            own: [vec![0.0; n * m], vec![0.0; n * m]],
+            carry: [vec![0.0; n * m], vec![0.0; n * m]],
+        };
+        // Per step of a sub-grid (both periods) and direction: the mean field after the step,
+        // and the step's mean multiplier b and power gain g.
+        let mut field = vec![[(0.0, 0.0); 2]; 2 * n];
+        let mut multiplier = vec![[(0.0, 0.0, 0.0); 2]; 2 * n + 1];
+        for j in 0..m {
+            let o = (j + 1) as f64 / m as f64;
+            let mut cavity = self.cavities[j];
+            for (p, drive) in [first, second].iter().enumerate() {
+                self.collect_bounds(o, drive);
+                for i in 0..self.bounds.len() {
+                    let start = self.bounds[i];
+                    let end = self.bounds.get(i + 1).copied().unwrap_or(n);
+                    let x = (start as f64 + o) * t.round_trip_s;
+                    let (m_re, m_im) = self.multipliers(x, drive);
+                    for k in start..end {
+                        for l in 0..2 {
+                            let (b_re, b_im) = (m_re[l] * shrink, m_im[l] * shrink);
+                            let g = (m_re[l].powi(2) + m_im[l].powi(2)) * power_gain;
+                            let (re, im) = (cavity.re[l], cavity.im[l]);
+                            cavity.re[l] = b_re * re - b_im * im + c;
+                            cavity.im[l] = b_re * im + b_im * re;
+                            field[p * n + k][l] = (cavity.re[l], cavity.im[l]);
+                            multiplier[p * n + k][l] = (b_re, b_im, g);
+                        }
+                    }
+                }
+            }
+            for l in 0..2 {
+                for (target, response) in [(0, &mut out.own[l]), (1, &mut out.carry[l])] {
+                    // ρ and ξ after the step k (`next`), from the end of the second period.
+                    let (mut rho_next, mut xi_next) = (0.0, (0.0, 0.0));
+                    for k in (0..2 * n).rev() {
+                        let q = if k / n != target {
+                            0.0
+                        } else if k % n < n / 2 {
+                            q_scale
+                        } else {
+                            -q_scale
+                        };
+                        let (b_re, b_im, g) = multiplier[k + 1][l];
+                        let rho = q + g * rho_next;
+                        // ξ_k = b_{k+1}·(2κ1·ρ_{k+1} + ξ_{k+1}).
+                        let (u_re, u_im) = (2.0 * c * rho_next + xi_next.0, xi_next.1);
+                        let xi = (b_re * u_re - b_im * u_im, b_re * u_im + b_im * u_re);
+                        (rho_next, xi_next) = (rho, xi);
+                        // Sub-grid j's step k spans sub-steps k·M + j + 1 - M ..= k·M + j; only
+                        // those of the first period are counted (the second period's first
+                        // step reaches back into it when M > 1).
+                        let first_substep = (k * m + j + 1).saturating_sub(m);
+                        if first_substep >= n * m {
+                            continue;
+                        }
+                        let (d_re, d_im) = (field[k][l].0 - c, field[k][l].1);
+                        let r = 2.0 * c * rho * d_im + (xi.0 * d_im + xi.1 * d_re);
+                        let last = (k * m + j).min(n * m - 1);
+                        response[first_substep..=last]
+                            .iter_mut()
+                            .for_each(|v| *v += r);
+                    }
+                }
+            }
+        }
+        (self.phase_noise, self.cavities, self.steps_done) = saved;
+        out
     }
 
     /// Advances all sub-grids through one modulation period.
@@ -298,6 +443,16 @@ impl FieldOptics {
         bounds.dedup();
     }
 
+    /// The mean field's shrink per round trip, E[1 - d²/2] = 1 - σ²/2, and the factor of the
+    /// mean intensity's gain beyond R², 1 + E[d⁴]/4, for a round trip's increment d (the sum of
+    /// M uniform sub-step increments).
+    fn expected_factors(&self) -> (f64, f64) {
+        let m = self.timing.substeps as f64;
+        let variance = m * self.substep_sigma_rad.powi(2);
+        let fourth = variance * variance * (3.0 - 1.2 / m);
+        (1.0 - 0.5 * variance, 1.0 + fourth / 4.0)
+    }
+
     /// The [`PhaseNoise::Expected`] recursion over `steps` steps of a run; returns Σ E|G|².
     fn expected(
         &self,
@@ -305,16 +460,12 @@ impl FieldOptics {
         (m_re, m_im): ([f64; 2], [f64; 2]),
         steps: usize,
     ) -> [f64; 2] {
-        let m = self.timing.substeps as f64;
-        // A round trip's increment is the sum of M uniform sub-step increments.
-        let variance = m * self.substep_sigma_rad.powi(2);
-        let fourth = variance * variance * (3.0 - 1.2 / m);
-        let shrink = 1.0 - 0.5 * variance;
+        let (shrink, gain) = self.expected_factors();
         let c = self.input_amplitude;
         let mut acc = [0.0; 2];
         for l in 0..2 {
             let (mr, mi) = (m_re[l] * shrink, m_im[l] * shrink);
-            let power_gain = (m_re[l].powi(2) + m_im[l].powi(2)) * (1.0 + fourth / 4.0);
+            let power_gain = (m_re[l].powi(2) + m_im[l].powi(2)) * gain;
             let (mut re, mut im, mut power) = (cavity.re[l], cavity.im[l], cavity.power[l]);
             for _ in 0..steps {
                 let cross = mr * re - mi * im;

@@ -15,7 +15,7 @@ use crate::SimError;
 
 /// Grid points of the `fast` engine's table over one free spectral range (1.26 kHz apart for
 /// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
-pub const FAST_TABLE_POINTS: usize = 8192;
+pub const FAST_TABLE_POINTS: usize = 16384;
 
 /// Which physics advances the twin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,8 +70,8 @@ pub struct Sample {
 
 #[derive(Debug, Clone)]
 enum Optics {
-    Field(FieldOptics),
-    Fast(FastOptics),
+    Field(Box<FieldOptics>),
+    Fast(Box<FastOptics>),
 }
 
 /// The digital twin: gyro and bench. `Send`; deterministic for a seed.
@@ -109,6 +109,25 @@ impl Gyro {
     /// laser is locked before the first sample; errors if it is not. A warm-up of 0 starts cold
     /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies.
     pub fn new(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
+        Self::build(config, engine, seed, false)
+    }
+
+    /// The antithetic partner of `Gyro::new(config, engine, seed)`: the same noise realization
+    /// with every random draw negated. Each twin alone is an ordinary noisy gyro; in the mean
+    /// of the pair the noise's first-order (and every odd-order) effect cancels, leaving the
+    /// mean output tens of times more precise for the same simulated time, while its even-order
+    /// effects (the broadening of the resonance by the linewidth, the curvature's rectification
+    /// of the loop's jitter) stay in. For precise noisy means: engine comparisons, error budgets.
+    pub fn new_mirrored(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
+        Self::build(config, engine, seed, true)
+    }
+
+    fn build(
+        config: &GyroConfig,
+        engine: Engine,
+        seed: u64,
+        mirrored: bool,
+    ) -> Result<Self, SimError> {
         let timing = Timing::new(config)?;
         let resonator = config.resonator();
         let peak = resonator.peak_transmission();
@@ -125,19 +144,20 @@ impl Gyro {
         let r = resonator.round_trip_amplitude;
         let deviation = config.modulator.triangle_deviation_hz;
         let linewidth = config.laser.linewidth_hz;
-        let optics = match engine {
-            Engine::Field => Optics::Field(FieldOptics::new(
+        let lock = Lock::new(config, timing.period_s());
+        let mut optics = match engine {
+            Engine::Field => Optics::Field(Box::new(FieldOptics::new(
                 timing,
                 r,
                 deviation,
                 (linewidth, PhaseNoise::Sampled),
                 config.ramp_limits().max_frequency_hz,
                 seed,
-            )),
+            ))),
             Engine::Fast => {
                 let table =
                     DiscriminantTable::compute(timing, r, deviation, linewidth, FAST_TABLE_POINTS);
-                Optics::Fast(FastOptics::new(table, &timing, linewidth, seed))
+                Optics::Fast(Box::new(FastOptics::new(table, &lock, seed)))
             }
         };
         let fwhm = resonator.fwhm_hz();
@@ -145,6 +165,14 @@ impl Gyro {
         let lock_slope_per_hz = (resonator.square_fm_demod_periodic(-1.0, deviation, half)
             - resonator.square_fm_demod_periodic(1.0, deviation, half))
             / 2.0;
+        let mut detector = Detector::new(config, &timing, peak, seed)?;
+        if mirrored {
+            detector.mirror_noise();
+            match &mut optics {
+                Optics::Field(f) => f.mirror_noise(),
+                Optics::Fast(f) => f.mirror_noise(),
+            }
+        }
         let mut gyro = Self {
             config: config.clone(),
             coil: config.coil(),
@@ -152,8 +180,8 @@ impl Gyro {
             timing,
             engine,
             optics,
-            detector: Detector::new(config, &timing, peak, seed)?,
-            lock: Lock::new(config, timing.period_s()),
+            detector,
+            lock,
             table: Turntable::new(config),
             ramp: None,
             ramp_position: 0.0,

@@ -6,6 +6,11 @@
 //! shift, a mask and a load, which the per-period noise of the `fast` engine needs. Every noise
 //! term of the twin enters the output through sums of many such draws (the loop filter, the
 //! output accumulation), where the fixed table is indistinguishable from a gaussian source.
+//!
+//! A source can be *mirrored* ([`NoiseSource::mirror`]): the same draws, negated. A twin built
+//! mirrored (`Gyro::new_mirrored`) is the antithetic partner of the twin with the same seed: the
+//! noise's odd-order effects cancel in the mean of the pair, which measures a noisy mean tens
+//! of times more precisely for the same simulated time (the engines' agreement tests use it).
 
 use std::sync::OnceLock;
 
@@ -22,6 +27,8 @@ pub struct NoiseSource {
     bits: u64,
     left: u32,
     normals: &'static [f64],
+    /// +1, or -1 when mirrored (applied to the uniforms; the normals come from a negated table).
+    sign: f64,
 }
 
 impl NoiseSource {
@@ -34,8 +41,16 @@ impl NoiseSource {
             rng: Xoshiro256PlusPlus::seed_from_u64(mixed),
             bits: 0,
             left: 0,
-            normals: normal_table(),
+            normals: normal_table(false),
+            sign: 1.0,
         }
+    }
+
+    /// Negates every draw from now on (the antithetic source; see the module notes). The
+    /// uniforms are symmetric on their grid, so the mirrored ones have the same distribution.
+    pub fn mirror(&mut self) {
+        self.sign = -self.sign;
+        self.normals = normal_table(self.sign < 0.0);
     }
 
     #[inline(always)]
@@ -58,13 +73,14 @@ impl NoiseSource {
     }
 
     /// Uniform on (-1/2, 1/2) in 2¹⁶ steps; variance 1/12.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn centred_uniform(&mut self) -> f64 {
-        to_centred(self.next16())
+        self.sign * to_centred(self.next16())
     }
 
     /// Fills `out` with `scale` times centred uniforms, four per 64 random bits.
     pub fn fill_centred_uniform(&mut self, out: &mut [f64], scale: f64) {
+        let scale = self.sign * scale;
         let mut chunks = out.chunks_exact_mut(4);
         for chunk in &mut chunks {
             let bits = self.rng.next_u64();
@@ -73,7 +89,7 @@ impl NoiseSource {
             }
         }
         for v in chunks.into_remainder() {
-            *v = scale * self.centred_uniform();
+            *v = scale * to_centred(self.next16());
         }
     }
 
@@ -89,9 +105,13 @@ fn to_centred(bits16: usize) -> f64 {
     (bits16 as f64 + 0.5) * (1.0 / TABLE_LEN as f64) - 0.5
 }
 
-/// The table of standard normals, built once per process from a fixed seed.
-fn normal_table() -> &'static [f64] {
+/// The table of standard normals, built once per process from a fixed seed, or its negation.
+fn normal_table(negated: bool) -> &'static [f64] {
     static TABLE: OnceLock<Box<[f64]>> = OnceLock::new();
+    static NEGATED: OnceLock<Box<[f64]>> = OnceLock::new();
+    if negated {
+        return NEGATED.get_or_init(|| normal_table(false).iter().map(|v| -v).collect());
+    }
     TABLE.get_or_init(|| {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x005E_ED0F_4F06);
         let mut unit = || ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64);
@@ -141,5 +161,22 @@ mod tests {
         assert!((s4 / n - 3.0).abs() < 0.1, "kurtosis {}", s4 / n);
         assert!((u2 / n - 1.0 / 12.0).abs() < 0.001);
         assert!(same < 100, "{same}");
+    }
+
+    #[test]
+    fn a_mirrored_source_negates_every_draw() {
+        let mut a = NoiseSource::new(3, "x");
+        let mut b = NoiseSource::new(3, "x");
+        b.mirror();
+        let (mut ua, mut ub) = ([0.0; 7], [0.0; 7]);
+        for _ in 0..1000 {
+            assert_eq!(a.normal(), -b.normal());
+            assert_eq!(a.centred_uniform(), -b.centred_uniform());
+            let (x, y) = (a.normal4(), b.normal4());
+            assert_eq!(x.map(|v| -v), y);
+            a.fill_centred_uniform(&mut ua, 0.3);
+            b.fill_centred_uniform(&mut ub, 0.3);
+            assert_eq!(ua.map(|v| -v), ub);
+        }
     }
 }

@@ -109,3 +109,41 @@ fn discriminant_matches_the_exact_periodic_solution_and_the_quasi_static_curve()
     // The transient is real physics: the gap is a good part of its bound somewhere.
     assert!(largest_share > 0.2, "{largest_share}");
 }
+
+/// The adjoint phase-noise response sums to the slope of the mean (linewidth-broadened)
+/// discriminant: a constant laser frequency ν is phase increments 2πν·τ/M in every sub-step.
+#[test]
+fn phase_noise_response_sums_to_the_broadened_slope() {
+    for substeps in [
+        "simulation.substeps_per_round_trip=1",
+        "simulation.substeps_per_round_trip=3",
+    ] {
+        let config = paper(&[substeps]);
+        let timing = Timing::new(&config).unwrap();
+        let r = config.resonator().round_trip_amplitude;
+        let deviation = config.modulator.triangle_deviation_hz;
+        let linewidth = (config.laser.linewidth_hz, PhaseNoise::Expected);
+        let mut optics = FieldOptics::new(timing, r, deviation, linewidth, 0.0, 0);
+        let n = timing.samples_per_half() as f64;
+        for detuning in [0.0, 24e3, -41e3] {
+            let response = optics.phase_noise_response([detuning, detuning + 60e3]);
+            for (lane, at) in [(0, detuning), (1, detuning + 60e3)] {
+                let per_hz = 2.0 * PI * timing.round_trip_s / timing.substeps as f64;
+                let summed: f64 = response[lane].iter().sum::<f64>() * per_hz;
+                let mut error = |x: f64| {
+                    let drive = PeriodDrive::steady(x);
+                    optics.run_period(&drive);
+                    optics.run_period(&drive);
+                    let s = optics.run_period(&drive).sums[0];
+                    (s[0] - s[1]) / n
+                };
+                let h = 5.0;
+                let slope = (error(at + h) - error(at - h)) / (2.0 * h);
+                assert!(
+                    (summed / slope - 1.0).abs() < 1e-5,
+                    "{substeps} at {at} Hz: {summed:e} vs {slope:e}"
+                );
+            }
+        }
+    }
+}

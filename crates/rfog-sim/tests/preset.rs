@@ -198,34 +198,3 @@ fn bad_inputs_are_refused_not_panicked() {
     let e = Gyro::new(&clip, Engine::Field, 1).unwrap_err().to_string();
     assert!(e.contains("detector.adc_full_scale_v"), "{e}");
 }
-
-/// Standard deviation of the output samples over `seconds` at an input.
-fn output_sd(config: &GyroConfig, engine: Engine, input: Input, seconds: f64) -> f64 {
-    let mut gyro = Gyro::new(config, engine, 21).unwrap();
-    gyro.set_input(input).unwrap();
-    for _ in 0..5 {
-        gyro.next_sample();
-    }
-    let n = (seconds * gyro.output_rate_hz()) as usize;
-    let v: Vec<f64> = (0..n).map(|_| gyro.next_sample().output_counts).collect();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-}
-
-#[test]
-fn fast_noise_is_near_the_field_noise() {
-    // The laser's frequency noise dominates; the operating point's slope asymmetry makes it
-    // grow with rate (field 8 000 counts at rest, 18 000 at 50 °/s). The fast engine models
-    // the period-mean and modulation-harmonic parts (see `FastOptics::set_noise`).
-    let config = paper(&[]);
-    for rate in [0.0, 50.0] {
-        let input = equivalent(&config, rate);
-        let field = output_sd(&config, Engine::Field, input, 2.0);
-        let fast = output_sd(&config, Engine::Fast, input, 2.0);
-        println!("output noise at {rate} °/s: field {field:.0}, fast {fast:.0} counts");
-        assert!(
-            fast < field && fast > 0.6 * field,
-            "{rate}: {fast} vs {field}"
-        );
-    }
-}
