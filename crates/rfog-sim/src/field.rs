@@ -3,8 +3,13 @@
 //!
 //! Each direction's cavity field obeys `E[k] = κ1·E_in[k] + R·e^{iψ}·E[k-M]` on a grid of step
 //! τ/M, ψ = 2πτ·ν_res (the resonance frequency relative to the simulation frame). The M
-//! interleaved sub-grids (offsets τ/M, 2τ/M, … τ) do not talk to each other: each is a
-//! recursion of step τ, so the engine runs M of them, each through the whole period.
+//! interleaved sub-grids (offsets (j + ½)·τ/M, see [`Timing::sample_offset`]) do not talk to
+//! each other: each is a recursion of step τ, so the engine runs M of them, each through the
+//! whole period. The samples sit in the middle of their sub-step, so a half's sum is the midpoint
+//! rule for the detected intensity's integral over the half: the discriminant converges at
+//! M = 1 (slope within 1e-6 of the M → ∞ limit for the paper's gyro; samples at the ends of the
+//! sub-steps, aligned with the triangle turns, overstate it by 1.24 % at M = 1 and converge as
+//! 1/M; `tests/optics.rs` has the table).
 //!
 //! Speed comes from a co-rotating frame: with E_in = e^{iΦ[k]} (all phases of the light:
 //! laser tuning, phase noise, triangle, sawtooth) the field G[k] = E[k]·e^{-iΦ[k]} obeys
@@ -241,7 +246,7 @@ impl FieldOptics {
         let mut field = vec![[(0.0, 0.0); 2]; 2 * n];
         let mut multiplier = vec![[(0.0, 0.0, 0.0); 2]; 2 * n + 1];
         for j in 0..m {
-            let o = (j + 1) as f64 / m as f64;
+            let o = t.sample_offset(j);
             let mut cavity = self.cavities[j];
             for (p, drive) in [first, second].iter().enumerate() {
                 self.collect_bounds(o, drive);
@@ -363,7 +368,7 @@ impl FieldOptics {
         let n = t.steps_per_period;
         let half = t.half_steps();
         // Sample n of this sub-grid is at x = (n + o)·τ after the period start.
-        let o = (j + 1) as f64 / t.substeps as f64;
+        let o = t.sample_offset(j);
         self.collect_bounds(o, drive);
         let mut cavity = self.cavities[j];
         for i in 0..self.bounds.len() {

@@ -161,10 +161,7 @@ impl Gyro {
             }
         };
         let fwhm = resonator.fwhm_hz();
-        let half = timing.half_steps() as u32;
-        let lock_slope_per_hz = (resonator.square_fm_demod_periodic(-1.0, deviation, half)
-            - resonator.square_fm_demod_periodic(1.0, deviation, half))
-            / 2.0;
+        let lock_slope_per_hz = lock_slope(timing, r, deviation);
         let mut detector = Detector::new(config, &timing, peak, seed)?;
         if mirrored {
             detector.mirror_noise();
@@ -285,7 +282,7 @@ impl Gyro {
     }
 
     /// The lock loop's continuous-time model (the paper's eq. 1/2), with K2 the discriminant
-    /// slope at lock of the exact periodic demodulation (`Resonator::square_fm_demod_periodic`).
+    /// slope at lock of the field engine's noiseless periodic demodulation.
     pub fn lock_model(&self) -> LockLoop {
         Lock::model(&self.config, self.lock_slope_per_hz)
     }
@@ -385,6 +382,29 @@ impl Gyro {
             rate_deg_s: state.rate_deg_s,
         }
     }
+}
+
+/// The CW error per Hz at lock (K2): the noiseless field recursion's periodic demodulation at
+/// ±1 Hz, with this grid's sampling (the loop's model and lock window use it).
+fn lock_slope(timing: Timing, round_trip_amplitude: f64, deviation_hz: f64) -> f64 {
+    let mut optics = FieldOptics::new(
+        timing,
+        round_trip_amplitude,
+        deviation_hz,
+        (0.0, PhaseNoise::Off),
+        0.0,
+        0,
+    );
+    let per_sample = 1.0 / timing.samples_per_half() as f64;
+    let mut error = |detuning_hz: f64| {
+        let drive = PeriodDrive::steady(detuning_hz);
+        for _ in 0..2 {
+            optics.run_period(&drive);
+        }
+        let s = optics.run_period(&drive).sums[0];
+        (s[0] - s[1]) * per_sample
+    };
+    (error(-1.0) - error(1.0)) / 2.0
 }
 
 /// Resonance frequencies of [CW, CCW] relative to the frame: ∓Δf/2 plus the jitter.

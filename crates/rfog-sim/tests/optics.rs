@@ -70,6 +70,44 @@ fn steady_field(r: f64, detuning_hz: f64, fsr_hz: f64) -> (f64, f64) {
     ((1.0 - r) * dr / d2, -(1.0 - r) * di / d2)
 }
 
+/// The demodulated error of square-wave FM of ±`deviation_hz` on the ring's recursion
+/// G_k = κ1 + R·e^{-2πiτ·ν_k}·G_{k-1}, sampled in the middle of each round trip, in closed form:
+/// each half's first round trip straddles the switch (half at each frequency, so its phase
+/// advance is the mean detuning's), the rest are at δ ± d; the periodic steady state is
+/// G_0 = (Σ inputs propagated over a period)/(1 - Π multipliers).
+fn midpoint_periodic_demod(
+    r: f64,
+    tau_s: f64,
+    detuning_hz: f64,
+    deviation_hz: f64,
+    half: usize,
+) -> f64 {
+    use num_complex::Complex64;
+    let multiplier = |nu: f64| Complex64::from_polar(r, -2.0 * PI * tau_s * nu);
+    let nus: Vec<f64> = (0..2 * half)
+        .map(|k| match k {
+            0 => detuning_hz,
+            k if k == half => detuning_hz,
+            k if k < half => detuning_hz + deviation_hz,
+            _ => detuning_hz - deviation_hz,
+        })
+        .collect();
+    let c = Complex64::new(1.0 - r, 0.0);
+    // One period from G = 0 gives the inputs' sum; the product of the multipliers closes it.
+    let (mut g, mut product) = (Complex64::new(0.0, 0.0), Complex64::new(1.0, 0.0));
+    for &nu in &nus {
+        g = c + multiplier(nu) * g;
+        product *= multiplier(nu);
+    }
+    let mut g = g / (1.0 - product);
+    let mut sums = [0.0; 2];
+    for (k, &nu) in nus.iter().enumerate() {
+        g = c + multiplier(nu) * g;
+        sums[usize::from(k >= half)] += g.norm_sqr();
+    }
+    (sums[0] - sums[1]) / half as f64
+}
+
 #[test]
 fn discriminant_matches_the_exact_periodic_solution_and_the_quasi_static_curve() {
     let config = quiet(&[]);
@@ -84,7 +122,7 @@ fn discriminant_matches_the_exact_periodic_solution_and_the_quasi_static_curve()
         let [up, down] = halves(&mut o, &timing, detuning);
         let engine = up - down;
         // The same recursion solved in closed form: agreement to rounding.
-        let exact = ring.square_fm_demod_periodic(detuning, deviation, n as u32);
+        let exact = midpoint_periodic_demod(r, timing.round_trip_s, detuning, deviation, n);
         assert!(
             (engine - exact).abs() < 1e-9,
             "{detuning}: {engine} vs {exact}"
@@ -145,5 +183,47 @@ fn phase_noise_response_sums_to_the_broadened_slope() {
                 );
             }
         }
+    }
+}
+
+/// Sampling each sub-step in its middle makes the discriminant converge at one sub-grid: the
+/// slope at lock and the error at the 50 °/s detuning against M (the M → ∞ limit by Richardson
+/// extrapolation of the two finest, whose difference bounds what is left).
+#[test]
+fn discriminant_converges_at_one_sample_per_round_trip() {
+    let rows: Vec<(u32, f64, f64)> = [1u32, 2, 4, 8, 16]
+        .iter()
+        .map(|&m| {
+            let config = quiet(&[&format!("simulation.substeps_per_round_trip={m}")]);
+            let table = tone_table(&config);
+            let h = 10.0;
+            let slope = (table.error(h) - table.error(-h)) / (2.0 * h);
+            (m, slope, table.error(-40.8e3))
+        })
+        .collect();
+    let (_, s8, e8) = rows[3];
+    let (_, s16, e16) = rows[4];
+    // Second-order convergence: the limit is x16 + (x16 - x8)/3.
+    let (slope_limit, error_limit) = (s16 + (s16 - s8) / 3.0, e16 + (e16 - e8) / 3.0);
+    println!("  M   slope/limit - 1   error(-40.8 kHz)/limit - 1");
+    for &(m, slope, error) in &rows {
+        println!(
+            "{m:3}   {:+.2e}         {:+.2e}",
+            slope / slope_limit - 1.0,
+            error / error_limit - 1.0
+        );
+    }
+    let (_, s1, e1) = rows[0];
+    assert!(
+        (s1 / slope_limit - 1.0).abs() < 1e-3,
+        "{s1} vs {slope_limit}"
+    );
+    assert!(
+        (e1 / error_limit - 1.0).abs() < 1e-3,
+        "{e1} vs {error_limit}"
+    );
+    // And it is a real convergence, not a coincidence at one point: every M agrees.
+    for &(m, slope, _) in &rows {
+        assert!((slope / slope_limit - 1.0).abs() < 1e-5, "M = {m}: {slope}");
     }
 }
