@@ -3,13 +3,9 @@
 //!
 //! Each direction's cavity field obeys `E[k] = κ1·E_in[k] + R·e^{iψ}·E[k-M]` on a grid of step
 //! τ/M, ψ = 2πτ·ν_res (the resonance frequency relative to the simulation frame). The M
-//! interleaved sub-grids (offsets (j + ½)·τ/M, see [`Timing::sample_offset`]) do not talk to
+//! interleaved sub-grids (offsets τ/M, 2τ/M, … τ, see [`Timing::sample_offset`]) do not talk to
 //! each other: each is a recursion of step τ, so the engine runs M of them, each through the
-//! whole period. The samples sit in the middle of their sub-step, so a half's sum is the midpoint
-//! rule for the detected intensity's integral over the half: the discriminant converges at
-//! M = 1 (slope within 1e-6 of the M → ∞ limit for the paper's gyro; samples at the ends of the
-//! sub-steps, aligned with the triangle turns, overstate it by 1.24 % at M = 1 and converge as
-//! 1/M; `tests/optics.rs` has the table).
+//! whole period.
 //!
 //! Speed comes from a co-rotating frame: with E_in = e^{iΦ[k]} (all phases of the light:
 //! laser tuning, phase noise, triangle, sawtooth) the field G[k] = E[k]·e^{-iΦ[k]} obeys
@@ -22,6 +18,12 @@
 //! increment on the sub-step grid, shared by all sub-grids since it is one laser) and applied
 //! to the multiplier by a second-order rotation (1 - d²/2, -d): its modulus error d⁴/8 ≈ 1e-6 of
 //! the round-trip loss for a 5 kHz laser, its phase error d³/6 has zero mean.
+//!
+//! Detection: each half's sum of samples is closed into the trapezoid rule for the detected
+//! intensity's integral over the half (half the sample at each turn, taken from the sub-grid
+//! whose samples fall on the turns), an in-step integration of the photocurrent: the
+//! discriminant then converges at one sample per round trip (`tests/optics.rs` has the table),
+//! where the plain sum overstated the slope by 1.24 % and converged as 1/M.
 //!
 //! Field units: κ1 = 1 - R, so the on-resonance steady-state intensity |G|² is 1 and the
 //! half-period sums are in units of the resonance's peak signal times samples.
@@ -102,6 +104,17 @@ struct Cavity {
     re: [f64; 2],
     im: [f64; 2],
     power: [f64; 2],
+}
+
+impl Cavity {
+    /// The detected intensity of both directions now (its mean for [`PhaseNoise::Expected`]).
+    fn intensity(&self, expected: bool) -> [f64; 2] {
+        if expected {
+            self.power
+        } else {
+            [0, 1].map(|l| self.re[l] * self.re[l] + self.im[l] * self.im[l])
+        }
+    }
 }
 
 /// The round-trip-resolved optics of both directions.
@@ -273,13 +286,7 @@ impl FieldOptics {
                     // ρ and ξ after the step k (`next`), from the end of the second period.
                     let (mut rho_next, mut xi_next) = (0.0, (0.0, 0.0));
                     for k in (0..2 * n).rev() {
-                        let q = if k / n != target {
-                            0.0
-                        } else if k % n < n / 2 {
-                            q_scale
-                        } else {
-                            -q_scale
-                        };
+                        let q = q_scale * demod_weight(k, target, n, j + 1 == m);
                         let (b_re, b_im, g) = multiplier[k + 1][l];
                         let rho = q + g * rho_next;
                         // ξ_k = b_{k+1}·(2κ1·ρ_{k+1} + ξ_{k+1}).
@@ -371,13 +378,23 @@ impl FieldOptics {
         let o = t.sample_offset(j);
         self.collect_bounds(o, drive);
         let mut cavity = self.cavities[j];
+        // The sub-grid whose samples fall on the triangle turns closes each half's sum into
+        // the trapezoid rule (see the module notes): half its intensity before a run, minus
+        // half after it, telescoping to the half's two ends.
+        let closing = j + 1 == t.substeps;
+        let expected = self.phase_noise == PhaseNoise::Expected;
         for i in 0..self.bounds.len() {
             let start = self.bounds[i];
             let end = self.bounds.get(i + 1).copied().unwrap_or(n);
             let x = (start as f64 + o) * tau;
             let m = self.multipliers(x, drive);
             let noise = &self.step_noise[start..end];
-            let sums = if self.phase_noise == PhaseNoise::Expected {
+            let before = if closing {
+                cavity.intensity(expected)
+            } else {
+                [0.0; 2]
+            };
+            let mut sums = if expected {
                 self.expected(&mut cavity, m, end - start)
             } else {
                 advance(
@@ -389,6 +406,12 @@ impl FieldOptics {
                     noise,
                 )
             };
+            if closing {
+                let after = cavity.intensity(expected);
+                for l in 0..2 {
+                    sums[l] += 0.5 * (before[l] - after[l]);
+                }
+            }
             let h = usize::from(start >= half);
             out.sums[0][h] += sums[0];
             out.sums[1][h] += sums[1];
@@ -516,6 +539,27 @@ impl FieldOptics {
             }
         }
         phase
+    }
+}
+
+/// Weight of step k (of two periods, n steps each) in the demodulated error of period
+/// `target`: +1 in its up half, -1 in its down half; on the sub-grid that closes the halves'
+/// trapezoid rule (`closing`), 0 for the up half's last step, -1/2 for the down half's last, and
+/// +1/2 for the previous period's last.
+fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> f64 {
+    let start = target * n;
+    if closing && k + 1 == start {
+        return 0.5;
+    }
+    if !(start..start + n).contains(&k) {
+        return 0.0;
+    }
+    let i = k - start;
+    match (closing, i) {
+        (true, i) if i + 1 == n / 2 => 0.0,
+        (true, i) if i + 1 == n => -0.5,
+        (_, i) if i < n / 2 => 1.0,
+        _ => -1.0,
     }
 }
 

@@ -2,7 +2,7 @@
 //! of them, and the output sample made of whole modulation periods.
 //!
 //! The recursion advances by one round trip τ per step on each of M interleaved sub-grids (offset
-//! by τ/M, each sampled in the middle of its sub-step), so the modulation period must be a whole number N of round trips, and N must be even
+//! by τ/M), so the modulation period must be a whole number N of round trips, and N must be even
 //! so the triangle's two halves are equal (an odd count biases the lock). The configured f_m is
 //! therefore rounded to the nearest f_m' = 1/(N·τ) with N even (50 kHz becomes 50.21 kHz for the
 //! paper's 96.7 ns round trip, N = 206); the triangle keeps its configured FM deviation in Hz,
@@ -74,10 +74,10 @@ impl Timing {
     }
 
     /// Position of sub-grid j's samples within a round trip, in round trips: sample n of the
-    /// sub-grid is at (n + o)·τ after the modulation period's start, o = (j + ½)/M, the middle of
-    /// the j-th sub-step (the midpoint rule for the intensity's integral over each half).
+    /// sub-grid is at (n + o)·τ after the modulation period's start, o = (j + 1)/M (the last
+    /// sub-grid's samples fall on the triangle turns).
     pub fn sample_offset(&self, j: usize) -> f64 {
-        (j as f64 + 0.5) / self.substeps as f64
+        (j + 1) as f64 / self.substeps as f64
     }
 
     /// ADC samples per triangle half and direction, M·N/2 (one per field step).

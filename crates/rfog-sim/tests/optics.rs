@@ -71,11 +71,10 @@ fn steady_field(r: f64, detuning_hz: f64, fsr_hz: f64) -> (f64, f64) {
 }
 
 /// The demodulated error of square-wave FM of ±`deviation_hz` on the ring's recursion
-/// G_k = κ1 + R·e^{-2πiτ·ν_k}·G_{k-1}, sampled in the middle of each round trip, in closed form:
-/// each half's first round trip straddles the switch (half at each frequency, so its phase
-/// advance is the mean detuning's), the rest are at δ ± d; the periodic steady state is
-/// G_0 = (Σ inputs propagated over a period)/(1 - Π multipliers).
-fn midpoint_periodic_demod(
+/// G_k = κ1 + R·e^{-2πiτ·ν_k}·G_{k-1}, sampled at the end of each round trip (the switches fall
+/// on samples), each half's sum closed into the trapezoid rule, in closed form: the periodic
+/// steady state is G_0 = (Σ inputs propagated over a period)/(1 - Π multipliers).
+fn trapezoid_periodic_demod(
     r: f64,
     tau_s: f64,
     detuning_hz: f64,
@@ -85,11 +84,12 @@ fn midpoint_periodic_demod(
     use num_complex::Complex64;
     let multiplier = |nu: f64| Complex64::from_polar(r, -2.0 * PI * tau_s * nu);
     let nus: Vec<f64> = (0..2 * half)
-        .map(|k| match k {
-            0 => detuning_hz,
-            k if k == half => detuning_hz,
-            k if k < half => detuning_hz + deviation_hz,
-            _ => detuning_hz - deviation_hz,
+        .map(|k| {
+            if k < half {
+                detuning_hz + deviation_hz
+            } else {
+                detuning_hz - deviation_hz
+            }
         })
         .collect();
     let c = Complex64::new(1.0 - r, 0.0);
@@ -100,12 +100,16 @@ fn midpoint_periodic_demod(
         product *= multiplier(nu);
     }
     let mut g = g / (1.0 - product);
-    let mut sums = [0.0; 2];
-    for (k, &nu) in nus.iter().enumerate() {
+    let mut intensity = vec![g.norm_sqr()];
+    for &nu in &nus {
         g = c + multiplier(nu) * g;
-        sums[usize::from(k >= half)] += g.norm_sqr();
+        intensity.push(g.norm_sqr());
     }
-    (sums[0] - sums[1]) / half as f64
+    // intensity[k + 1] is step k's; intensity[0] the previous period's last step's.
+    let trapezoid = |from: usize, to: usize| {
+        intensity[from + 1..=to].iter().sum::<f64>() + 0.5 * (intensity[from] - intensity[to])
+    };
+    (trapezoid(0, half) - trapezoid(half, 2 * half)) / half as f64
 }
 
 #[test]
@@ -122,7 +126,7 @@ fn discriminant_matches_the_exact_periodic_solution_and_the_quasi_static_curve()
         let [up, down] = halves(&mut o, &timing, detuning);
         let engine = up - down;
         // The same recursion solved in closed form: agreement to rounding.
-        let exact = midpoint_periodic_demod(r, timing.round_trip_s, detuning, deviation, n);
+        let exact = trapezoid_periodic_demod(r, timing.round_trip_s, detuning, deviation, n);
         assert!(
             (engine - exact).abs() < 1e-9,
             "{detuning}: {engine} vs {exact}"
@@ -186,7 +190,7 @@ fn phase_noise_response_sums_to_the_broadened_slope() {
     }
 }
 
-/// Sampling each sub-step in its middle makes the discriminant converge at one sub-grid: the
+/// The trapezoid rule over each half makes the discriminant converge at one sub-grid: the
 /// slope at lock and the error at the 50 °/s detuning against M (the M → ∞ limit by Richardson
 /// extrapolation of the two finest, whose difference bounds what is left).
 #[test]
