@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 
 /// The gyro configuration file and its overrides.
 #[derive(Debug, Args)]
@@ -21,6 +21,24 @@ impl ConfigArgs {
     /// Reads, overrides and validates the configuration.
     pub fn load(&self) -> Result<GyroConfig> {
         Ok(GyroConfig::load(&self.config, &self.overrides)?)
+    }
+}
+
+/// The twin's physics engine on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EngineArg {
+    /// Round-trip field recursion (the reference).
+    Field,
+    /// One step per modulation period from a field-computed table.
+    Fast,
+}
+
+impl From<EngineArg> for rfog_sim::Engine {
+    fn from(engine: EngineArg) -> Self {
+        match engine {
+            EngineArg::Field => rfog_sim::Engine::Field,
+            EngineArg::Fast => rfog_sim::Engine::Fast,
+        }
     }
 }
 

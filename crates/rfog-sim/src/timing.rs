@@ -9,7 +9,7 @@
 //! so its phase excursion is Φ = π·deviation/f_m'. The output sample is a whole number K of
 //! modulation periods, so the output rate is f_m'/K, close to the configured one.
 
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 
 use crate::SimError;
 
@@ -88,10 +88,5 @@ impl Timing {
     /// ADC sample rate M/τ, Hz.
     pub fn adc_rate_hz(&self) -> f64 {
         self.substeps as f64 / self.round_trip_s
-    }
-
-    /// Field steps per simulated second, both sub-grids counted (per direction).
-    pub fn steps_per_second(&self) -> f64 {
-        self.adc_rate_hz()
     }
 }
