@@ -7,7 +7,7 @@
 mod common;
 
 use common::*;
-use rfog_physics::GyroConfig;
+use rfog_config::GyroConfig;
 use rfog_sim::{Engine, Gyro, Input};
 
 /// One comparison: overrides of the paper preset, the equivalent rate, and the antithetic
