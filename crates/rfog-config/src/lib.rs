@@ -42,6 +42,30 @@ pub enum ConfigError {
     },
 }
 
+/// The gyro's truth against its nominal values, for checking corrections.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TruthReport {
+    /// Sagnac split per °/s the nominal values give (what the sawtooth calculator uses), Hz.
+    pub nominal_sagnac_hz_per_deg_s: f64,
+    /// Sagnac split per °/s of the gyro as built, Hz.
+    pub true_sagnac_hz_per_deg_s: f64,
+    /// The true Sagnac diameter 4A/L, m.
+    pub sagnac_diameter_m: f64,
+    /// Nominal 2Vπ, V (the sawtooth amplitude the calculator sets by default).
+    pub nominal_v_2pi_v: f64,
+    /// True 2Vπ, V.
+    pub true_v_2pi_v: f64,
+    /// The equivalence error the truth causes: the true split per °/s over the nominal, minus
+    /// one. A sawtooth set for a nominal rate then stands for a rate this much lower, so the
+    /// turntable's scale factor comes out this much above the equivalent input's (to first
+    /// order, with an ideal sawtooth).
+    pub equivalence_error: f64,
+}
+
+fn truth_is_nominal(t: &TruthSection) -> bool {
+    *t == TruthSection::default()
+}
+
 /// One gyro and its bench, as read from a TOML file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +96,9 @@ pub struct GyroConfig {
     /// Digital-twin settings.
     #[serde(default)]
     pub simulation: SimulationSection,
+    /// The gyro as built, where it differs from the nominal values (the twin's truth).
+    #[serde(default, skip_serializing_if = "truth_is_nominal")]
+    pub truth: TruthSection,
     /// The test plan, interpreted by the test station (kept as raw TOML here).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan: Option<toml::Table>,
@@ -106,6 +133,47 @@ impl GyroConfig {
             message: v.message,
         })?;
         Ok(config)
+    }
+
+    /// The gyro as built: this configuration with the `[truth]` values in place of the nominal
+    /// ones (the winding's Sagnac diameter and wound fraction, group index, Vπ, the generator's
+    /// flyback and amplitude error) and an empty `[truth]`. The digital twin is built from it;
+    /// without a `[truth]` it is this configuration.
+    pub fn as_built(&self) -> GyroConfig {
+        let mut built = self.clone();
+        let t = std::mem::take(&mut built.truth);
+        if let Some(w) = t.winding {
+            built.coil.diameter_m = w.area_mean_diameter_m();
+            built.coil.wound_fraction = w.wound_length_m() / self.coil.fiber_length_m;
+        }
+        if let Some(n) = t.group_index {
+            built.coil.group_index = n;
+        }
+        if let Some(v) = t.v_pi_v {
+            built.modulator.v_pi_v = v;
+        }
+        if let Some(f) = t.flyback_s {
+            built.signal_generator.flyback_s = f;
+        }
+        if let Some(a) = t.amplitude_error {
+            built.signal_generator.amplitude_error = a;
+        }
+        built
+    }
+
+    /// What the truth does to the equivalence of the sawtooth with a rate (see [`TruthReport`]).
+    pub fn truth_report(&self) -> TruthReport {
+        let built = self.as_built();
+        let (nominal, true_coil) = (self.coil(), built.coil());
+        let per_deg_s = |c: &Coil| c.split_hz(1.0);
+        TruthReport {
+            nominal_sagnac_hz_per_deg_s: per_deg_s(&nominal),
+            true_sagnac_hz_per_deg_s: per_deg_s(&true_coil),
+            sagnac_diameter_m: true_coil.effective_diameter_m(),
+            nominal_v_2pi_v: 2.0 * self.modulator.v_pi_v,
+            true_v_2pi_v: 2.0 * built.modulator.v_pi_v,
+            equivalence_error: per_deg_s(&true_coil) / per_deg_s(&nominal) - 1.0,
+        }
     }
 
     /// The coil for the Sagnac relation.

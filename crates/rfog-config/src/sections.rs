@@ -220,6 +220,73 @@ impl Default for TurntableSection {
     }
 }
 
+/// `[truth]`: the gyro as it was built, where it differs from the nominal values of the other
+/// sections (the datasheet values a test engineer has). The digital twin is built from the
+/// truth ([`crate::GyroConfig::as_built`]); everything the test system computes (sawtooth
+/// settings, equivalent rates) uses the nominal sections. A missing key is the nominal value.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TruthSection {
+    /// The coil's winding; its Sagnac diameter replaces `coil.diameter_m` and
+    /// `coil.wound_fraction` (see [`Winding`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winding: Option<Winding>,
+    /// The fiber's true group index (round-trip time and Sagnac relation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group_index: Option<f64>,
+    /// The modulator's true half-wave voltage, V.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_pi_v: Option<f64>,
+    /// The signal generator's true flyback time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flyback_s: Option<f64>,
+    /// The signal generator's true relative amplitude error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude_error: Option<f64>,
+}
+
+/// `[truth.winding]`: a layer-by-layer winding on a spool: `layers` layers of
+/// `turns_per_layer` turns of a fiber of outer (coating) diameter `fiber_outer_diameter_m`;
+/// layer i (from 0) has diameter spool + (2i + 1)·fiber. It encloses A = Σ turns·πD_i²/4 with
+/// wound length L_w = Σ turns·πD_i; the rest of `coil.fiber_length_m` is unwound (leads). The
+/// Sagnac diameter 4A/L is then the area-weighted mean layer diameter times L_w/L.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Winding {
+    /// Diameter of the spool the first layer lies on, m.
+    pub spool_diameter_m: f64,
+    /// Outer diameter of the coated fiber, m.
+    pub fiber_outer_diameter_m: f64,
+    /// Turns in each layer.
+    pub turns_per_layer: u32,
+    /// Number of layers.
+    pub layers: u32,
+}
+
+impl Winding {
+    fn layer_diameters_m(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.layers)
+            .map(|i| self.spool_diameter_m + f64::from(2 * i + 1) * self.fiber_outer_diameter_m)
+    }
+
+    /// Fiber length on the spool, m.
+    pub fn wound_length_m(&self) -> f64 {
+        let turns = f64::from(self.turns_per_layer);
+        self.layer_diameters_m()
+            .map(|d| turns * std::f64::consts::PI * d)
+            .sum()
+    }
+
+    /// Area-weighted mean layer diameter Σ D_i²/Σ D_i, m: the diameter whose turns enclose
+    /// the winding's area for its wound length.
+    pub fn area_mean_diameter_m(&self) -> f64 {
+        let (sum, squares) = self
+            .layer_diameters_m()
+            .fold((0.0, 0.0), |(s, q), d| (s + d, q + d * d));
+        squares / sum
+    }
+}
+
 /// `[simulation]`: the digital twin.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

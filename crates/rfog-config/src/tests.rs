@@ -113,3 +113,103 @@ fn unreadable_file_is_named() {
         .to_string();
     assert!(e.starts_with("/no/such/gyro.toml: cannot read"), "{e}");
 }
+
+#[test]
+fn winding_geometry_against_hand_computed_values() {
+    // One layer of 10 turns of 0.25 mm fiber on a 0.1 m spool: diameter 0.10025 m.
+    let one = Winding {
+        spool_diameter_m: 0.1,
+        fiber_outer_diameter_m: 250e-6,
+        turns_per_layer: 10,
+        layers: 1,
+    };
+    assert!((one.area_mean_diameter_m() - 0.10025).abs() < 1e-15);
+    assert!((one.wound_length_m() - 10.0 * std::f64::consts::PI * 0.10025).abs() < 1e-12);
+    // Two layers: diameters 0.10025 and 0.10075; Σ D²/Σ D.
+    let two = Winding { layers: 2, ..one };
+    let (a, b) = (0.10025f64, 0.10075f64);
+    assert!((two.area_mean_diameter_m() - (a * a + b * b) / (a + b)).abs() < 1e-15);
+}
+
+#[test]
+fn missing_truth_is_nominal_and_the_truth_replaces_what_it_names() {
+    let text = paper_text();
+    let start = text.find("[truth]").unwrap();
+    let end = text.find("# The paper's study").unwrap();
+    let no_truth = format!("{}{}", &text[..start], &text[end..]);
+    let nominal = GyroConfig::from_toml_str(&no_truth, Path::new("gyro.toml"), &[]).unwrap();
+    let built = nominal.as_built();
+    assert_eq!(
+        toml::to_string(&built).unwrap(),
+        toml::to_string(&nominal).unwrap()
+    );
+    assert_eq!(nominal.truth_report().equivalence_error, 0.0);
+    let overrides = [
+        "truth.group_index=1.468",
+        "truth.v_pi_v=7.0",
+        "truth.flyback_s=1e-7",
+        "truth.amplitude_error=-0.02",
+    ]
+    .map(String::from);
+    let c = GyroConfig::from_toml_str(&no_truth, Path::new("gyro.toml"), &overrides).unwrap();
+    let b = c.as_built();
+    assert_eq!(b.coil.group_index, 1.468);
+    assert_eq!(b.modulator.v_pi_v, 7.0);
+    assert_eq!(b.signal_generator.flyback_s, 1e-7);
+    assert_eq!(b.signal_generator.amplitude_error, -0.02);
+    assert_eq!(b.truth, TruthSection::default());
+    // The nominal values stay what the calculator uses.
+    assert_eq!(c.coil.group_index, 1.449);
+    let r = c.truth_report();
+    assert!((r.equivalence_error - (1.449 / 1.468 - 1.0)).abs() < 1e-12);
+    assert_eq!((r.nominal_v_2pi_v, r.true_v_2pi_v), (13.68, 14.0));
+}
+
+#[test]
+fn equivalence_error_against_winding_geometry() {
+    // The paper's coil (20 m, 0.105 m taken as the spool) wound in layers of fibers of common
+    // coating diameters: the Sagnac diameter 4A/L against the nominal 0.105 m. Layers of a thin
+    // fiber push it up; fiber left off the spool pulls it down.
+    let config = GyroConfig::load(&paper_path(), &[]).unwrap();
+    println!("fiber OD µm  layers  turns/layer  wound m  equivalence error %");
+    let mut seen = Vec::new();
+    for (od, layers, turns) in [
+        (165e-6, 6, 10),
+        (165e-6, 4, 15),
+        (250e-6, 4, 15),
+        (250e-6, 2, 30),
+        (165e-6, 3, 20),
+    ] {
+        let mut c = config.clone();
+        let w = Winding {
+            spool_diameter_m: 0.105,
+            fiber_outer_diameter_m: od,
+            turns_per_layer: turns,
+            layers,
+        };
+        c.truth.winding = Some(w);
+        let e = c.truth_report().equivalence_error;
+        // By hand: Σ turns·π·D_i² / L over 0.105.
+        let hand: f64 = (0..layers)
+            .map(|i| {
+                let d = 0.105 + f64::from(2 * i + 1) * od;
+                f64::from(turns) * std::f64::consts::PI * d * d
+            })
+            .sum::<f64>()
+            / 20.0
+            / 0.105
+            - 1.0;
+        assert!((e - hand).abs() < 1e-12, "{e} vs {hand}");
+        println!(
+            "{:11.0}  {layers:6}  {turns:11}  {:7.3}  {:+.3}",
+            od * 1e6,
+            w.wound_length_m(),
+            100.0 * e
+        );
+        seen.push(e);
+    }
+    // The preset's winding: 0.84 %, the sign and size of the paper's 0.78 %.
+    let preset = config.truth_report().equivalence_error;
+    assert!((preset - seen[0]).abs() < 1e-15);
+    assert!((0.0070..0.0095).contains(&preset), "{preset}");
+}

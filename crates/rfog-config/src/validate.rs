@@ -207,6 +207,50 @@ impl GyroConfig {
         )?;
         positive("turntable.vibration_frequency_hz", t.vibration_frequency_hz)?;
 
+        let t = &self.truth;
+        if let Some(w) = &t.winding {
+            positive("truth.winding.spool_diameter_m", w.spool_diameter_m)?;
+            positive(
+                "truth.winding.fiber_outer_diameter_m",
+                w.fiber_outer_diameter_m,
+            )?;
+            if w.fiber_outer_diameter_m > 0.01 {
+                return fail(
+                    "truth.winding.fiber_outer_diameter_m",
+                    w.fiber_outer_diameter_m,
+                    "is above 10 mm (the key is in metres)",
+                );
+            }
+            if w.turns_per_layer == 0 {
+                return fail("truth.winding.turns_per_layer", 0, "must be at least 1");
+            }
+            if w.layers == 0 {
+                return fail("truth.winding.layers", 0, "must be at least 1");
+            }
+            if w.wound_length_m() > c.fiber_length_m {
+                return fail(
+                    "truth.winding.turns_per_layer",
+                    w.turns_per_layer,
+                    &format!(
+                        "the winding needs {:.3} m of fiber, more than coil.fiber_length_m",
+                        w.wound_length_m()
+                    ),
+                );
+            }
+        }
+        if let Some(n) = t.group_index {
+            within("truth.group_index", n, 1.0, 4.0)?;
+        }
+        if let Some(v) = t.v_pi_v {
+            positive("truth.v_pi_v", v)?;
+        }
+        if let Some(f) = t.flyback_s {
+            non_negative("truth.flyback_s", f)?;
+        }
+        if let Some(a) = t.amplitude_error {
+            within("truth.amplitude_error", a, -0.5, 0.5)?;
+        }
+
         let s = &self.simulation;
         within(
             "simulation.substeps_per_round_trip",

@@ -110,7 +110,9 @@ struct PeriodOut {
 impl Gyro {
     /// Builds the twin, switches it on and runs the warm-up (`simulation.warm_up_s`) so the
     /// laser is locked before the first sample; errors if it is not. A warm-up of 0 starts cold
-    /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies.
+    /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies. The gyro is
+    /// the configuration's truth ([`GyroConfig::as_built`]); a sawtooth's equivalent rate in
+    /// [`Sample::true_rate_deg_s`] is the nominal one, as the test system computes it.
     pub fn new(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
         Self::build(config, engine, seed, false)
     }
@@ -131,6 +133,10 @@ impl Gyro {
         seed: u64,
         mirrored: bool,
     ) -> Result<Self, SimError> {
+        // The gyro is built from its truth; the equivalent rate a sawtooth stands for is what
+        // the test system computes, from the nominal values.
+        let calculator = config.sawtooth();
+        let config = &config.as_built();
         let timing = Timing::new(config)?;
         let resonator = config.resonator();
         let peak = resonator.peak_transmission();
@@ -176,7 +182,7 @@ impl Gyro {
         let mut gyro = Self {
             config: config.clone(),
             coil: config.coil(),
-            calculator: config.sawtooth(),
+            calculator,
             timing,
             engine,
             optics,

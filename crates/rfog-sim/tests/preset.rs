@@ -71,16 +71,58 @@ fn engines_agree_exactly_when_quiet() {
 
 #[test]
 fn ideal_turntable_and_ideal_sawtooth_give_the_same_output() {
-    let config = quiet(&[
+    let mut config = quiet(&[
         "turntable.max_acceleration_deg_s2=1e9",
         "turntable.vibration_jitter_hz_per_deg_s=0",
     ]);
+    config.truth = Default::default();
     let mut gyro = field(&config);
     for rate in paper_rates().into_iter().filter(|&r| r != 0.0) {
         let table = mean_counts(&mut gyro, Input::Turntable { rate_deg_s: rate }, 0.02, 0.03);
         let saw = mean_counts(&mut gyro, equivalent(&config, rate), 0.02, 0.03);
         assert!((saw / table - 1.0).abs() < 1e-3, "{rate}: {saw} vs {table}");
     }
+}
+
+/// The preset's truth (its winding) against its nominal coil: the turntable's scale factor
+/// comes out above the equivalent input's by the truth's equivalence error (the paper: 0.78 %),
+/// with the table's disturbances off.
+#[test]
+fn the_winding_puts_the_turntable_scale_factor_above_the_equivalent_one() {
+    let config = quiet(&[
+        "turntable.max_acceleration_deg_s2=1e9",
+        "turntable.vibration_jitter_hz_per_deg_s=0",
+    ]);
+    let expected = config.truth_report().equivalence_error;
+    let mut gyro = field(&config);
+    let rates = paper_rates();
+    let [table, saw]: [Vec<f64>; 2] = [true, false].map(|on_table| {
+        rates
+            .iter()
+            .map(|&rate| {
+                let input = if on_table {
+                    Input::Turntable { rate_deg_s: rate }
+                } else {
+                    equivalent(&config, rate)
+                };
+                mean_counts(&mut gyro, input, 0.02, 0.03)
+            })
+            .collect()
+    });
+    let (k_table, _, _) = fit_and_nonlinearity(&rates, &table);
+    let (k_saw, _, _) = fit_and_nonlinearity(&rates, &saw);
+    let deviation = k_table / k_saw - 1.0;
+    println!(
+        "turntable K {k_table:.0}, equivalent K {k_saw:.0}: {:+.3} % (truth: {:+.3} %)",
+        100.0 * deviation,
+        100.0 * expected
+    );
+    assert!(expected > 0.007, "{expected}");
+    // The open-loop output's curvature sees the same detunings either way: only the split.
+    assert!(
+        (deviation - expected).abs() < 2e-4,
+        "{deviation} vs {expected}"
+    );
 }
 
 #[test]
