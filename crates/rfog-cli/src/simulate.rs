@@ -51,6 +51,10 @@ pub struct SimulateArgs {
     /// Output format of the summary.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// Also print the gyro's truth against its nominal values (`[truth]`): true and nominal
+    /// Sagnac split per °/s, true 2Vπ, and the equivalence error they cause.
+    #[arg(long)]
+    truth_report: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -78,6 +82,8 @@ struct Summary {
     all_locked: bool,
     real_time_factor: f64,
     round_trip_steps_per_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    truth: Option<rfog_config::TruthReport>,
 }
 
 /// Running mean and variance (Welford).
@@ -226,6 +232,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         all_locked,
         real_time_factor: simulated_s / wall_s,
         round_trip_steps_per_s: (engine == Engine::Field).then(|| steps as f64 / wall_s),
+        truth: args.truth_report.then(|| config.truth_report()),
     };
     print_summary(&summary, args.format);
     Ok(())
@@ -261,5 +268,35 @@ fn print_summary(s: &Summary, format: Format) {
     match format {
         Format::Csv => print_csv(&header, &row),
         _ => print_table(&header, &row),
+    }
+    if let Some(t) = &s.truth {
+        let header = ["quantity", "nominal", "true"];
+        let rows = vec![
+            vec![
+                "sagnac_hz_per_deg_s".to_owned(),
+                format!("{:.4}", t.nominal_sagnac_hz_per_deg_s),
+                format!("{:.4}", t.true_sagnac_hz_per_deg_s),
+            ],
+            vec![
+                "v_2pi_v".to_owned(),
+                format!("{:.4}", t.nominal_v_2pi_v),
+                format!("{:.4}", t.true_v_2pi_v),
+            ],
+            vec![
+                "sagnac_diameter_m".to_owned(),
+                String::new(),
+                format!("{:.6}", t.sagnac_diameter_m),
+            ],
+            vec![
+                "equivalence_error".to_owned(),
+                String::new(),
+                format!("{:+.6}", t.equivalence_error),
+            ],
+        ];
+        println!();
+        match format {
+            Format::Csv => print_csv(&header, &rows),
+            _ => print_table(&header, &rows),
+        }
     }
 }

@@ -116,3 +116,49 @@ fn bad_arguments_are_named() {
     refused(&args("equivalent", "1", "0.01"), "--settle-s");
     refused(&args("equivalent", "1", "-1"), "--seconds");
 }
+
+#[test]
+fn truth_report_gives_the_true_sagnac_coefficient_and_the_equivalence_error() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            "-c",
+            "examples/paper.toml",
+            "--input",
+            "equivalent",
+            "--rate",
+            "10",
+            "--seconds",
+            "0.1",
+            "--engine",
+            "fast",
+            "--truth-report",
+            "--format",
+            "json",
+        ];
+        args.extend_from_slice(extra);
+        json(&rfog(&args))["truth"].clone()
+    };
+    let t = run(&[]);
+    let nominal = t["nominal_sagnac_hz_per_deg_s"].as_f64().unwrap();
+    let truth = t["true_sagnac_hz_per_deg_s"].as_f64().unwrap();
+    let error = t["equivalence_error"].as_f64().unwrap();
+    // Table 1: 8.16 kHz per 10 °/s nominally; the preset's winding 0.84 % above.
+    assert!((nominal * 10.0 / 8160.0 - 1.0).abs() < 1e-3, "{t}");
+    assert!((truth / nominal - 1.0 - error).abs() < 1e-12, "{t}");
+    assert!((0.007..0.0095).contains(&error), "{t}");
+    assert_eq!(t["true_v_2pi_v"].as_f64(), Some(13.68));
+    // A true group index above the nominal one lowers the true coefficient by its ratio.
+    let t = run(&[
+        "--set",
+        "truth.group_index=1.468",
+        "--set",
+        "truth.v_pi_v=7",
+    ]);
+    let e = t["equivalence_error"].as_f64().unwrap();
+    assert!(
+        ((1.0 + e) / (1.0 + error) - 1.449 / 1.468).abs() < 1e-9,
+        "{t}"
+    );
+    assert_eq!(t["true_v_2pi_v"].as_f64(), Some(14.0));
+}
