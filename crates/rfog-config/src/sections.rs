@@ -121,6 +121,12 @@ pub struct DetectorSection {
     pub adc_full_scale_v: f64,
     /// Whether shot, thermal and RIN noise and quantization are simulated.
     pub noise: bool,
+    /// Quantize every ADC sample (its thermal and shot noise drawn per sample, codes clipped
+    /// at 0 and full scale and the clips counted) instead of the statistical quantization term
+    /// of the half sums. The field engine only (the fast engine keeps the statistical term);
+    /// about six times slower (4x real time for the paper's gyro).
+    #[serde(default)]
+    pub adc_per_sample: bool,
 }
 
 impl Default for DetectorSection {
@@ -132,6 +138,7 @@ impl Default for DetectorSection {
             adc_bits: 14,
             adc_full_scale_v: 2.0,
             noise: true,
+            adc_per_sample: false,
         }
     }
 }

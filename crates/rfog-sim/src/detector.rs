@@ -12,6 +12,10 @@
 //! - quantization: a dithered ADC (the analog noise per sample above half an LSB, see
 //!   [`Detector::dither_lsb`]) adds white error of variance LSB²/12 per sample.
 //!
+//! With `detector.adc_per_sample` (field engine) every sample is digitized instead
+//! ([`Detector::demodulate_samples`]): its thermal and shot noise drawn per sample, rounded to
+//! a code, clipped at 0 and full scale; the RIN stays one draw per half (its mean over the half).
+//!
 //! The demodulated value is normalized to the resonance's peak signal: a fixed digital gain set
 //! from the nominal optical power, so power fluctuations reach the output as they would.
 
@@ -37,6 +41,14 @@ pub struct Detector {
     /// RIN relative variance per sample.
     rin_variance: f64,
     lsb_v: f64,
+    /// Per-sample ADC ([`Self::demodulate_samples`]): thermal variance per sample (no
+    /// quantization term), the largest code, the time grid, the clips so far, and the closing
+    /// sub-grid's last sample of the previous period (its trapezoid half weight), V.
+    thermal_v2: f64,
+    max_code: f64,
+    timing: Timing,
+    clipped: u64,
+    previous_last_v: [f64; 2],
     rng: NoiseSource,
 }
 
@@ -76,6 +88,11 @@ impl Detector {
             shot_variance_v2: 2.0 * ELECTRON_CHARGE_C * peak_a * bandwidth_hz * z * z,
             rin_variance: 10f64.powf(config.laser.rin_db_per_hz / 10.0) * bandwidth_hz,
             lsb_v,
+            thermal_v2,
+            max_code: 2f64.powi(d.adc_bits as i32) - 1.0,
+            timing: *timing,
+            clipped: 0,
+            previous_last_v: [0.0; 2],
             rng: NoiseSource::new(seed, "detectors"),
         })
     }
@@ -107,6 +124,56 @@ impl Detector {
             let rin = self.peak_v.powi(2) * self.rin_variance / n * (up * up + down * down);
             (independent + rin).sqrt() / (n * self.peak_v)
         })
+    }
+
+    /// ADC samples clipped at 0 or full scale so far (per-sample ADC only).
+    pub fn clipped_samples(&self) -> u64 {
+        self.clipped
+    }
+
+    /// Demodulated [CW, CCW] errors from every sample of a period (`samples[d][j·N + k]`, the
+    /// field engine's [`crate::field::FieldOptics::samples`]), each sample digitized for real:
+    /// voltage peak·I·(1 + RIN of its half) plus thermal and shot noise drawn per sample,
+    /// rounded to a code of `adc_bits` over `adc_full_scale_v`, clipped at 0 and full scale
+    /// (counted), and summed with the demodulator's weights (the trapezoid closing of the
+    /// halves on the sub-grid that samples the turns).
+    pub fn demodulate_samples(&mut self, samples: &[Vec<f64>; 2]) -> [f64; 2] {
+        let (m, n) = (self.timing.substeps, self.timing.steps_per_period);
+        let rin = if self.noise_on {
+            let scale = (self.rin_variance / self.samples_per_half).sqrt();
+            [scale * self.rng.normal(), scale * self.rng.normal()]
+        } else {
+            [0.0; 2]
+        };
+        let mut out = [0.0; 2];
+        for (d, value) in out.iter_mut().enumerate() {
+            let mut sum_v = 0.0;
+            for j in 0..m {
+                let closing = j + 1 == m;
+                for k in 0..n {
+                    let intensity = samples[d][j * n + k];
+                    let h = usize::from(k >= n / 2);
+                    let mut v = self.peak_v * intensity * (1.0 + rin[h]);
+                    if self.noise_on {
+                        let variance = self.thermal_v2 + self.shot_variance_v2 * intensity;
+                        v += variance.sqrt() * self.rng.normal();
+                    }
+                    let code = (v / self.lsb_v).round();
+                    let clamped = code.clamp(0.0, self.max_code);
+                    if clamped != code {
+                        self.clipped += 1;
+                    }
+                    let digitized = clamped * self.lsb_v;
+                    sum_v += crate::field::demod_weight(k, 0, n, closing) * digitized;
+                    if closing && k + 1 == n {
+                        sum_v += 0.5 * self.previous_last_v[d];
+                        self.previous_last_v[d] = digitized;
+                    }
+                }
+            }
+            *value = sum_v / (self.samples_per_half * self.peak_v);
+        }
+        out
     }
 
     /// Demodulated [CW, CCW] errors, normalized: (Σ up-half - Σ down-half)/(samples·peak).

@@ -139,6 +139,9 @@ pub struct FieldOptics {
     steps_done: u64,
     /// Whether this CPU has fused multiply-add (checked once; see [`advance`]).
     fused: bool,
+    /// Each direction's detected intensity per sample of the last period, sub-grid j's step k
+    /// at j·N + k, when recorded ([`Self::record_samples`]).
+    samples: Option<[Vec<f64>; 2]>,
 }
 
 impl FieldOptics {
@@ -178,7 +181,21 @@ impl FieldOptics {
             rng: NoiseSource::new(seed, "laser phase noise"),
             steps_done: 0,
             fused: has_fma(),
+            samples: None,
         }
+    }
+
+    /// Records every sample's intensity from now on (for a per-sample ADC), at some cost in
+    /// speed: [`Self::samples`].
+    pub fn record_samples(&mut self) {
+        let len = self.timing.substeps * self.timing.steps_per_period;
+        self.samples = Some([vec![0.0; len], vec![0.0; len]]);
+    }
+
+    /// Each direction's detected intensity per sample of the last period (sub-grid j's step k
+    /// at j·N + k), if recorded.
+    pub fn samples(&self) -> Option<&[Vec<f64>; 2]> {
+        self.samples.as_ref()
     }
 
     /// Round-trip steps done so far, counting each direction and sub-grid.
@@ -396,6 +413,18 @@ impl FieldOptics {
             };
             let mut sums = if expected {
                 self.expected(&mut cavity, m, end - start)
+            } else if let Some(samples) = &mut self.samples {
+                let base = j * n;
+                let [cw, ccw] = samples;
+                let out = (
+                    &mut cw[base + start..base + end],
+                    &mut ccw[base + start..base + end],
+                );
+                if noisy {
+                    kernel_recorded::<true>(&mut cavity, m, self.input_amplitude, noise, out)
+                } else {
+                    kernel_recorded::<false>(&mut cavity, m, self.input_amplitude, noise, out)
+                }
             } else {
                 advance(
                     self.fused,
@@ -546,7 +575,7 @@ impl FieldOptics {
 /// `target`: +1 in its up half, -1 in its down half; on the sub-grid that closes the halves'
 /// trapezoid rule (`closing`), 0 for the up half's last step, -1/2 for the down half's last, and
 /// +1/2 for the previous period's last.
-fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> f64 {
+pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> f64 {
     let start = target * n;
     if closing && k + 1 == start {
         return 0.5;
@@ -639,6 +668,42 @@ fn kernel_fma(
     cavity.re = unpack(gr);
     cavity.im = unpack(gi);
     unpack(acc)
+}
+
+/// [`kernel`], also writing each step's |G|² of both directions.
+fn kernel_recorded<const NOISY: bool>(
+    cavity: &mut Cavity,
+    (m_re, m_im): ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+    (cw, ccw): (&mut [f64], &mut [f64]),
+) -> [f64; 2] {
+    let (mut g_re, mut g_im) = (cavity.re, cavity.im);
+    let mut acc = [0.0f64; 2];
+    for (i, &d) in noise.iter().enumerate() {
+        let (mut a_re, mut a_im) = (m_re, m_im);
+        if NOISY {
+            let (c, s) = (1.0 - 0.5 * d * d, -d);
+            for l in 0..2 {
+                a_re[l] = m_re[l] * c - m_im[l] * s;
+                a_im[l] = m_re[l] * s + m_im[l] * c;
+            }
+        }
+        let mut p = [0.0; 2];
+        for l in 0..2 {
+            let re = a_re[l] * g_re[l] - a_im[l] * g_im[l] + input;
+            let im = a_re[l] * g_im[l] + a_im[l] * g_re[l];
+            g_re[l] = re;
+            g_im[l] = im;
+            p[l] = re * re + im * im;
+            acc[l] += p[l];
+        }
+        cw[i] = p[0];
+        ccw[i] = p[1];
+    }
+    cavity.re = g_re;
+    cavity.im = g_im;
+    acc
 }
 
 /// The inner loop: `G = m·rot(d)·G + κ1` and Σ|G|² for both directions over a run.

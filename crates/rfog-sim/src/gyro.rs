@@ -172,6 +172,9 @@ impl Gyro {
         let fwhm = resonator.fwhm_hz();
         let lock_slope_per_hz = lock_slope(timing, r, deviation);
         let mut detector = Detector::new(config, &timing, peak, seed)?;
+        if let (Optics::Field(f), true) = (&mut optics, config.detector.adc_per_sample) {
+            f.record_samples();
+        }
         if mirrored {
             detector.mirror_noise();
             match &mut optics {
@@ -275,6 +278,11 @@ impl Gyro {
         }
     }
 
+    /// ADC samples clipped so far (`detector.adc_per_sample` with the field engine; else 0).
+    pub fn adc_clipped_samples(&self) -> u64 {
+        self.detector.clipped_samples()
+    }
+
     /// The analog noise per ADC sample with no light, LSB.
     pub fn adc_dither_lsb(&self) -> f64 {
         self.detector.dither_lsb()
@@ -369,7 +377,13 @@ impl Gyro {
             ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
         };
         let [cw_error, ccw_error] = match &mut self.optics {
-            Optics::Field(f) => self.detector.demodulate(&f.run_period(&drive)),
+            Optics::Field(f) => {
+                let sums = f.run_period(&drive);
+                match f.samples() {
+                    Some(samples) => self.detector.demodulate_samples(samples),
+                    None => self.detector.demodulate(&sums),
+                }
+            }
             Optics::Fast(f) => {
                 if refresh_noise {
                     f.set_noise(self.detector.demod_sd(&f.half_sums(&drive)), &drive);
