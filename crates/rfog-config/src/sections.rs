@@ -207,10 +207,32 @@ pub struct TurntableSection {
     pub ripple_fraction: f64,
     /// Site latitude, ° (Earth rate on a vertical input axis).
     pub latitude_deg: f64,
-    /// Resonance jitter from table vibration, Hz rms per °/s of table rate.
-    pub vibration_jitter_hz_per_deg_s: f64,
-    /// Frequency of the table vibration, Hz.
-    pub vibration_frequency_hz: f64,
+    /// Rate stability: white noise of the table's rate about the input axis, relative to the
+    /// rate, per √Hz (one-sided density of rate noise / rate); the gyro senses it.
+    #[serde(default)]
+    pub rate_noise_per_rthz: f64,
+    /// Vibration at the coil while the table turns: rms acceleration per °/s of table speed, g.
+    #[serde(default)]
+    pub vibration_g_rms_per_deg_s: f64,
+    /// The fixture resonance that shapes the vibration's spectrum (a damped oscillator driven
+    /// by broadband excitation): its frequency, Hz.
+    #[serde(default = "default_vibration_resonance_hz")]
+    pub vibration_resonance_hz: f64,
+    /// The fixture resonance's quality factor.
+    #[serde(default = "default_vibration_q")]
+    pub vibration_q: f64,
+    /// Reciprocal strain of the coil's fiber per g of vibration (both directions' round trip
+    /// changes alike): the resonances move by -ν·strain, ν the optical frequency.
+    #[serde(default)]
+    pub vibration_strain_per_g: f64,
+}
+
+fn default_vibration_resonance_hz() -> f64 {
+    2000.0
+}
+
+fn default_vibration_q() -> f64 {
+    5.0
 }
 
 impl Default for TurntableSection {
@@ -221,8 +243,11 @@ impl Default for TurntableSection {
             rate_error_ppm: 0.0,
             ripple_fraction: 0.0,
             latitude_deg: 0.0,
-            vibration_jitter_hz_per_deg_s: 0.0,
-            vibration_frequency_hz: 100.0,
+            rate_noise_per_rthz: 0.0,
+            vibration_g_rms_per_deg_s: 0.0,
+            vibration_resonance_hz: default_vibration_resonance_hz(),
+            vibration_q: default_vibration_q(),
+            vibration_strain_per_g: 0.0,
         }
     }
 }

@@ -201,11 +201,26 @@ impl GyroConfig {
         within("turntable.rate_error_ppm", t.rate_error_ppm, -1e5, 1e5)?;
         within("turntable.ripple_fraction", t.ripple_fraction, 0.0, 0.5)?;
         within("turntable.latitude_deg", t.latitude_deg, -90.0, 90.0)?;
-        non_negative(
-            "turntable.vibration_jitter_hz_per_deg_s",
-            t.vibration_jitter_hz_per_deg_s,
+        within(
+            "turntable.rate_noise_per_rthz",
+            t.rate_noise_per_rthz,
+            0.0,
+            0.1,
         )?;
-        positive("turntable.vibration_frequency_hz", t.vibration_frequency_hz)?;
+        within(
+            "turntable.vibration_g_rms_per_deg_s",
+            t.vibration_g_rms_per_deg_s,
+            0.0,
+            1.0,
+        )?;
+        positive("turntable.vibration_resonance_hz", t.vibration_resonance_hz)?;
+        within("turntable.vibration_q", t.vibration_q, 0.5, 1e4)?;
+        within(
+            "turntable.vibration_strain_per_g",
+            t.vibration_strain_per_g,
+            -1e-5,
+            1e-5,
+        )?;
 
         let t = &self.truth;
         if let Some(w) = &t.winding {

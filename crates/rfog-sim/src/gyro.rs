@@ -172,11 +172,13 @@ impl Gyro {
         let fwhm = resonator.fwhm_hz();
         let lock_slope_per_hz = lock_slope(timing, r, deviation);
         let mut detector = Detector::new(config, &timing, peak, seed)?;
+        let mut table = Turntable::new(config, timing.period_s(), seed);
         if let (Optics::Field(f), true) = (&mut optics, config.detector.adc_per_sample) {
             f.record_samples();
         }
         if mirrored {
             detector.mirror_noise();
+            table.mirror_noise();
             match &mut optics {
                 Optics::Field(f) => f.mirror_noise(),
                 Optics::Fast(f) => f.mirror_noise(),
@@ -191,7 +193,7 @@ impl Gyro {
             optics,
             detector,
             lock,
-            table: Turntable::new(config),
+            table,
             ramp: None,
             ramp_position: 0.0,
             ramp_rate_deg_s: 0.0,

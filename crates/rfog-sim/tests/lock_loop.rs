@@ -68,7 +68,7 @@ fn rate_step_follows_eq_1_and_the_tracking_response() {
     let config = quiet(&[
         "turntable.max_acceleration_deg_s2=1e12",
         "turntable.latitude_deg=0",
-        "turntable.vibration_jitter_hz_per_deg_s=0",
+        "turntable.vibration_g_rms_per_deg_s=0",
     ]);
     let gyro = Gyro::new(&config, Engine::Field, 1).unwrap();
     let model = gyro.lock_model();

@@ -73,7 +73,7 @@ fn engines_agree_exactly_when_quiet() {
 fn ideal_turntable_and_ideal_sawtooth_give_the_same_output() {
     let mut config = quiet(&[
         "turntable.max_acceleration_deg_s2=1e9",
-        "turntable.vibration_jitter_hz_per_deg_s=0",
+        "turntable.vibration_g_rms_per_deg_s=0",
     ]);
     config.truth = Default::default();
     let mut gyro = field(&config);
@@ -91,7 +91,7 @@ fn ideal_turntable_and_ideal_sawtooth_give_the_same_output() {
 fn the_winding_puts_the_turntable_scale_factor_above_the_equivalent_one() {
     let config = quiet(&[
         "turntable.max_acceleration_deg_s2=1e9",
-        "turntable.vibration_jitter_hz_per_deg_s=0",
+        "turntable.vibration_g_rms_per_deg_s=0",
     ]);
     let expected = config.truth_report().equivalence_error;
     let mut gyro = field(&config);
@@ -123,6 +123,33 @@ fn the_winding_puts_the_turntable_scale_factor_above_the_equivalent_one() {
         (deviation - expected).abs() < 2e-4,
         "{deviation} vs {expected}"
     );
+}
+
+/// The paper's Fig. 4b: on the table the output is noisier than with the sawtooth at high
+/// rate (the table's rate noise, and the vibration jitter's random envelope through the
+/// discriminant's curvature), and alike at rest.
+#[test]
+fn the_turntable_output_is_noisier_at_high_rate() {
+    let config = paper(&["turntable.max_acceleration_deg_s2=1e6"]);
+    let sd = |input: Input| {
+        let mut gyro = Gyro::new(&config, Engine::Fast, 9).unwrap();
+        gyro.set_input(input).unwrap();
+        for _ in 0..5 {
+            gyro.next_sample();
+        }
+        let v: Vec<f64> = (0..300).map(|_| gyro.next_sample().output_counts).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    for (rate, low, high) in [(0.0, 0.85, 1.15), (50.0, 1.5, 4.0)] {
+        let table = sd(Input::Turntable { rate_deg_s: rate });
+        let saw = sd(equivalent(&config, rate));
+        println!("{rate} °/s: output noise turntable {table:.0}, equivalent {saw:.0} counts");
+        assert!(
+            (low..high).contains(&(table / saw)),
+            "{rate}: {table} vs {saw}"
+        );
+    }
 }
 
 #[test]

@@ -8,7 +8,11 @@ use rfog_sim::fast::DiscriminantTable;
 use rfog_sim::{Engine, Gyro, Input};
 
 /// Overrides that switch every noise source off.
-pub const QUIET: [&str; 2] = ["detector.noise=false", "laser.linewidth_hz=0"];
+pub const QUIET: [&str; 3] = [
+    "detector.noise=false",
+    "laser.linewidth_hz=0",
+    "turntable.rate_noise_per_rthz=0",
+];
 
 pub fn paper_path() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml")
