@@ -121,6 +121,12 @@ pub struct DetectorSection {
     pub adc_full_scale_v: f64,
     /// Whether shot, thermal and RIN noise and quantization are simulated.
     pub noise: bool,
+    /// Quantize every ADC sample (its thermal and shot noise drawn per sample, codes clipped
+    /// at 0 and full scale and the clips counted) instead of the statistical quantization term
+    /// of the half sums. The field engine only (the fast engine keeps the statistical term);
+    /// about six times slower (4x real time for the paper's gyro).
+    #[serde(default)]
+    pub adc_per_sample: bool,
 }
 
 impl Default for DetectorSection {
@@ -132,6 +138,7 @@ impl Default for DetectorSection {
             adc_bits: 14,
             adc_full_scale_v: 2.0,
             noise: true,
+            adc_per_sample: false,
         }
     }
 }
@@ -200,10 +207,32 @@ pub struct TurntableSection {
     pub ripple_fraction: f64,
     /// Site latitude, ° (Earth rate on a vertical input axis).
     pub latitude_deg: f64,
-    /// Resonance jitter from table vibration, Hz rms per °/s of table rate.
-    pub vibration_jitter_hz_per_deg_s: f64,
-    /// Frequency of the table vibration, Hz.
-    pub vibration_frequency_hz: f64,
+    /// Rate stability: white noise of the table's rate about the input axis, relative to the
+    /// rate, per √Hz (one-sided density of rate noise / rate); the gyro senses it.
+    #[serde(default)]
+    pub rate_noise_per_rthz: f64,
+    /// Vibration at the coil while the table turns: rms acceleration per °/s of table speed, g.
+    #[serde(default)]
+    pub vibration_g_rms_per_deg_s: f64,
+    /// The fixture resonance that shapes the vibration's spectrum (a damped oscillator driven
+    /// by broadband excitation): its frequency, Hz.
+    #[serde(default = "default_vibration_resonance_hz")]
+    pub vibration_resonance_hz: f64,
+    /// The fixture resonance's quality factor.
+    #[serde(default = "default_vibration_q")]
+    pub vibration_q: f64,
+    /// Reciprocal strain of the coil's fiber per g of vibration (both directions' round trip
+    /// changes alike): the resonances move by -ν·strain, ν the optical frequency.
+    #[serde(default)]
+    pub vibration_strain_per_g: f64,
+}
+
+fn default_vibration_resonance_hz() -> f64 {
+    2000.0
+}
+
+fn default_vibration_q() -> f64 {
+    5.0
 }
 
 impl Default for TurntableSection {
@@ -214,9 +243,79 @@ impl Default for TurntableSection {
             rate_error_ppm: 0.0,
             ripple_fraction: 0.0,
             latitude_deg: 0.0,
-            vibration_jitter_hz_per_deg_s: 0.0,
-            vibration_frequency_hz: 100.0,
+            rate_noise_per_rthz: 0.0,
+            vibration_g_rms_per_deg_s: 0.0,
+            vibration_resonance_hz: default_vibration_resonance_hz(),
+            vibration_q: default_vibration_q(),
+            vibration_strain_per_g: 0.0,
         }
+    }
+}
+
+/// `[truth]`: the gyro as it was built, where it differs from the nominal values of the other
+/// sections (the datasheet values a test engineer has). The digital twin is built from the
+/// truth ([`crate::GyroConfig::as_built`]); everything the test system computes (sawtooth
+/// settings, equivalent rates) uses the nominal sections. A missing key is the nominal value.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TruthSection {
+    /// The coil's winding; its Sagnac diameter replaces `coil.diameter_m` and
+    /// `coil.wound_fraction` (see [`Winding`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winding: Option<Winding>,
+    /// The fiber's true group index (round-trip time and Sagnac relation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group_index: Option<f64>,
+    /// The modulator's true half-wave voltage, V.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_pi_v: Option<f64>,
+    /// The signal generator's true flyback time, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flyback_s: Option<f64>,
+    /// The signal generator's true relative amplitude error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude_error: Option<f64>,
+}
+
+/// `[truth.winding]`: a layer-by-layer winding on a spool: `layers` layers of
+/// `turns_per_layer` turns of a fiber of outer (coating) diameter `fiber_outer_diameter_m`;
+/// layer i (from 0) has diameter spool + (2i + 1)·fiber. It encloses A = Σ turns·πD_i²/4 with
+/// wound length L_w = Σ turns·πD_i; the rest of `coil.fiber_length_m` is unwound (leads). The
+/// Sagnac diameter 4A/L is then the area-weighted mean layer diameter times L_w/L.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Winding {
+    /// Diameter of the spool the first layer lies on, m.
+    pub spool_diameter_m: f64,
+    /// Outer diameter of the coated fiber, m.
+    pub fiber_outer_diameter_m: f64,
+    /// Turns in each layer.
+    pub turns_per_layer: u32,
+    /// Number of layers.
+    pub layers: u32,
+}
+
+impl Winding {
+    fn layer_diameters_m(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.layers)
+            .map(|i| self.spool_diameter_m + f64::from(2 * i + 1) * self.fiber_outer_diameter_m)
+    }
+
+    /// Fiber length on the spool, m.
+    pub fn wound_length_m(&self) -> f64 {
+        let turns = f64::from(self.turns_per_layer);
+        self.layer_diameters_m()
+            .map(|d| turns * std::f64::consts::PI * d)
+            .sum()
+    }
+
+    /// Area-weighted mean layer diameter Σ D_i²/Σ D_i, m: the diameter whose turns enclose
+    /// the winding's area for its wound length.
+    pub fn area_mean_diameter_m(&self) -> f64 {
+        let (sum, squares) = self
+            .layer_diameters_m()
+            .fold((0.0, 0.0), |(s, q), d| (s + d, q + d * d));
+        squares / sum
     }
 }
 

@@ -3,8 +3,9 @@
 //!
 //! Each direction's cavity field obeys `E[k] = κ1·E_in[k] + R·e^{iψ}·E[k-M]` on a grid of step
 //! τ/M, ψ = 2πτ·ν_res (the resonance frequency relative to the simulation frame). The M
-//! interleaved sub-grids (offsets τ/M, 2τ/M, … τ) do not talk to each other: each is a
-//! recursion of step τ, so the engine runs M of them, each through the whole period.
+//! interleaved sub-grids (offsets τ/M, 2τ/M, … τ, see [`Timing::sample_offset`]) do not talk to
+//! each other: each is a recursion of step τ, so the engine runs M of them, each through the
+//! whole period.
 //!
 //! Speed comes from a co-rotating frame: with `E_in = e^{iΦ[k]}` (all phases of the light:
 //! laser tuning, phase noise, triangle, sawtooth) the field `G[k] = E[k]·e^{-iΦ[k]}` obeys
@@ -17,6 +18,12 @@
 //! increment on the sub-step grid, shared by all sub-grids since it is one laser) and applied
 //! to the multiplier by a second-order rotation (1 - d²/2, -d): its modulus error d⁴/8 ≈ 1e-6 of
 //! the round-trip loss for a 5 kHz laser, its phase error d³/6 has zero mean.
+//!
+//! Detection: each half's sum of samples is closed into the trapezoid rule for the detected
+//! intensity's integral over the half (half the sample at each turn, taken from the sub-grid
+//! whose samples fall on the turns), an in-step integration of the photocurrent: the
+//! discriminant then converges at one sample per round trip (`tests/optics.rs` has the table),
+//! where the plain sum overstated the slope by 1.24 % and converged as 1/M.
 //!
 //! Field units: κ1 = 1 - R, so the on-resonance steady-state intensity |G|² is 1 and the
 //! half-period sums are in units of the resonance's peak signal times samples.
@@ -63,6 +70,17 @@ pub struct HalfSums {
     pub sums: [[f64; 2]; 2],
 }
 
+/// First-order responses of two consecutive periods' errors to the laser's phase increments
+/// in the first (see [`FieldOptics::noise_response`]): per direction [CW, CCW] and sub-step of
+/// the first period, error per rad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseResponse {
+    /// Of the first period's error.
+    pub own: [Vec<f64>; 2],
+    /// Of the second period's error (through the field the cavity carries over).
+    pub carry: [Vec<f64>; 2],
+}
+
 /// How the laser's phase noise enters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PhaseNoise {
@@ -88,6 +106,17 @@ struct Cavity {
     power: [f64; 2],
 }
 
+impl Cavity {
+    /// The detected intensity of both directions now (its mean for [`PhaseNoise::Expected`]).
+    fn intensity(&self, expected: bool) -> [f64; 2] {
+        if expected {
+            self.power
+        } else {
+            [0, 1].map(|l| self.re[l] * self.re[l] + self.im[l] * self.im[l])
+        }
+    }
+}
+
 /// The round-trip-resolved optics of both directions.
 #[derive(Debug, Clone)]
 pub struct FieldOptics {
@@ -110,6 +139,9 @@ pub struct FieldOptics {
     steps_done: u64,
     /// Whether this CPU has fused multiply-add (checked once; see [`advance`]).
     fused: bool,
+    /// Each direction's detected intensity per sample of the last period, sub-grid j's step k
+    /// at j·N + k, when recorded ([`Self::record_samples`]).
+    samples: Option<[Vec<f64>; 2]>,
 }
 
 impl FieldOptics {
@@ -149,12 +181,154 @@ impl FieldOptics {
             rng: NoiseSource::new(seed, "laser phase noise"),
             steps_done: 0,
             fused: has_fma(),
+            samples: None,
         }
+    }
+
+    /// Records every sample's intensity from now on (for a per-sample ADC), at some cost in
+    /// speed: [`Self::samples`].
+    pub fn record_samples(&mut self) {
+        let len = self.timing.substeps * self.timing.steps_per_period;
+        self.samples = Some([vec![0.0; len], vec![0.0; len]]);
+    }
+
+    /// Each direction's detected intensity per sample of the last period (sub-grid j's step k
+    /// at j·N + k), if recorded.
+    pub fn samples(&self) -> Option<&[Vec<f64>; 2]> {
+        self.samples.as_ref()
     }
 
     /// Round-trip steps done so far, counting each direction and sub-grid.
     pub fn steps_done(&self) -> u64 {
         self.steps_done
+    }
+
+    /// Negates the laser's phase-noise draws from now on (the antithetic twin, see
+    /// [`crate::Gyro::new_mirrored`]).
+    pub fn mirror_noise(&mut self) {
+        self.rng.mirror();
+    }
+
+    /// How each direction's demodulated error (up-half minus down-half sum per sample, the
+    /// detector's normalization) responds to the laser's phase noise, to first order about the
+    /// mean dynamics ([`PhaseNoise::Expected`], the resonance broadened by this optics'
+    /// linewidth; a noiseless laser for linewidth 0), in the periodic steady state at
+    /// `detuning_hz` = [CW, CCW] from the resonances (no sawtooth): element s is
+    /// ∂(Σ over all periods of the error)/∂w_s for a phase increment w_s of the laser in sub-step
+    /// s of a period (rad), the periodized sensitivity: [`NoiseResponse::own`] plus
+    /// [`NoiseResponse::carry`] (the cavity forgets within a period). White increments of
+    /// variance σ² per sub-step then give the error sequence the low-frequency spectrum of
+    /// white noise of variance σ²·Σ_s r_s² per period, and the two directions the covariance
+    /// σ²·Σ_s r_CW·r_CCW (one laser); the field engine's sampled noise agrees within about 1 %
+    /// (linearizing about the noiseless field instead overstates it by the broadening, 4 % for
+    /// the paper's gyro). Σ_s r_s·2πν·τ/M is the slope of the mean error against detuning.
+    pub fn phase_noise_response(&mut self, detuning_hz: [f64; 2]) -> [Vec<f64>; 2] {
+        let r = self.noise_response([-detuning_hz[0], -detuning_hz[1]], 0.0);
+        [0, 1].map(|l| {
+            r.own[l]
+                .iter()
+                .zip(&r.carry[l])
+                .map(|(a, b)| a + b)
+                .collect()
+        })
+    }
+
+    /// The first-order response of two consecutive periods' errors to the laser's phase
+    /// increments in the first of them: the laser at the frame frequency in the first period
+    /// (after it has settled there) and `laser_step_hz` above it in the second, resonances at
+    /// `resonance_hz` = [CW, CCW]. See [`Self::phase_noise_response`] for the mean dynamics and
+    /// units.
+    ///
+    /// The adjoint of the mean recursion μ_n = b_n·μ_{n-1} + κ1,
+    /// P_n = g_n·P_{n-1} + 2κ1·Re(b_n·μ_{n-1}) + κ1² (see [`PhaseNoise::Expected`]) for an error
+    /// Σ q_n·P_n, q_n = ±1/samples in the up/down half: ρ_n = q_n + g_{n+1}·ρ_{n+1},
+    /// ξ_n = b_{n+1}·(2κ1·ρ_{n+1} + ξ_{n+1}), and a kick e^{-iw} of step m's multiplier gives
+    /// ∂/∂w = 2κ1·ρ_m·Im(μ_m - κ1) + Im(ξ_m·(μ_m - κ1)). Each sub-grid's round trip spans M
+    /// sub-steps of the laser; the first period's sub-steps are counted.
+    pub fn noise_response(&mut self, resonance_hz: [f64; 2], laser_step_hz: f64) -> NoiseResponse {
+        let t = self.timing;
+        let (m, n) = (t.substeps, t.steps_per_period);
+        let saved = (self.phase_noise, self.cavities.clone(), self.steps_done);
+        self.phase_noise = PhaseNoise::Expected;
+        let first = PeriodDrive {
+            laser_prev_hz: 0.0,
+            laser_hz: 0.0,
+            resonance_hz,
+            ramp: None,
+        };
+        let second = PeriodDrive {
+            laser_hz: laser_step_hz,
+            ..first
+        };
+        // Settle into the periodic steady state (the cavity forgets within tens of trips).
+        for _ in 0..2 {
+            self.run_period(&first);
+        }
+        let (shrink, power_gain) = self.expected_factors();
+        let q_scale = 1.0 / t.samples_per_half() as f64;
+        let c = self.input_amplitude;
+        let mut out = NoiseResponse {
+            own: [vec![0.0; n * m], vec![0.0; n * m]],
+            carry: [vec![0.0; n * m], vec![0.0; n * m]],
+        };
+        // Per step of a sub-grid (both periods) and direction: the mean field after the step,
+        // and the step's mean multiplier b and power gain g.
+        let mut field = vec![[(0.0, 0.0); 2]; 2 * n];
+        let mut multiplier = vec![[(0.0, 0.0, 0.0); 2]; 2 * n + 1];
+        for j in 0..m {
+            let o = t.sample_offset(j);
+            let mut cavity = self.cavities[j];
+            for (p, drive) in [first, second].iter().enumerate() {
+                self.collect_bounds(o, drive);
+                for i in 0..self.bounds.len() {
+                    let start = self.bounds[i];
+                    let end = self.bounds.get(i + 1).copied().unwrap_or(n);
+                    let x = (start as f64 + o) * t.round_trip_s;
+                    let (m_re, m_im) = self.multipliers(x, drive);
+                    for k in start..end {
+                        for l in 0..2 {
+                            let (b_re, b_im) = (m_re[l] * shrink, m_im[l] * shrink);
+                            let g = (m_re[l].powi(2) + m_im[l].powi(2)) * power_gain;
+                            let (re, im) = (cavity.re[l], cavity.im[l]);
+                            cavity.re[l] = b_re * re - b_im * im + c;
+                            cavity.im[l] = b_re * im + b_im * re;
+                            field[p * n + k][l] = (cavity.re[l], cavity.im[l]);
+                            multiplier[p * n + k][l] = (b_re, b_im, g);
+                        }
+                    }
+                }
+            }
+            for l in 0..2 {
+                for (target, response) in [(0, &mut out.own[l]), (1, &mut out.carry[l])] {
+                    // ρ and ξ after the step k (`next`), from the end of the second period.
+                    let (mut rho_next, mut xi_next) = (0.0, (0.0, 0.0));
+                    for k in (0..2 * n).rev() {
+                        let q = q_scale * demod_weight(k, target, n, j + 1 == m);
+                        let (b_re, b_im, g) = multiplier[k + 1][l];
+                        let rho = q + g * rho_next;
+                        // ξ_k = b_{k+1}·(2κ1·ρ_{k+1} + ξ_{k+1}).
+                        let (u_re, u_im) = (2.0 * c * rho_next + xi_next.0, xi_next.1);
+                        let xi = (b_re * u_re - b_im * u_im, b_re * u_im + b_im * u_re);
+                        (rho_next, xi_next) = (rho, xi);
+                        // Sub-grid j's step k spans sub-steps k·M + j + 1 - M ..= k·M + j; only
+                        // those of the first period are counted (the second period's first
+                        // step reaches back into it when M > 1).
+                        let first_substep = (k * m + j + 1).saturating_sub(m);
+                        if first_substep >= n * m {
+                            continue;
+                        }
+                        let (d_re, d_im) = (field[k][l].0 - c, field[k][l].1);
+                        let r = 2.0 * c * rho * d_im + (xi.0 * d_im + xi.1 * d_re);
+                        let last = (k * m + j).min(n * m - 1);
+                        response[first_substep..=last]
+                            .iter_mut()
+                            .for_each(|v| *v += r);
+                    }
+                }
+            }
+        }
+        (self.phase_noise, self.cavities, self.steps_done) = saved;
+        out
     }
 
     /// Advances all sub-grids through one modulation period.
@@ -218,17 +392,39 @@ impl FieldOptics {
         let n = t.steps_per_period;
         let half = t.half_steps();
         // Sample n of this sub-grid is at x = (n + o)·τ after the period start.
-        let o = (j + 1) as f64 / t.substeps as f64;
+        let o = t.sample_offset(j);
         self.collect_bounds(o, drive);
         let mut cavity = self.cavities[j];
+        // The sub-grid whose samples fall on the triangle turns closes each half's sum into
+        // the trapezoid rule (see the module notes): half its intensity before a run, minus
+        // half after it, telescoping to the half's two ends.
+        let closing = j + 1 == t.substeps;
+        let expected = self.phase_noise == PhaseNoise::Expected;
         for i in 0..self.bounds.len() {
             let start = self.bounds[i];
             let end = self.bounds.get(i + 1).copied().unwrap_or(n);
             let x = (start as f64 + o) * tau;
             let m = self.multipliers(x, drive);
             let noise = &self.step_noise[start..end];
-            let sums = if self.phase_noise == PhaseNoise::Expected {
+            let before = if closing {
+                cavity.intensity(expected)
+            } else {
+                [0.0; 2]
+            };
+            let mut sums = if expected {
                 self.expected(&mut cavity, m, end - start)
+            } else if let Some(samples) = &mut self.samples {
+                let base = j * n;
+                let [cw, ccw] = samples;
+                let out = (
+                    &mut cw[base + start..base + end],
+                    &mut ccw[base + start..base + end],
+                );
+                if noisy {
+                    kernel_recorded::<true>(&mut cavity, m, self.input_amplitude, noise, out)
+                } else {
+                    kernel_recorded::<false>(&mut cavity, m, self.input_amplitude, noise, out)
+                }
             } else {
                 advance(
                     self.fused,
@@ -239,6 +435,12 @@ impl FieldOptics {
                     noise,
                 )
             };
+            if closing {
+                let after = cavity.intensity(expected);
+                for l in 0..2 {
+                    sums[l] += 0.5 * (before[l] - after[l]);
+                }
+            }
             let h = usize::from(start >= half);
             out.sums[0][h] += sums[0];
             out.sums[1][h] += sums[1];
@@ -298,6 +500,16 @@ impl FieldOptics {
         bounds.dedup();
     }
 
+    /// The mean field's shrink per round trip, E[1 - d²/2] = 1 - σ²/2, and the factor of the
+    /// mean intensity's gain beyond R², 1 + E[d⁴]/4, for a round trip's increment d (the sum of
+    /// M uniform sub-step increments).
+    fn expected_factors(&self) -> (f64, f64) {
+        let m = self.timing.substeps as f64;
+        let variance = m * self.substep_sigma_rad.powi(2);
+        let fourth = variance * variance * (3.0 - 1.2 / m);
+        (1.0 - 0.5 * variance, 1.0 + fourth / 4.0)
+    }
+
     /// The [`PhaseNoise::Expected`] recursion over `steps` steps of a run; returns Σ E|G|².
     fn expected(
         &self,
@@ -305,16 +517,12 @@ impl FieldOptics {
         (m_re, m_im): ([f64; 2], [f64; 2]),
         steps: usize,
     ) -> [f64; 2] {
-        let m = self.timing.substeps as f64;
-        // A round trip's increment is the sum of M uniform sub-step increments.
-        let variance = m * self.substep_sigma_rad.powi(2);
-        let fourth = variance * variance * (3.0 - 1.2 / m);
-        let shrink = 1.0 - 0.5 * variance;
+        let (shrink, gain) = self.expected_factors();
         let c = self.input_amplitude;
         let mut acc = [0.0; 2];
         for l in 0..2 {
             let (mr, mi) = (m_re[l] * shrink, m_im[l] * shrink);
-            let power_gain = (m_re[l].powi(2) + m_im[l].powi(2)) * (1.0 + fourth / 4.0);
+            let power_gain = (m_re[l].powi(2) + m_im[l].powi(2)) * gain;
             let (mut re, mut im, mut power) = (cavity.re[l], cavity.im[l], cavity.power[l]);
             for _ in 0..steps {
                 let cross = mr * re - mi * im;
@@ -360,6 +568,27 @@ impl FieldOptics {
             }
         }
         phase
+    }
+}
+
+/// Weight of step k (of two periods, n steps each) in the demodulated error of period
+/// `target`: +1 in its up half, -1 in its down half; on the sub-grid that closes the halves'
+/// trapezoid rule (`closing`), 0 for the up half's last step, -1/2 for the down half's last, and
+/// +1/2 for the previous period's last.
+pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> f64 {
+    let start = target * n;
+    if closing && k + 1 == start {
+        return 0.5;
+    }
+    if !(start..start + n).contains(&k) {
+        return 0.0;
+    }
+    let i = k - start;
+    match (closing, i) {
+        (true, i) if i + 1 == n / 2 => 0.0,
+        (true, i) if i + 1 == n => -0.5,
+        (_, i) if i < n / 2 => 1.0,
+        _ => -1.0,
     }
 }
 
@@ -439,6 +668,42 @@ fn kernel_fma(
     cavity.re = unpack(gr);
     cavity.im = unpack(gi);
     unpack(acc)
+}
+
+/// [`kernel`], also writing each step's |G|² of both directions.
+fn kernel_recorded<const NOISY: bool>(
+    cavity: &mut Cavity,
+    (m_re, m_im): ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+    (cw, ccw): (&mut [f64], &mut [f64]),
+) -> [f64; 2] {
+    let (mut g_re, mut g_im) = (cavity.re, cavity.im);
+    let mut acc = [0.0f64; 2];
+    for (i, &d) in noise.iter().enumerate() {
+        let (mut a_re, mut a_im) = (m_re, m_im);
+        if NOISY {
+            let (c, s) = (1.0 - 0.5 * d * d, -d);
+            for l in 0..2 {
+                a_re[l] = m_re[l] * c - m_im[l] * s;
+                a_im[l] = m_re[l] * s + m_im[l] * c;
+            }
+        }
+        let mut p = [0.0; 2];
+        for l in 0..2 {
+            let re = a_re[l] * g_re[l] - a_im[l] * g_im[l] + input;
+            let im = a_re[l] * g_im[l] + a_im[l] * g_re[l];
+            g_re[l] = re;
+            g_im[l] = im;
+            p[l] = re * re + im * im;
+            acc[l] += p[l];
+        }
+        cw[i] = p[0];
+        ccw[i] = p[1];
+    }
+    cavity.re = g_re;
+    cavity.im = g_im;
+    acc
 }
 
 /// The inner loop: `G = m·rot(d)·G + κ1` and Σ|G|² for both directions over a run.

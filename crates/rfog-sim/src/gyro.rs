@@ -16,7 +16,7 @@ use crate::SimError;
 
 /// Grid points of the `fast` engine's table over one free spectral range (1.26 kHz apart for
 /// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
-pub const FAST_TABLE_POINTS: usize = 8192;
+pub const FAST_TABLE_POINTS: usize = 16384;
 
 /// Which physics advances the twin (as written in plans: `plan.bench.engine`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -73,8 +73,8 @@ pub struct Sample {
 
 #[derive(Debug, Clone)]
 enum Optics {
-    Field(FieldOptics),
-    Fast(FastOptics),
+    Field(Box<FieldOptics>),
+    Fast(Box<FastOptics>),
 }
 
 /// The digital twin: gyro and bench. `Send`; deterministic for a seed.
@@ -110,8 +110,33 @@ struct PeriodOut {
 impl Gyro {
     /// Builds the twin, switches it on and runs the warm-up (`simulation.warm_up_s`) so the
     /// laser is locked before the first sample; errors if it is not. A warm-up of 0 starts cold
-    /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies.
+    /// (laser at `laser.initial_detuning_hz`, loop empty), for acquisition studies. The gyro is
+    /// the configuration's truth ([`GyroConfig::as_built`]); a sawtooth's equivalent rate in
+    /// [`Sample::true_rate_deg_s`] is the nominal one, as the test system computes it.
     pub fn new(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
+        Self::build(config, engine, seed, false)
+    }
+
+    /// The antithetic partner of `Gyro::new(config, engine, seed)`: the same noise realization
+    /// with every random draw negated. Each twin alone is an ordinary noisy gyro; in the mean
+    /// of the pair the noise's first-order (and every odd-order) effect cancels, leaving the
+    /// mean output tens of times more precise for the same simulated time, while its even-order
+    /// effects (the broadening of the resonance by the linewidth, the curvature's rectification
+    /// of the loop's jitter) stay in. For precise noisy means: engine comparisons, error budgets.
+    pub fn new_mirrored(config: &GyroConfig, engine: Engine, seed: u64) -> Result<Self, SimError> {
+        Self::build(config, engine, seed, true)
+    }
+
+    fn build(
+        config: &GyroConfig,
+        engine: Engine,
+        seed: u64,
+        mirrored: bool,
+    ) -> Result<Self, SimError> {
+        // The gyro is built from its truth; the equivalent rate a sawtooth stands for is what
+        // the test system computes, from the nominal values.
+        let calculator = config.sawtooth();
+        let config = &config.as_built();
         let timing = Timing::new(config)?;
         let resonator = config.resonator();
         let peak = resonator.peak_transmission();
@@ -128,36 +153,47 @@ impl Gyro {
         let r = resonator.round_trip_amplitude;
         let deviation = config.modulator.triangle_deviation_hz;
         let linewidth = config.laser.linewidth_hz;
-        let optics = match engine {
-            Engine::Field => Optics::Field(FieldOptics::new(
+        let lock = Lock::new(config, timing.period_s());
+        let mut optics = match engine {
+            Engine::Field => Optics::Field(Box::new(FieldOptics::new(
                 timing,
                 r,
                 deviation,
                 (linewidth, PhaseNoise::Sampled),
                 config.ramp_limits().max_frequency_hz,
                 seed,
-            )),
+            ))),
             Engine::Fast => {
                 let table =
                     DiscriminantTable::compute(timing, r, deviation, linewidth, FAST_TABLE_POINTS);
-                Optics::Fast(FastOptics::new(table, &timing, linewidth, seed))
+                Optics::Fast(Box::new(FastOptics::new(table, &lock, seed)))
             }
         };
         let fwhm = resonator.fwhm_hz();
-        let half = timing.half_steps() as u32;
-        let lock_slope_per_hz = (resonator.square_fm_demod_periodic(-1.0, deviation, half)
-            - resonator.square_fm_demod_periodic(1.0, deviation, half))
-            / 2.0;
+        let lock_slope_per_hz = lock_slope(timing, r, deviation);
+        let mut detector = Detector::new(config, &timing, peak, seed)?;
+        let mut table = Turntable::new(config, timing.period_s(), seed);
+        if let (Optics::Field(f), true) = (&mut optics, config.detector.adc_per_sample) {
+            f.record_samples();
+        }
+        if mirrored {
+            detector.mirror_noise();
+            table.mirror_noise();
+            match &mut optics {
+                Optics::Field(f) => f.mirror_noise(),
+                Optics::Fast(f) => f.mirror_noise(),
+            }
+        }
         let mut gyro = Self {
             config: config.clone(),
             coil: config.coil(),
-            calculator: config.sawtooth(),
+            calculator,
             timing,
             engine,
             optics,
-            detector: Detector::new(config, &timing, peak, seed)?,
-            lock: Lock::new(config, timing.period_s()),
-            table: Turntable::new(config),
+            detector,
+            lock,
+            table,
             ramp: None,
             ramp_position: 0.0,
             ramp_rate_deg_s: 0.0,
@@ -244,6 +280,11 @@ impl Gyro {
         }
     }
 
+    /// ADC samples clipped so far (`detector.adc_per_sample` with the field engine; else 0).
+    pub fn adc_clipped_samples(&self) -> u64 {
+        self.detector.clipped_samples()
+    }
+
     /// The analog noise per ADC sample with no light, LSB.
     pub fn adc_dither_lsb(&self) -> f64 {
         self.detector.dither_lsb()
@@ -260,7 +301,7 @@ impl Gyro {
     }
 
     /// The lock loop's continuous-time model (the paper's eq. 1/2), with K2 the discriminant
-    /// slope at lock of the exact periodic demodulation (`Resonator::square_fm_demod_periodic`).
+    /// slope at lock of the field engine's noiseless periodic demodulation.
     pub fn lock_model(&self) -> LockLoop {
         Lock::model(&self.config, self.lock_slope_per_hz)
     }
@@ -338,7 +379,13 @@ impl Gyro {
             ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
         };
         let [cw_error, ccw_error] = match &mut self.optics {
-            Optics::Field(f) => self.detector.demodulate(&f.run_period(&drive)),
+            Optics::Field(f) => {
+                let sums = f.run_period(&drive);
+                match f.samples() {
+                    Some(samples) => self.detector.demodulate_samples(samples),
+                    None => self.detector.demodulate(&sums),
+                }
+            }
             Optics::Fast(f) => {
                 if refresh_noise {
                     f.set_noise(self.detector.demod_sd(&f.half_sums(&drive)), &drive);
@@ -360,6 +407,29 @@ impl Gyro {
             rate_deg_s: state.rate_deg_s,
         }
     }
+}
+
+/// The CW error per Hz at lock (K2): the noiseless field recursion's periodic demodulation at
+/// ±1 Hz, with this grid's sampling (the loop's model and lock window use it).
+fn lock_slope(timing: Timing, round_trip_amplitude: f64, deviation_hz: f64) -> f64 {
+    let mut optics = FieldOptics::new(
+        timing,
+        round_trip_amplitude,
+        deviation_hz,
+        (0.0, PhaseNoise::Off),
+        0.0,
+        0,
+    );
+    let per_sample = 1.0 / timing.samples_per_half() as f64;
+    let mut error = |detuning_hz: f64| {
+        let drive = PeriodDrive::steady(detuning_hz);
+        for _ in 0..2 {
+            optics.run_period(&drive);
+        }
+        let s = optics.run_period(&drive).sums[0];
+        (s[0] - s[1]) * per_sample
+    };
+    (error(-1.0) - error(1.0)) / 2.0
 }
 
 /// Resonance frequencies of [CW, CCW] relative to the frame: ∓Δf/2 plus the jitter.

@@ -73,6 +73,13 @@ impl Timing {
         self.steps_per_period / 2
     }
 
+    /// Position of sub-grid j's samples within a round trip, in round trips: sample n of the
+    /// sub-grid is at (n + o)·τ after the modulation period's start, o = (j + 1)/M (the last
+    /// sub-grid's samples fall on the triangle turns).
+    pub fn sample_offset(&self, j: usize) -> f64 {
+        (j + 1) as f64 / self.substeps as f64
+    }
+
     /// ADC samples per triangle half and direction, M·N/2 (one per field step).
     pub fn samples_per_half(&self) -> usize {
         self.substeps * self.half_steps()

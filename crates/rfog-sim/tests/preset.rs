@@ -71,15 +71,84 @@ fn engines_agree_exactly_when_quiet() {
 
 #[test]
 fn ideal_turntable_and_ideal_sawtooth_give_the_same_output() {
-    let config = quiet(&[
+    let mut config = quiet(&[
         "turntable.max_acceleration_deg_s2=1e9",
-        "turntable.vibration_jitter_hz_per_deg_s=0",
+        "turntable.vibration_g_rms_per_deg_s=0",
     ]);
+    config.truth = Default::default();
     let mut gyro = field(&config);
     for rate in paper_rates().into_iter().filter(|&r| r != 0.0) {
         let table = mean_counts(&mut gyro, Input::Turntable { rate_deg_s: rate }, 0.02, 0.03);
         let saw = mean_counts(&mut gyro, equivalent(&config, rate), 0.02, 0.03);
         assert!((saw / table - 1.0).abs() < 1e-3, "{rate}: {saw} vs {table}");
+    }
+}
+
+/// The preset's truth (its winding) against its nominal coil: the turntable's scale factor
+/// comes out above the equivalent input's by the truth's equivalence error (the paper: 0.78 %),
+/// with the table's disturbances off.
+#[test]
+fn the_winding_puts_the_turntable_scale_factor_above_the_equivalent_one() {
+    let config = quiet(&[
+        "turntable.max_acceleration_deg_s2=1e9",
+        "turntable.vibration_g_rms_per_deg_s=0",
+    ]);
+    let expected = config.truth_report().equivalence_error;
+    let mut gyro = field(&config);
+    let rates = paper_rates();
+    let [table, saw]: [Vec<f64>; 2] = [true, false].map(|on_table| {
+        rates
+            .iter()
+            .map(|&rate| {
+                let input = if on_table {
+                    Input::Turntable { rate_deg_s: rate }
+                } else {
+                    equivalent(&config, rate)
+                };
+                mean_counts(&mut gyro, input, 0.02, 0.03)
+            })
+            .collect()
+    });
+    let (k_table, _, _) = fit_and_nonlinearity(&rates, &table);
+    let (k_saw, _, _) = fit_and_nonlinearity(&rates, &saw);
+    let deviation = k_table / k_saw - 1.0;
+    println!(
+        "turntable K {k_table:.0}, equivalent K {k_saw:.0}: {:+.3} % (truth: {:+.3} %)",
+        100.0 * deviation,
+        100.0 * expected
+    );
+    assert!(expected > 0.007, "{expected}");
+    // The open-loop output's curvature sees the same detunings either way: only the split.
+    assert!(
+        (deviation - expected).abs() < 2e-4,
+        "{deviation} vs {expected}"
+    );
+}
+
+/// The paper's Fig. 4b: on the table the output is noisier than with the sawtooth at high
+/// rate (the table's rate noise, and the vibration jitter's random envelope through the
+/// discriminant's curvature), and alike at rest.
+#[test]
+fn the_turntable_output_is_noisier_at_high_rate() {
+    let config = paper(&["turntable.max_acceleration_deg_s2=1e6"]);
+    let sd = |input: Input| {
+        let mut gyro = Gyro::new(&config, Engine::Fast, 9).unwrap();
+        gyro.set_input(input).unwrap();
+        for _ in 0..5 {
+            gyro.next_sample();
+        }
+        let v: Vec<f64> = (0..300).map(|_| gyro.next_sample().output_counts).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    for (rate, low, high) in [(0.0, 0.85, 1.15), (50.0, 1.5, 4.0)] {
+        let table = sd(Input::Turntable { rate_deg_s: rate });
+        let saw = sd(equivalent(&config, rate));
+        println!("{rate} °/s: output noise turntable {table:.0}, equivalent {saw:.0} counts");
+        assert!(
+            (low..high).contains(&(table / saw)),
+            "{rate}: {table} vs {saw}"
+        );
     }
 }
 
@@ -197,35 +266,4 @@ fn bad_inputs_are_refused_not_panicked() {
     let clip = quiet(&["detector.transimpedance_v_per_a=1e6"]);
     let e = Gyro::new(&clip, Engine::Field, 1).unwrap_err().to_string();
     assert!(e.contains("detector.adc_full_scale_v"), "{e}");
-}
-
-/// Standard deviation of the output samples over `seconds` at an input.
-fn output_sd(config: &GyroConfig, engine: Engine, input: Input, seconds: f64) -> f64 {
-    let mut gyro = Gyro::new(config, engine, 21).unwrap();
-    gyro.set_input(input).unwrap();
-    for _ in 0..5 {
-        gyro.next_sample();
-    }
-    let n = (seconds * gyro.output_rate_hz()) as usize;
-    let v: Vec<f64> = (0..n).map(|_| gyro.next_sample().output_counts).collect();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-}
-
-#[test]
-fn fast_noise_is_near_the_field_noise() {
-    // The laser's frequency noise dominates; the operating point's slope asymmetry makes it
-    // grow with rate (field 8 000 counts at rest, 18 000 at 50 °/s). The fast engine models
-    // the period-mean and modulation-harmonic parts (see `FastOptics::set_noise`).
-    let config = paper(&[]);
-    for rate in [0.0, 50.0] {
-        let input = equivalent(&config, rate);
-        let field = output_sd(&config, Engine::Field, input, 2.0);
-        let fast = output_sd(&config, Engine::Fast, input, 2.0);
-        println!("output noise at {rate} °/s: field {field:.0}, fast {fast:.0} counts");
-        assert!(
-            fast < field && fast > 0.6 * field,
-            "{rate}: {fast} vs {field}"
-        );
-    }
 }
