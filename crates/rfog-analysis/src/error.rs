@@ -1,5 +1,6 @@
 //! The one error type of the analysis library.
 
+use rfog_physics::units::Shown;
 use thiserror::Error;
 
 /// Everything the analysis can refuse. Messages name the offending step, point or tau; the
@@ -17,7 +18,7 @@ pub enum AnalysisError {
         got: usize,
     },
     /// A value that must be finite is not (NaN or infinite).
-    #[error("{what} #{index} is not finite ({value})")]
+    #[error("{what} #{index} is not finite ({})", Shown(*value))]
     NotFinite {
         /// What the value is, e.g. "sample".
         what: &'static str,
@@ -27,7 +28,7 @@ pub enum AnalysisError {
         value: f64,
     },
     /// Time stamps that do not increase.
-    #[error("time is not increasing at sample #{index}: {previous_s} s then {time_s} s")]
+    #[error("time is not increasing at sample #{index}: {} s then {} s", Shown(*previous_s), Shown(*time_s))]
     NonMonotonicTime {
         /// 0-based index of the offending sample.
         index: usize,
@@ -45,7 +46,7 @@ pub enum AnalysisError {
         n_samples: usize,
     },
     /// A parameter outside its domain.
-    #[error("{name} = {value}: {reason}")]
+    #[error("{name} = {}: {reason}", Shown(*value))]
     BadParameter {
         /// Parameter name with its unit, e.g. "sample_rate_hz".
         name: &'static str,
@@ -55,7 +56,7 @@ pub enum AnalysisError {
         reason: &'static str,
     },
     /// All rates of a fit are equal: no slope can be fitted.
-    #[error("all {n} points have the same rate ({rate_deg_s} °/s): no slope")]
+    #[error("all {n} points have the same rate ({} °/s): no slope", Shown(*rate_deg_s))]
     DegenerateRates {
         /// Number of points.
         n: usize,
@@ -73,7 +74,7 @@ pub enum AnalysisError {
         kind: &'static str,
     },
     /// A requested averaging time that the data cannot support.
-    #[error("tau = {tau_s} s (m = {m}) is outside 1..={max_m} samples for {kind} of {n} samples")]
+    #[error("tau = {} s (m = {m}) is outside 1..={max_m} samples for {kind} of {n} samples", Shown(*tau_s))]
     TauOutOfRange {
         /// The requested tau.
         tau_s: f64,

@@ -15,7 +15,12 @@ pub mod synthetic;
 
 pub use allan::{allan, allan_phase, AllanOptions, AllanResult, Kind, NoiseModel, Phase, Taus};
 pub use error::{AnalysisError, Result};
-pub use noise_terms::{bias_stability, noise_terms, BiasStability, NoiseTerms, Term};
+pub use noise_terms::{
+    absent_terms, bias_stability, noise_terms, AbsentTerm, AbsentTerms, BiasStability, NoiseTerms,
+    Term,
+};
 pub use plateau::{plateau, Clock, Plateau, PlateauOptions};
 pub use repeatability::{relative_deviation, repeatability, Repeatability};
-pub use scale_factor::{scale_factor, FitOptions, Point, PointResult, ScaleFactorResult};
+pub use scale_factor::{
+    scale_factor, slope_noise_floor, FitOptions, Point, PointResult, ScaleFactorResult,
+};

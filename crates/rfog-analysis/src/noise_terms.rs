@@ -124,6 +124,141 @@ pub fn noise_terms(curve: &AllanResult) -> Result<NoiseTerms> {
     })
 }
 
+/// What a curve says about a term it does not show: why the term is absent and the largest
+/// value the curve allows (the term's own curve, N/√τ, 0.664·B or K·√(τ/3), can nowhere lie
+/// above the measured σ(τ)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AbsentTerm {
+    /// Why the term could not be read, in words, with the τ range the curve covers.
+    pub reason: String,
+    /// Upper bound, in the term's unit (°/√h, °/h, °/h/√h); `None` without usable points.
+    pub upper_bound: Option<f64>,
+}
+
+/// The absent terms of a curve, each explained (`None`: the term was read).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AbsentTerms {
+    /// Why there is no angle random walk.
+    pub angle_random_walk: Option<AbsentTerm>,
+    /// Why there is no bias instability.
+    pub bias_instability: Option<AbsentTerm>,
+    /// Why there is no rate random walk.
+    pub rate_random_walk: Option<AbsentTerm>,
+}
+
+/// Explains each term that `terms` (read from `curve` by [`noise_terms`]) lacks: which slope
+/// the curve shows instead over which τ, or that the record is too short to reach the region,
+/// with the bound the curve sets on the term.
+pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
+    let (taus, sigma): (Vec<f64>, Vec<f64>) = (0..curve.taus_s.len())
+        .filter(|&i| curve.edf[i] >= MIN_EDF && curve.deviation[i] > 0.0)
+        .map(|i| (curve.taus_s[i], curve.deviation[i]))
+        .unzip();
+    let record_s = curve.n_samples as f64 / curve.sample_rate_hz;
+    if taus.len() < 2 {
+        let absent = || AbsentTerm {
+            reason: format!(
+                "record too short: fewer than 2 averaging times with at least {MIN_EDF} \
+                 degrees of freedom in {record_s:.3} s"
+            ),
+            upper_bound: None,
+        };
+        return AbsentTerms {
+            angle_random_walk: terms.angle_random_walk_deg_sqrt_h.is_none().then(absent),
+            bias_instability: terms.bias_instability_deg_h.is_none().then(absent),
+            rate_random_walk: terms.rate_random_walk_deg_h_sqrt_h.is_none().then(absent),
+        };
+    }
+    let last = taus.len() - 1;
+    let (first_s, last_s) = (taus[0], taus[last]);
+    // The overall log-log slope of the usable points (least squares).
+    let lx: Vec<f64> = taus.iter().map(|t| t.ln()).collect();
+    let ly: Vec<f64> = sigma.iter().map(|s| s.ln()).collect();
+    let mx = lx.iter().sum::<f64>() / lx.len() as f64;
+    let my = ly.iter().sum::<f64>() / ly.len() as f64;
+    let slope = lx
+        .iter()
+        .zip(&ly)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let span = format!(
+        "τ = {} to {} s (the τ with at least {MIN_EDF} degrees of freedom in {record_s:.3} s)",
+        short(first_s),
+        short(last_s)
+    );
+    let shape = if slope < -0.75 {
+        " (white angle or quantization noise dominates)"
+    } else {
+        ""
+    };
+    // The smallest value of f(τ, σ) over the usable points: the tightest bound.
+    let bound = |f: &dyn Fn(f64, f64) -> f64| {
+        taus.iter()
+            .zip(&sigma)
+            .map(|(&t, &s)| f(t, s))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (min_index, _) = sigma
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .expect("two points");
+    let still_falling = min_index == last;
+    let arw = terms
+        .angle_random_walk_deg_sqrt_h
+        .is_none()
+        .then(|| AbsentTerm {
+            reason: format!(
+                "no τ^−1/2 region: σ(τ) goes as τ^{:.2} over {span}{shape}",
+                slope
+            ),
+            upper_bound: Some(bound(&|t, s| s * t.sqrt() * 60.0)),
+        });
+    let bias = terms.bias_instability_deg_h.is_none().then(|| AbsentTerm {
+        reason: if still_falling {
+            format!(
+                "record too short for bias instability: σ(τ) still falls at τ = {} s, the \
+                 longest τ a {record_s:.3} s record resolves; the flat minimum needs τ > {} s \
+                 (a longer record)",
+                short(last_s),
+                short(last_s)
+            )
+        } else {
+            format!("no minimum of σ(τ) before the last usable τ over {span}")
+        },
+        upper_bound: Some(bound(&|_, s| s / 0.664 * 3600.0)),
+    });
+    let rrw = terms
+        .rate_random_walk_deg_h_sqrt_h
+        .is_none()
+        .then(|| AbsentTerm {
+            reason: if still_falling {
+                format!(
+                    "record too short for RRW: the τ^+1/2 rise comes after the minimum of σ(τ), \
+                 and σ still falls at τ = {} s, the longest τ a {record_s:.3} s record \
+                 resolves; it needs τ > {} s (a longer record)",
+                    short(last_s),
+                    short(last_s)
+                )
+            } else {
+                format!("no τ^+1/2 region after the minimum over {span}")
+            },
+            upper_bound: Some(bound(&|t, s| s * (3.0 / t).sqrt() * 216_000.0)),
+        });
+    AbsentTerms {
+        angle_random_walk: arw,
+        bias_instability: bias,
+        rate_random_walk: rrw,
+    }
+}
+
+/// A τ for messages: three significant digits.
+fn short(tau_s: f64) -> String {
+    let digits = (2 - tau_s.abs().log10().floor() as i32).max(0) as usize;
+    format!("{tau_s:.digits$}")
+}
+
 /// Bias stability of a static reading: the sample standard deviation of its non-overlapping
 /// averages over `averaging_s` (IEEE Std 952's "bias stability" with a stated averaging time).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -266,5 +401,63 @@ mod tests {
             .unwrap();
         let want = q * fs.sqrt() * 216_000.0;
         assert!((rrw.value / want - 1.0).abs() < 0.25, "{rrw:?} vs {want}");
+    }
+
+    /// 10 s of white angle noise (the rate is the difference of white angle samples of θ per
+    /// interval): σ(τ) = √3·θ/τ, slope −1, so no term can be read. Each absence is explained
+    /// and bounded: N ≤ σ(τ)·√τ at the longest usable τ (60 °/√h per °/√s).
+    #[test]
+    fn a_short_record_of_angle_noise_explains_each_absent_term() {
+        let (fs, theta_deg) = (100.0, 1e-4);
+        let angle = Gaussian::new(3).white(1001, 0.0, theta_deg);
+        let y: Vec<f64> = angle.windows(2).map(|w| (w[1] - w[0]) * fs).collect();
+        let r = allan(&y, fs, &AllanOptions::new(Kind::Adev)).unwrap();
+        let terms = noise_terms(&r).unwrap();
+        assert_eq!(terms.angle_random_walk_deg_sqrt_h, None);
+        assert_eq!(terms.bias_instability_deg_h, None);
+        assert_eq!(terms.rate_random_walk_deg_h_sqrt_h, None);
+        let absent = absent_terms(&r, &terms);
+        let arw = absent.angle_random_walk.unwrap();
+        assert!(
+            arw.reason
+                .starts_with("no τ^−1/2 region: σ(τ) goes as τ^−1.0")
+                || arw
+                    .reason
+                    .starts_with("no τ^−1/2 region: σ(τ) goes as τ^-1.0"),
+            "{arw:?}"
+        );
+        let usable: Vec<usize> = (0..r.taus_s.len())
+            .filter(|&i| r.edf[i] >= MIN_EDF)
+            .collect();
+        let longest = r.taus_s[*usable.last().unwrap()];
+        let want = 3f64.sqrt() * theta_deg / longest.sqrt() * 60.0;
+        let got = arw.upper_bound.unwrap();
+        assert!((got / want - 1.0).abs() < 0.15, "{got} vs {want}");
+        let rrw = absent.rate_random_walk.unwrap();
+        assert!(
+            rrw.reason.starts_with("record too short for RRW"),
+            "{rrw:?}"
+        );
+        assert!(
+            rrw.reason.contains(&format!("τ = {longest:.2} s")),
+            "{rrw:?}"
+        );
+        let bias = absent.bias_instability.unwrap();
+        assert!(
+            bias.reason
+                .starts_with("record too short for bias instability"),
+            "{bias:?}"
+        );
+        // B ≤ σ_min/0.664, in °/h.
+        let sigma_min = usable
+            .iter()
+            .map(|&i| r.deviation[i])
+            .fold(f64::INFINITY, f64::min);
+        assert!((bias.upper_bound.unwrap() - sigma_min / 0.664 * 3600.0).abs() < 1e-9);
+        // A term that was read has no explanation.
+        let white = Gaussian::new(9).white(200_000, 0.1, 0.01);
+        let w = allan(&white, 100.0, &AllanOptions::new(Kind::Adev)).unwrap();
+        let wt = noise_terms(&w).unwrap();
+        assert!(absent_terms(&w, &wt).angle_random_walk.is_none());
     }
 }

@@ -200,6 +200,34 @@ pub fn scale_factor(points: &[Point], options: &FitOptions) -> Result<ScaleFacto
     })
 }
 
+/// The smallest |K| the points can tell from zero, output units per °/s: three standard errors
+/// of the least-squares slope as the points' own noise predicts it (σ_K² = Σ(Ω_i−Ω̄)²·σ_i²/n_i
+/// over Sxx², from each plateau's spread, not from the residuals), and at least the rounding of
+/// the means (1e-12 of the largest |mean| per unit of rate spread), so that an output that does
+/// not move with rate is never read as a scale factor. NaN when the rates do not spread.
+pub fn slope_noise_floor(points: &[Point]) -> f64 {
+    let n = points.len() as f64;
+    let rate_mean = points.iter().map(|p| p.rate_deg_s).sum::<f64>() / n;
+    let sxx: f64 = points
+        .iter()
+        .map(|p| (p.rate_deg_s - rate_mean).powi(2))
+        .sum();
+    if sxx == 0.0 || !sxx.is_finite() {
+        return f64::NAN;
+    }
+    let variance: f64 = points
+        .iter()
+        .map(|p| (p.rate_deg_s - rate_mean).powi(2) * p.std * p.std / p.n.max(1) as f64)
+        .sum::<f64>()
+        / (sxx * sxx);
+    let spread_deg_s = points
+        .iter()
+        .map(|p| (p.rate_deg_s - rate_mean).abs())
+        .fold(0.0, f64::max);
+    let largest_mean = points.iter().map(|p| p.mean.abs()).fold(0.0, f64::max);
+    (3.0 * variance.sqrt()).max(1e-12 * largest_mean / spread_deg_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -288,5 +316,26 @@ mod tests {
         let e =
             scale_factor(&pts(&[1.0, 2.0], &[1.0, f64::NAN]), &FitOptions::default()).unwrap_err();
         assert_eq!(e.to_string(), "point mean #1 is not finite (NaN)");
+    }
+
+    #[test]
+    fn slope_noise_floor_is_three_standard_errors_of_the_slope() {
+        // Rates -1, 0, 1: Sxx = 2; σ = 4 with n = 4 at each point gives σ_mean = 2, so
+        // σ_K² = (1·4 + 0 + 1·4)/4 = 2 and the floor is 3·√2.
+        let points: Vec<Point> = [-1.0, 0.0, 1.0]
+            .iter()
+            .map(|&rate_deg_s| Point {
+                rate_deg_s,
+                mean: 10.0,
+                std: 4.0,
+                n: 4,
+            })
+            .collect();
+        let floor = slope_noise_floor(&points);
+        assert!((floor - 3.0 * 2f64.sqrt()).abs() < 1e-12, "{floor}");
+        // Noiseless constant output: the rounding floor, above zero.
+        let quiet: Vec<Point> = pts(&[-1.0, 1.0], &[5.0, 5.0]);
+        assert!((slope_noise_floor(&quiet) - 5e-12).abs() < 1e-24);
+        assert!(slope_noise_floor(&pts(&[2.0, 2.0], &[1.0, 3.0])).is_nan());
     }
 }

@@ -13,7 +13,8 @@ use rfog_analysis::{
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::table::{is_npy, Npy, Table};
+use crate::table::{check_value, is_npy, Npy, Table};
+use rfog_physics::units::Shown;
 
 /// Deviation kinds on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -135,7 +136,7 @@ fn to_deg_s(args: &AllanArgs) -> Result<f64> {
         (Units::DegS, _) => 1.0,
         (Units::DegH, _) => 1.0 / 3600.0,
         (Units::Counts, Some(k)) if k.is_finite() && k != 0.0 => 1.0 / k,
-        (Units::Counts, Some(k)) => bail!("--scale-factor {k}: must be a nonzero number"),
+        (Units::Counts, Some(k)) => bail!("--scale-factor {}: must be a nonzero number", Shown(k)),
         (Units::Counts, None) => bail!("--units counts needs --scale-factor (counts per °/s)"),
     })
 }
@@ -148,8 +149,9 @@ fn at_row(path: &Path, e: AnalysisError, row_of: impl Fn(usize) -> String) -> an
             index,
             value,
         } => anyhow!(
-            "{}: {value} is not a number: the Allan deviation needs every sample",
-            row_of(index)
+            "{}: {} is not a number: the Allan deviation needs every sample",
+            row_of(index),
+            Shown(value)
         ),
         e => anyhow!("{}: {e}", path.display()),
     }
@@ -183,7 +185,10 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
     let chunk = 1 << 16;
     let mut scaled = Vec::with_capacity(chunk);
     let mut mean = MeanAccumulator::default();
+    let mut first_row = 0;
     npy.for_each_chunk(col, chunk, |v| {
+        usable(v, |k| row(first_row + k))?;
+        first_row += v.len();
         scaled.clear();
         scaled.extend(v.iter().map(|x| x * factor));
         mean.push(&scaled).map_err(|e| at_row(path, e, row))
@@ -197,17 +202,39 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
     Ok(builder.finish())
 }
 
-/// Reads a text column into the phase, checking the sampling.
-fn text_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
+/// Refuses a sample the deviation cannot use (empty, infinite or huge), naming its place.
+fn usable(samples: &[f64], place: impl Fn(usize) -> String) -> Result<()> {
+    match samples
+        .iter()
+        .map(|&v| check_value(v))
+        .position(|c| c.is_err())
+    {
+        Some(k) => {
+            let why = check_value(samples[k]).expect_err("just failed");
+            bail!(
+                "{}: {why}: the Allan deviation needs every sample",
+                place(k)
+            )
+        }
+        None => Ok(()),
+    }
+}
+
+/// Reads a text column into the phase, checking the sampling; with the file's layout.
+fn text_phase(args: &AllanArgs, factor: f64) -> Result<(Phase, &'static str)> {
     let table = Table::read(&args.file)?;
     let col = table.index(&args.column)?;
+    usable(table.column(col), |i| {
+        format!("{}: column `{}`", table.at(i), table.name(col))
+    })?;
     let fs = match (args.sample_rate_hz, table.index(&args.time_column)) {
         (Some(fs), _) => fs,
         (None, Ok(tc)) => sample_rate_of(&table, tc)?,
         (None, Err(e)) => return Err(e.context("give the time column or --sample-rate-hz")),
     };
     let y: Vec<f64> = table.column(col).iter().map(|v| v * factor).collect();
-    Phase::from_rate_vec(y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))
+    let phase = Phase::from_rate_vec(y, fs).map_err(|e| at_row(&args.file, e, |i| table.at(i)))?;
+    Ok((phase, table.layout()))
 }
 
 /// The sample rate from the time column, refusing non-increasing time and gaps (a step over
@@ -216,15 +243,19 @@ fn sample_rate_of(table: &Table, tc: usize) -> Result<f64> {
     let t = table.column(tc);
     let name = table.name(tc);
     if let Some(i) = t.iter().position(|v| !v.is_finite()) {
-        bail!("{}: column `{name}`: {} is not a time", table.at(i), t[i]);
+        bail!(
+            "{}: column `{name}`: {} is not a time",
+            table.at(i),
+            Shown(t[i])
+        );
     }
     let dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     if let Some(i) = dt.iter().position(|&d| d <= 0.0) {
         bail!(
             "{}: column `{name}`: time {} s is not after {} s",
             table.at(i + 1),
-            t[i + 1],
-            t[i]
+            Shown(t[i + 1]),
+            Shown(t[i])
         );
     }
     let mut sorted = dt.clone();
@@ -238,7 +269,7 @@ fn sample_rate_of(table: &Table, tc: usize) -> Result<f64> {
              Allan deviation needs evenly sampled data; split the record or fill the gap",
             table.at(i + 1),
             dt[i],
-            t[i]
+            Shown(t[i])
         );
     }
     // Without gaps the whole span gives the most accurate mean step.
@@ -270,8 +301,8 @@ fn term_text(t: Option<rfog_analysis::Term>, unit: &str) -> String {
 /// Runs `rfog allan`.
 pub fn run(args: &AllanArgs) -> Result<()> {
     let factor = to_deg_s(args)?;
-    let phase = if is_npy(&args.file) {
-        npy_phase(args, factor)?
+    let (phase, layout) = if is_npy(&args.file) {
+        (npy_phase(args, factor)?, ".npy array")
     } else {
         text_phase(args, factor)?
     };
@@ -340,7 +371,7 @@ pub fn run(args: &AllanArgs) -> Result<()> {
         Format::Csv => print_csv(&header, &rows),
         Format::Table => {
             println!(
-                "{}: {} of {} samples at {} Hz, mean {:.6e} °/s, deviation in {deviation_unit}",
+                "{} ({layout}): {} of {} samples at {} Hz, mean {:.6e} °/s, deviation in {deviation_unit}",
                 args.file.display(),
                 kind.name(),
                 curve.n_samples,

@@ -4,18 +4,18 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use rfog_analysis::plateau::{detect, runs, DetectOptions};
 use rfog_analysis::{
-    plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
-    Repeatability, ScaleFactorResult,
+    plateau, repeatability, scale_factor, slope_noise_floor, Clock, FitOptions, Plateau,
+    PlateauOptions, Point, Repeatability, ScaleFactorResult,
 };
-use rfog_physics::units::earth_rate_vertical_deg_s;
+use rfog_physics::units::{earth_rate_vertical_deg_s, Shown};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::table::Table;
+use crate::table::{check_value, Table};
 
 /// Arguments of `rfog analyze`.
 #[derive(Debug, Args)]
@@ -88,6 +88,9 @@ pub struct AnalyzeArgs {
 /// What happened to the rows of one file.
 #[derive(Debug, Serialize)]
 struct DataReport {
+    /// How the file is laid out: `comma-separated`, `semicolon-separated`,
+    /// `whitespace-separated` or `.npy array`.
+    layout: &'static str,
     rows: usize,
     /// Rows dropped for a NaN or empty cell in a used column.
     dropped_nan: usize,
@@ -156,7 +159,7 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
     let time = match (table.index(&args.time_column), args.sample_rate_hz) {
         (Ok(i), _) => Source::Column(i),
         (Err(_), Some(hz)) if hz.is_finite() && hz > 0.0 => Source::Rate(hz),
-        (Err(_), Some(hz)) => bail!("--sample-rate-hz {hz}: must be a positive number"),
+        (Err(_), Some(hz)) => bail!("--sample-rate-hz {}: must be a positive number", Shown(hz)),
         (Err(e), None) => return Err(e.context("give the time column or --sample-rate-hz")),
     };
     let time_column = match time {
@@ -176,14 +179,8 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
         .collect();
     for &i in &keep {
         for &c in &used {
-            let v = table.column(c)[i];
-            if !v.is_finite() {
-                bail!(
-                    "{}: column `{}`: {v} is not finite",
-                    table.at(i),
-                    table.name(c)
-                );
-            }
+            check_value(table.column(c)[i])
+                .map_err(|why| anyhow!("{}: column `{}`: {why}", table.at(i), table.name(c)))?;
         }
     }
     let pick = |c: usize| {
@@ -216,8 +213,8 @@ fn check_time(
             "{}:{}: column `{time_column}`: time {} s is not after {} s of line {}",
             table.path.display(),
             lines[i + 1],
-            t[i + 1],
-            t[i],
+            Shown(t[i + 1]),
+            Shown(t[i]),
             lines[i]
         );
     }
@@ -250,8 +247,8 @@ fn steps(table: &Table, c: &Clean, args: &AnalyzeArgs) -> Result<Vec<(Range<usiz
                     table.path.display(),
                     c.lines[k],
                     args.rate_column,
-                    rate,
-                    rates[k]
+                    Shown(rate),
+                    Shown(rates[k])
                 );
             }
             Ok((r, rate))
@@ -309,7 +306,11 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
         let clock = clock(&c, range.clone());
         let first_line = c.lines[range.start];
         let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
-            format!("{}:{first_line}: step at {rate} °/s", table.path.display())
+            format!(
+                "{}:{first_line}: step at {} °/s",
+                table.path.display(),
+                Shown(rate)
+            )
         })?;
         plateaus.push((first_line, p));
     }
@@ -319,9 +320,24 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     };
     let result =
         scale_factor(&points, &fit).with_context(|| format!("{}", table.path.display()))?;
+    let floor = slope_noise_floor(&points);
+    let tells_rates_apart = result.scale_factor.abs() > floor;
+    if !tells_rates_apart {
+        bail!(
+            "{}: the output does not change with rate: |K| = {} per °/s is below the noise \
+             floor {} per °/s (three standard errors of the slope from the plateaus' own spread, \
+             at least the rounding of their means); no scale factor, nonlinearity or bias can be \
+             read from it (is `{}` the gyro's output?)",
+            table.path.display(),
+            Shown(result.scale_factor.abs()),
+            Shown(floor),
+            args.output_column
+        );
+    }
     Ok(GroupOut {
         file: path.display().to_string(),
         data: DataReport {
+            layout: table.layout(),
             rows: table.rows(),
             dropped_nan: c.dropped_nan,
             gaps,
@@ -350,8 +366,8 @@ fn print_group(g: &GroupOut) {
     let r = &g.result;
     println!("{}", g.file);
     println!(
-        "  rows {}, dropped (NaN) {}, time gaps {} ({:.3} s)",
-        g.data.rows, g.data.dropped_nan, g.data.gaps, g.data.gap_time_s
+        "  rows {} ({}), dropped (NaN) {}, time gaps {} ({:.3} s)",
+        g.data.rows, g.data.layout, g.data.dropped_nan, g.data.gaps, g.data.gap_time_s
     );
     println!(
         "  scale factor K   {} ± {} per °/s",
@@ -404,7 +420,7 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
         .zip(&g.plateaus)
         .map(|(p, pl)| {
             let mut row = vec![
-                format!("{}", p.rate_deg_s),
+                Shown(p.rate_deg_s).to_string(),
                 num(p.mean),
                 num(p.std),
                 p.n.to_string(),
@@ -426,7 +442,10 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
 /// Runs `rfog analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if let Some(lat) = args.latitude_deg.filter(|l| !(-90.0..=90.0).contains(l)) {
-        bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
+        bail!(
+            "--latitude-deg {}: a latitude lies between -90 and 90 degrees",
+            Shown(lat)
+        );
     }
     let groups = args
         .files

@@ -63,8 +63,26 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rfog: error: {e:#}");
+            eprintln!("rfog: error: {}", message(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes joined by `: `, each reason once: a cause whose text an outer
+/// error already quotes (a stopped run's error repeats the step's, which repeats the link's) is
+/// not printed again.
+fn message(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let reason = cause.to_string();
+        if text.contains(&reason) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&reason);
+    }
+    text
 }

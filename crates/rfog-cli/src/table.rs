@@ -2,16 +2,21 @@
 //! `.npy` arrays. The analysis library never sees a file; this module turns files into named
 //! columns of f64 and names file, line and column in every complaint.
 //!
-//! Text policy: lines starting with `#` and blank lines are skipped. If the first remaining line
-//! is all numbers there is no header and the columns are named `1`, `2`, ...; otherwise it is
-//! the header. A cell that is empty, `nan` or `NaN` is NaN (the command decides what NaN means);
-//! any other cell that does not parse as a number is an error.
+//! Text policy: lines starting with `#` and blank lines are skipped; a UTF-8 byte-order mark is
+//! dropped. The first remaining line sets the delimiter (`;` if it has one, else `,`, else
+//! whitespace; with `;` a decimal comma is read as a point). If that line is all numbers there
+//! is no header and the columns are named `1`, `2`, ...; otherwise it is the header, whose names
+//! must differ. A cell that is empty, `nan` or `NaN` is NaN (the command decides what NaN
+//! means); any other cell that does not parse as a number is an error. The file is read line by
+//! line; a line over 64 KiB or with a NUL byte is refused (not a text log), and an error quotes
+//! at most 80 characters of the file.
 
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
+use rfog_physics::units::Shown;
 
 /// Columns of f64 read from a file, with the line each row came from.
 #[derive(Debug)]
@@ -24,6 +29,8 @@ pub struct Table {
     pub lines: Vec<usize>,
     /// What `lines` count: "line" (text) or "row" (npy).
     unit: &'static str,
+    /// How a text log's cells are separated (None: a .npy array).
+    delimiter: Option<Delimiter>,
 }
 
 impl Table {
@@ -47,9 +54,10 @@ impl Table {
     /// The error for a missing column, listing the columns there are.
     pub fn missing(&self, name: &str) -> anyhow::Error {
         anyhow::anyhow!(
-            "{}: no column `{name}` (columns: {})",
+            "{}: no column `{}` (columns: {})",
             self.path.display(),
-            self.names.join(", ")
+            quote(name),
+            quote(&self.names.join(", "))
         )
     }
 
@@ -73,6 +81,11 @@ impl Table {
         self.lines.len()
     }
 
+    /// How the file is laid out: `comma-separated` (text) or `.npy array`.
+    pub fn layout(&self) -> &'static str {
+        self.delimiter.map_or(".npy array", Delimiter::describe)
+    }
+
     /// Where row `i` is, for messages: `data.csv:7` or `data.npy row 7`.
     pub fn at(&self, i: usize) -> String {
         match self.unit {
@@ -88,44 +101,202 @@ pub fn is_npy(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
 }
 
-fn parse_cell(cell: &str) -> Option<f64> {
-    match cell {
-        "" | "nan" | "NaN" | "NAN" => Some(f64::NAN),
-        c => c.parse().ok(),
+/// Longest line a text log may have, bytes. A longer line is not a gyro log (a binary file, or
+/// one without line breaks) and is refused before it is held in memory.
+pub const MAX_LINE_BYTES: usize = 1 << 16;
+/// Most characters of the file an error message quotes.
+const QUOTE_CHARS: usize = 80;
+/// Largest magnitude of a value the commands use: sums of squares over any record stay finite.
+const MAX_MAGNITUDE: f64 = 1e100;
+
+/// `text` as an error message quotes it: at most 80 characters, then `…`.
+pub fn quote(text: &str) -> String {
+    match text.char_indices().nth(QUOTE_CHARS) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_owned(),
     }
 }
 
+/// Whether a value a command uses is fit for its sums: finite and at most 1e100 in magnitude.
+/// The error says what the value is.
+pub fn check_value(v: f64) -> std::result::Result<(), String> {
+    if v.is_nan() {
+        Err("NaN is not a number".to_owned())
+    } else if v.is_infinite() {
+        Err(format!("{} is infinite", Shown(v)))
+    } else if v.abs() > MAX_MAGNITUDE {
+        Err(format!(
+            "{} is too large to analyse (|value| above {}: its sums of squares would overflow)",
+            Shown(v),
+            Shown(MAX_MAGNITUDE)
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// How the cells of a text log's lines are separated (found from its first line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delimiter {
+    /// `,` (CSV).
+    Comma,
+    /// `;`, where `,` may be the decimal separator (CSV as European spreadsheets write it).
+    Semicolon,
+    /// Spaces or tabs.
+    Whitespace,
+}
+
+impl Delimiter {
+    /// The delimiter of a log whose first line is `line`: `;` if it has one, else `,` if it has
+    /// one, else whitespace.
+    fn of(line: &str) -> Self {
+        if line.contains(';') {
+            Delimiter::Semicolon
+        } else if line.contains(',') {
+            Delimiter::Comma
+        } else {
+            Delimiter::Whitespace
+        }
+    }
+
+    /// The cells of a trimmed line.
+    fn split(self, line: &str) -> Vec<&str> {
+        match self {
+            Delimiter::Comma => line.split(',').map(str::trim).collect(),
+            Delimiter::Semicolon => line.split(';').map(str::trim).collect(),
+            Delimiter::Whitespace => line.split_whitespace().collect(),
+        }
+    }
+
+    /// How the log is laid out, for messages and summaries.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Delimiter::Comma => "comma-separated",
+            Delimiter::Semicolon => "semicolon-separated",
+            Delimiter::Whitespace => "whitespace-separated",
+        }
+    }
+
+    /// A cell as a number: empty or `nan` is NaN; with `;` a decimal comma is read as a point.
+    /// A number beyond the range of f64 (`1e309`) is refused rather than read as infinity.
+    fn parse(self, cell: &str) -> std::result::Result<f64, &'static str> {
+        let decimal;
+        let text = if self == Delimiter::Semicolon && cell.contains(',') {
+            decimal = cell.replace(',', ".");
+            decimal.as_str()
+        } else {
+            cell
+        };
+        match text {
+            "" | "nan" | "NaN" | "NAN" => Ok(f64::NAN),
+            t => match t.parse::<f64>() {
+                Ok(v) if v.is_infinite() && !t.to_ascii_lowercase().contains("inf") => {
+                    Err("is beyond the range of a 64-bit float (±1.8e308)")
+                }
+                Ok(v) => Ok(v),
+                Err(_) => Err("is not a number"),
+            },
+        }
+    }
+}
+
+/// Reads the next line of `reader` into `buf` (without its line break), refusing a line over
+/// [`MAX_LINE_BYTES`] or with a NUL byte before holding more of it. False at the end.
+fn next_line(
+    reader: &mut impl BufRead,
+    buf: &mut Vec<u8>,
+    shown: &str,
+    line_no: usize,
+) -> Result<bool> {
+    buf.clear();
+    let limit = MAX_LINE_BYTES as u64 + 1;
+    let n = reader
+        .by_ref()
+        .take(limit)
+        .read_until(b'\n', buf)
+        .with_context(|| format!("{shown}:{line_no}: cannot read"))?;
+    if n == 0 {
+        return Ok(false);
+    }
+    if let Some(k) = buf.iter().position(|&b| b == 0) {
+        bail!(
+            "{shown}:{line_no}: byte {} is NUL: a binary file, not a text log (a NumPy array \
+             needs the .npy extension)",
+            k + 1
+        );
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if n as u64 == limit {
+        bail!(
+            "{shown}:{line_no}: line longer than {MAX_LINE_BYTES} bytes: not a text log \
+             (starts `{}`)",
+            quote(&String::from_utf8_lossy(
+                &buf[..(4 * QUOTE_CHARS + 4).min(buf.len())]
+            ))
+        );
+    }
+    Ok(true)
+}
+
+/// The header's names that occur more than once, each with its 1-based columns.
+fn duplicates(names: &[String]) -> Vec<String> {
+    names
+        .iter()
+        .enumerate()
+        .filter(|&(i, name)| !names[..i].contains(name))
+        .filter_map(|(i, name)| {
+            let columns: Vec<String> = (i..names.len())
+                .filter(|&k| names[k] == *name)
+                .map(|k| (k + 1).to_string())
+                .collect();
+            (columns.len() > 1)
+                .then(|| format!("`{}` (columns {})", quote(name), columns.join(", ")))
+        })
+        .collect()
+}
+
+/// Reads a text log line by line: only the parsed numbers are held, never the whole file.
 fn read_text(path: &Path) -> Result<Table> {
     let file = File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let shown = path.display();
+    let shown = path.display().to_string();
+    let mut reader = BufReader::new(file);
     let mut names: Option<Vec<String>> = None;
     let mut columns: Vec<Vec<f64>> = Vec::new();
     let mut lines = Vec::new();
-    let mut comma = false;
-    for (i, line) in BufReader::new(file).lines().enumerate() {
-        let line_no = i + 1;
-        let line = line.with_context(|| format!("{shown}:{line_no}: cannot read"))?;
-        let trimmed = line.trim();
+    let mut delimiter = Delimiter::Whitespace;
+    let mut buf = Vec::new();
+    let mut line_no = 0;
+    while next_line(&mut reader, &mut buf, &shown, line_no + 1)? {
+        line_no += 1;
+        let text = String::from_utf8_lossy(&buf);
+        // A byte-order mark (spreadsheets write one) is not part of the first name.
+        let trimmed = text.trim_start_matches('\u{feff}').trim();
         if trimmed.is_empty() || trimmed.starts_with('#') {
             continue;
         }
         if names.is_none() {
-            comma = trimmed.contains(',');
+            delimiter = Delimiter::of(trimmed);
         }
-        let cells: Vec<&str> = if comma {
-            trimmed.split(',').map(str::trim).collect()
-        } else {
-            trimmed.split_whitespace().collect()
-        };
+        let cells = delimiter.split(trimmed);
         let header = match &names {
             Some(h) => h,
             None => {
-                let numeric = cells.iter().all(|c| c.parse::<f64>().is_ok());
+                let numeric = cells.iter().all(|c| delimiter.parse(c).is_ok());
                 let h: Vec<String> = if numeric {
                     (1..=cells.len()).map(|k| k.to_string()).collect()
                 } else {
                     cells.iter().map(|c| c.to_string()).collect()
                 };
+                let twice = duplicates(&h);
+                if !twice.is_empty() {
+                    bail!(
+                        "{shown}:{line_no}: the header names a column more than once: {} \
+                         (a {} header)",
+                        twice.join(", "),
+                        delimiter.describe()
+                    );
+                }
                 columns = vec![Vec::new(); h.len()];
                 names = Some(h);
                 if !numeric {
@@ -136,18 +307,21 @@ fn read_text(path: &Path) -> Result<Table> {
         };
         if cells.len() != header.len() {
             bail!(
-                "{shown}:{line_no}: {} fields, but the header has {} ({})",
+                "{shown}:{line_no}: {} fields, but the {} header has {} ({})",
                 cells.len(),
+                delimiter.describe(),
                 header.len(),
-                header.join(", ")
+                quote(&header.join(", "))
             );
         }
         for (k, cell) in cells.iter().enumerate() {
-            let v = parse_cell(cell).with_context(|| {
-                format!(
-                    "{shown}:{line_no}: column {} (`{}`): `{cell}` is not a number",
+            let v = delimiter.parse(cell).map_err(|why| {
+                anyhow!(
+                    "{shown}:{line_no}: column {} (`{}`): `{}` {why} ({} file)",
                     k + 1,
-                    header[k]
+                    quote(&header[k]),
+                    quote(cell),
+                    delimiter.describe()
                 )
             })?;
             columns[k].push(v);
@@ -163,6 +337,7 @@ fn read_text(path: &Path) -> Result<Table> {
         columns,
         lines,
         unit: "line",
+        delimiter: Some(delimiter),
     })
 }
 
@@ -365,6 +540,7 @@ fn read_npy_table(path: &Path) -> Result<Table> {
         columns,
         lines: (1..=rows).collect(),
         unit: "row",
+        delimiter: None,
     })
 }
 

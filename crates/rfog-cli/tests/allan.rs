@@ -140,7 +140,7 @@ fn each_defect_has_its_message() {
     let (f, e) = run("nan.csv", &lines.join("\n"), &[]);
     assert!(
         e.contains(&format!(
-            "{f}:6: NaN is not a number: the Allan deviation needs every sample"
+            "{f}:6: column `output`: NaN is not a number: the Allan deviation needs every sample"
         )),
         "{e}"
     );

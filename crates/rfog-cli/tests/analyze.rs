@@ -245,7 +245,9 @@ fn each_defect_has_its_message() {
     lines[3] = "0.2,-50,1".into();
     let (f, e) = run("short.csv", &lines.join("\n"));
     assert!(
-        e.contains(&format!("{f}:4: 3 fields, but the header has 4")),
+        e.contains(&format!(
+            "{f}:4: 3 fields, but the comma-separated header has 4"
+        )),
         "{e}"
     );
     // No time column and no sample rate.

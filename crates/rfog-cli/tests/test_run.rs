@@ -193,8 +193,9 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     assert_eq!(results(&dir)["status"], "completed");
 }
 
-/// Starts `rfog emulate bench` and returns it with the addresses it printed.
-fn emulate(dialect: &str) -> (Child, String, String, String) {
+/// Starts `rfog emulate bench` at `speed` times real time and returns it with the addresses it
+/// printed.
+fn emulate(dialect: &str, speed: &str) -> (Child, String, String, String) {
     let mut child = rfog()
         .args([
             "emulate",
@@ -212,7 +213,7 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
             "--listen-gyro",
             "127.0.0.1:0",
             "--speed",
-            "100",
+            speed,
         ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -233,6 +234,19 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
     (child, sg, table, gyro)
 }
 
+/// The `--set` values that point a plan at the emulators' addresses.
+fn instrument_sets(dialect: &str, sg: &str, table: &str, gyro: &str) -> [String; 7] {
+    [
+        "plan.bench.kind=\"instruments\"".to_owned(),
+        format!("plan.bench.signal_generator.address=\"{sg}\""),
+        format!("plan.bench.signal_generator.dialect=\"{dialect}\""),
+        format!("plan.bench.turntable.address=\"{table}\""),
+        "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
+        "plan.bench.gyro.transport=\"tcp\"".to_owned(),
+        format!("plan.bench.gyro.address=\"{gyro}\""),
+    ]
+}
+
 #[test]
 fn every_dialect_over_loopback_matches_the_in_process_bench() {
     let in_process = {
@@ -248,17 +262,9 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
         results(&only_run_dir(runs.path()))
     };
     for dialect in ["keysight", "rigol", "siglent"] {
-        let (mut emulator, sg, table, gyro) = emulate(dialect);
+        let (mut emulator, sg, table, gyro) = emulate(dialect, "100");
         let runs = tempfile::tempdir().unwrap();
-        let sets = [
-            "plan.bench.kind=\"instruments\"".to_owned(),
-            format!("plan.bench.signal_generator.address=\"{sg}\""),
-            format!("plan.bench.signal_generator.dialect=\"{dialect}\""),
-            format!("plan.bench.turntable.address=\"{table}\""),
-            "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
-            "plan.bench.gyro.transport=\"tcp\"".to_owned(),
-            format!("plan.bench.gyro.address=\"{gyro}\""),
-        ];
+        let sets = instrument_sets(dialect, &sg, &table, &gyro);
         let mut args = paper_test(runs.path(), &SHORT);
         args.push("--quiet");
         for s in &sets {
@@ -315,4 +321,54 @@ fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
     let dir = only_run_dir(runs.path());
     assert_eq!(results(&dir)["pass"], false);
     assert!(dir.join("report.html").exists());
+}
+
+/// The instruments vanish mid-run: the error says why once (the stopped run's message quotes
+/// the step's, which quotes the link's), with where the run directory is.
+#[test]
+fn a_stopped_run_gives_its_reason_once() {
+    let (mut emulator, sg, table, gyro) = emulate("keysight", "2");
+    let runs = tempfile::tempdir().unwrap();
+    let sets = instrument_sets("keysight", &sg, &table, &gyro);
+    let mut args = paper_test(runs.path(), &SHORT);
+    for s in &sets {
+        args.extend(["--set", s.as_str()]);
+    }
+    let mut child = rfog()
+        .args(&args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    while !lines.iter().any(|l: &String| l.contains("[  3/")) {
+        lines.push(
+            rx.recv_timeout(Duration::from_secs(60))
+                .expect("the run never got there"),
+        );
+    }
+    let _ = emulator.kill();
+    let _ = emulator.wait();
+    assert!(!child.wait().unwrap().success());
+    lines.extend(rx.iter());
+    let message = lines
+        .iter()
+        .find(|l| l.starts_with("rfog: error: "))
+        .unwrap_or_else(|| panic!("no error line in {lines:#?}"));
+    // "step N: ADDRESS: what happened; the run directory ...": the link's reason, once.
+    let reason = message
+        .strip_prefix("rfog: error: step ")
+        .and_then(|m| m.split_once(": "))
+        .and_then(|(_, m)| m.split("; the run directory").next())
+        .unwrap_or_else(|| panic!("{message}"));
+    assert!(reason.len() > 10, "{message}");
+    assert_eq!(message.matches(reason).count(), 1, "{message}");
+    assert!(message.contains("rfog test --resume"), "{message}");
 }

@@ -113,3 +113,25 @@ fn unreadable_file_is_named() {
         .to_string();
     assert!(e.starts_with("/no/such/gyro.toml: cannot read"), "{e}");
 }
+
+#[test]
+fn an_absurd_fiber_length_is_blamed_on_itself_in_short_numbers() {
+    let e = load_err(&paper_text(), &["coil.fiber_length_m=1e300"]);
+    assert!(
+        e.contains("coil.fiber_length_m = 1e300: must lie between 0.01 and 100000"),
+        "{e}"
+    );
+    let e = load_err(&paper_text(), &["laser.power_w=-1e300"]);
+    assert!(
+        e.contains("laser.power_w = -1e300: must be a positive number"),
+        "{e}"
+    );
+    // A long but possible coil: the deviation is at fault, and the message says where the
+    // free spectral range comes from.
+    let e = load_err(&paper_text(), &["coil.fiber_length_m=2000"]);
+    assert!(
+        e.contains("modulator.triangle_deviation_hz = 144000")
+            && e.contains("from coil.fiber_length_m = 2000 and coil.group_index"),
+        "{e}"
+    );
+}

@@ -2,6 +2,7 @@
 
 use super::GyroConfig;
 use rfog_physics::signal_generator::SignalGeneratorModel;
+use rfog_physics::units::Shown;
 
 /// A rule a value broke.
 pub(super) struct Violation {
@@ -24,7 +25,7 @@ fn positive(key: &str, v: f64) -> Check {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        fail(key, v, "must be a positive number")
+        fail(key, Shown(v), "must be a positive number")
     }
 }
 
@@ -32,7 +33,7 @@ fn non_negative(key: &str, v: f64) -> Check {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        fail(key, v, "must be zero or positive")
+        fail(key, Shown(v), "must be zero or positive")
     }
 }
 
@@ -40,7 +41,11 @@ fn open_fraction(key: &str, v: f64) -> Check {
     if v > 0.0 && v < 1.0 {
         Ok(())
     } else {
-        fail(key, v, "must be a fraction between 0 and 1 (exclusive)")
+        fail(
+            key,
+            Shown(v),
+            "must be a fraction between 0 and 1 (exclusive)",
+        )
     }
 }
 
@@ -48,27 +53,57 @@ fn within(key: &str, v: f64, lo: f64, hi: f64) -> Check {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        fail(key, v, &format!("must lie between {lo} and {hi}"))
+        fail(
+            key,
+            Shown(v),
+            &format!("must lie between {} and {}", Shown(lo), Shown(hi)),
+        )
     }
 }
 
+/// Shortest resonator fiber accepted, m (a free spectral range of tens of MHz).
+const MIN_FIBER_LENGTH_M: f64 = 0.01;
+/// Longest resonator fiber accepted, m (100 km; resonator coils are metres to a few km).
+const MAX_FIBER_LENGTH_M: f64 = 1e5;
+
 impl GyroConfig {
+    /// Where the free spectral range comes from, for messages about limits derived from it.
+    fn fsr_source(&self) -> String {
+        format!(
+            "from coil.fiber_length_m = {} and coil.group_index = {}",
+            Shown(self.coil.fiber_length_m),
+            Shown(self.coil.group_index)
+        )
+    }
+
     pub(super) fn validate(&self) -> Check {
         if self.gyro.serial.trim().is_empty() {
             return fail("gyro.serial", "\"\"", "must not be empty");
         }
         let c = &self.coil;
+        // Checked first and bounded: the checks below derive the free spectral range from it, and
+        // an absurd length must be blamed here, not on a modulator key.
         positive("coil.fiber_length_m", c.fiber_length_m)?;
+        within(
+            "coil.fiber_length_m",
+            c.fiber_length_m,
+            MIN_FIBER_LENGTH_M,
+            MAX_FIBER_LENGTH_M,
+        )?;
         positive("coil.diameter_m", c.diameter_m)?;
         within("coil.group_index", c.group_index, 1.0, 4.0)?;
         within("coil.wavelength_nm", c.wavelength_nm, 100.0, 20_000.0)?;
         if !(c.wound_fraction > 0.0 && c.wound_fraction <= 1.0) {
-            return fail("coil.wound_fraction", c.wound_fraction, "must be in (0, 1]");
+            return fail(
+                "coil.wound_fraction",
+                Shown(c.wound_fraction),
+                "must be in (0, 1]",
+            );
         }
         if c.diameter_m * std::f64::consts::PI > c.fiber_length_m * c.wound_fraction {
             return fail(
                 "coil.diameter_m",
-                c.diameter_m,
+                Shown(c.diameter_m),
                 "the wound fiber is shorter than one turn of this diameter",
             );
         }
@@ -81,7 +116,7 @@ impl GyroConfig {
         non_negative("resonator.splice_loss_db", r.splice_loss_db)?;
         if let Some(f) = r.finesse {
             if !(f.is_finite() && f > 1.0) {
-                return fail("resonator.finesse", f, "must be a number above 1");
+                return fail("resonator.finesse", Shown(f), "must be a number above 1");
             }
         }
 
@@ -93,10 +128,11 @@ impl GyroConfig {
         if m.triangle_deviation_hz >= fsr_hz / 2.0 {
             return fail(
                 "modulator.triangle_deviation_hz",
-                m.triangle_deviation_hz,
+                Shown(m.triangle_deviation_hz),
                 &format!(
-                    "must be below half the free spectral range ({:.0} Hz)",
-                    fsr_hz / 2.0
+                    "must be below half the free spectral range ({:.0} Hz {})",
+                    fsr_hz / 2.0,
+                    self.fsr_source()
                 ),
             );
         }
@@ -112,10 +148,11 @@ impl GyroConfig {
         if !(l.initial_detuning_hz.is_finite() && l.initial_detuning_hz.abs() < fsr_hz / 2.0) {
             return fail(
                 "laser.initial_detuning_hz",
-                l.initial_detuning_hz,
+                Shown(l.initial_detuning_hz),
                 &format!(
-                    "must be within half a free spectral range (±{:.0} Hz) of the resonance",
-                    fsr_hz / 2.0
+                    "must be within half a free spectral range (±{:.0} Hz {}) of the resonance",
+                    fsr_hz / 2.0,
+                    self.fsr_source()
                 ),
             );
         }
@@ -140,14 +177,14 @@ impl GyroConfig {
         if o.rate_hz > m.triangle_frequency_hz {
             return fail(
                 "output.rate_hz",
-                o.rate_hz,
+                Shown(o.rate_hz),
                 "must not exceed the triangle modulation frequency (one demodulated value per period)",
             );
         }
         if !(o.gain_counts.is_finite() && o.gain_counts != 0.0) {
             return fail(
                 "output.gain_counts",
-                o.gain_counts,
+                Shown(o.gain_counts),
                 "must be a non-zero number",
             );
         }

@@ -26,6 +26,24 @@ pub fn earth_rate_vertical_deg_s(latitude_deg: f64) -> f64 {
     rad_s_to_deg_s(EARTH_RATE_RAD_S) * latitude_deg.to_radians().sin()
 }
 
+/// A number as messages echo it: plain for magnitudes from 1e-5 to 1e16 (`0.25`, `141526`),
+/// else shortest scientific notation (`1e300`, `-2.5e-7`), never hundreds of digits;
+/// `inf`, `-inf`, `NaN` as such. The digits are the shortest that read back to the same f64.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let magnitude = v.abs();
+        if !v.is_finite() || v == 0.0 || (1e-5..1e16).contains(&magnitude) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -41,5 +59,19 @@ mod tests {
     fn db_loss() {
         assert!((db_loss_to_power_transmission(3.0103) - 0.5).abs() < 1e-4);
         assert_eq!(db_loss_to_power_transmission(0.0), 1.0);
+    }
+
+    #[test]
+    fn shown_numbers_stay_short_and_exact() {
+        assert_eq!(Shown(1e300).to_string(), "1e300");
+        assert_eq!(Shown(-1e308).to_string(), "-1e308");
+        assert_eq!(Shown(2.5e-7).to_string(), "2.5e-7");
+        assert_eq!(Shown(141_526.0).to_string(), "141526");
+        assert_eq!(Shown(0.1).to_string(), "0.1");
+        assert_eq!(Shown(0.0).to_string(), "0");
+        assert_eq!(Shown(f64::NEG_INFINITY).to_string(), "-inf");
+        assert_eq!(Shown(f64::NAN).to_string(), "NaN");
+        let v = 123_456_789.123_456_78;
+        assert_eq!(Shown(v).to_string().parse::<f64>().unwrap(), v);
     }
 }

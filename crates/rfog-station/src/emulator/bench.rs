@@ -89,7 +89,7 @@ pub fn start_bench(
             });
             let device = EmulatedGenerator::new(*dialect, limits, sink);
             Some(serve_lines(
-                TcpListener::bind(address)?,
+                listen(address)?,
                 Arc::new(Mutex::new(device)),
                 *faults,
             )?)
@@ -100,7 +100,7 @@ pub fn start_bench(
         Some((address, dialect, faults)) => {
             let device = EmulatedTable::new(*dialect, twin.clone());
             Some(serve_lines(
-                TcpListener::bind(address)?,
+                listen(address)?,
                 Arc::new(Mutex::new(device)),
                 *faults,
             )?)
@@ -124,6 +124,13 @@ pub fn start_bench(
     })
 }
 
+/// A listener on `address`; the error names the address ("127.0.0.1:5025: cannot listen:
+/// Address already in use").
+fn listen(address: &str) -> std::io::Result<TcpListener> {
+    TcpListener::bind(address)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{address}: cannot listen: {e}")))
+}
+
 /// Starts the gyro stream; returns where to read it and the thread to join at the end (none
 /// for a pty, whose writes block while nobody reads: that thread ends with the process).
 fn start_gyro(
@@ -137,7 +144,7 @@ fn start_gyro(
     };
     match g.link {
         GyroLink::Tcp(address) => {
-            let listener = TcpListener::bind(&address)?;
+            let listener = listen(&address)?;
             listener.set_nonblocking(true)?;
             let address = listener.local_addr()?.to_string();
             let thread = std::thread::spawn(move || {
