@@ -159,7 +159,7 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
         let absent = || AbsentTerm {
             reason: format!(
                 "record too short: fewer than 2 averaging times with at least {MIN_EDF} \
-                 degrees of freedom in {record_s:.3} s"
+                 degrees of freedom in {record_s:.1} s"
             ),
             upper_bound: None,
         };
@@ -182,11 +182,7 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
         .map(|(x, y)| (x - mx) * (y - my))
         .sum::<f64>()
         / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
-    let span = format!(
-        "τ = {} to {} s (the τ with at least {MIN_EDF} degrees of freedom in {record_s:.3} s)",
-        short(first_s),
-        short(last_s)
-    );
+    let span = format!("τ = {}–{} s", short(first_s), short(last_s));
     let shape = if slope < -0.75 {
         " (white angle or quantization noise dominates)"
     } else {
@@ -205,25 +201,26 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
         .min_by(|a, b| a.1.total_cmp(b.1))
         .expect("two points");
     let still_falling = min_index == last;
+    let too_short = |what: &str| {
+        format!(
+            "record too short: σ(τ) still falls at τ = {} s, the longest τ a {record_s:.1} s \
+             record resolves, and {what} lies beyond",
+            short(last_s)
+        )
+    };
     let arw = terms
         .angle_random_walk_deg_sqrt_h
         .is_none()
         .then(|| AbsentTerm {
             reason: format!(
-                "no τ^−1/2 region: σ(τ) goes as τ^{:.2} over {span}{shape}",
-                slope
+                "no τ^−1/2 region: σ(τ) falls as τ^{} over {span}{shape}",
+                format!("{slope:.1}").replace('-', "−")
             ),
             upper_bound: Some(bound(&|t, s| s * t.sqrt() * 60.0)),
         });
     let bias = terms.bias_instability_deg_h.is_none().then(|| AbsentTerm {
         reason: if still_falling {
-            format!(
-                "record too short for bias instability: σ(τ) still falls at τ = {} s, the \
-                 longest τ a {record_s:.3} s record resolves; the flat minimum needs τ > {} s \
-                 (a longer record)",
-                short(last_s),
-                short(last_s)
-            )
+            too_short("the flat minimum")
         } else {
             format!("no minimum of σ(τ) before the last usable τ over {span}")
         },
@@ -234,13 +231,7 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
         .is_none()
         .then(|| AbsentTerm {
             reason: if still_falling {
-                format!(
-                    "record too short for RRW: the τ^+1/2 rise comes after the minimum of σ(τ), \
-                 and σ still falls at τ = {} s, the longest τ a {record_s:.3} s record \
-                 resolves; it needs τ > {} s (a longer record)",
-                    short(last_s),
-                    short(last_s)
-                )
+                too_short("the τ^+1/2 rise after the minimum")
             } else {
                 format!("no τ^+1/2 region after the minimum over {span}")
             },
@@ -253,10 +244,15 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
     }
 }
 
-/// A τ for messages: three significant digits.
+/// A τ for messages: three significant digits, trailing zeros dropped (`0.01`, `2.56`).
 fn short(tau_s: f64) -> String {
     let digits = (2 - tau_s.abs().log10().floor() as i32).max(0) as usize;
-    format!("{tau_s:.digits$}")
+    let text = format!("{tau_s:.digits$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        text
+    }
 }
 
 /// Bias stability of a static reading: the sample standard deviation of its non-overlapping
@@ -420,10 +416,7 @@ mod tests {
         let arw = absent.angle_random_walk.unwrap();
         assert!(
             arw.reason
-                .starts_with("no τ^−1/2 region: σ(τ) goes as τ^−1.0")
-                || arw
-                    .reason
-                    .starts_with("no τ^−1/2 region: σ(τ) goes as τ^-1.0"),
+                .starts_with("no τ^−1/2 region: σ(τ) falls as τ^−1.0 over τ = 0.01–"),
             "{arw:?}"
         );
         let usable: Vec<usize> = (0..r.taus_s.len())
@@ -434,18 +427,16 @@ mod tests {
         let got = arw.upper_bound.unwrap();
         assert!((got / want - 1.0).abs() < 0.15, "{got} vs {want}");
         let rrw = absent.rate_random_walk.unwrap();
-        assert!(
-            rrw.reason.starts_with("record too short for RRW"),
-            "{rrw:?}"
-        );
-        assert!(
-            rrw.reason.contains(&format!("τ = {longest:.2} s")),
-            "{rrw:?}"
+        assert_eq!(
+            rrw.reason,
+            format!(
+                "record too short: σ(τ) still falls at τ = {longest:.2} s, the longest τ a 10.0 s \
+                 record resolves, and the τ^+1/2 rise after the minimum lies beyond"
+            )
         );
         let bias = absent.bias_instability.unwrap();
         assert!(
-            bias.reason
-                .starts_with("record too short for bias instability"),
+            bias.reason.ends_with("and the flat minimum lies beyond"),
             "{bias:?}"
         );
         // B ≤ σ_min/0.664, in °/h.

@@ -36,19 +36,36 @@ fn the_report_of_a_run_renders_in_chromium() {
     let session = Session::start(&chromium, &driver);
     session.open(&format!("file://{}", page.display()));
     let ids = session.assert_plots_complete();
-    // Fig. 4b, Fig. 5, the residuals, and the Allan deviation of each of the four static
-    // readings (two methods × two groups).
+    // Fig. 4b, Fig. 5, the residuals, and the Allan deviations of the four static readings
+    // (two methods × two groups) in one plot.
     assert_eq!(
         ids,
-        [
-            "plot-time",
-            "plot-fit",
-            "plot-residual",
-            "plot-allan-0",
-            "plot-allan-1",
-            "plot-allan-2",
-            "plot-allan-3"
-        ]
+        ["plot-time", "plot-fit", "plot-residual", "plot-allan"]
+    );
+    // Every reading drawn with its intervals; every rate step of Fig. 4b labelled (the
+    // labels do not touch: checked above); no caption repeats its plot's title.
+    let facts = session.run(
+        "const allan = document.getElementById('plot-allan');\
+         return [allan.querySelectorAll('g.series:not(.reference)').length,\
+                 allan.querySelectorAll('line.error-bar').length,\
+                 document.getElementById('plot-time').querySelectorAll('text.marker-label').length,\
+                 [...document.querySelectorAll('figure')].filter((f) =>\
+                   f.querySelector('figcaption').textContent.includes(f.querySelector('text.title').textContent)).length]",
+    );
+    let error_bar_lines = facts[1].as_u64().unwrap();
+    assert!(
+        error_bar_lines >= 4 * 3 && error_bar_lines.is_multiple_of(3),
+        "a bar and two caps per point: {facts}"
+    );
+    // 2 methods × 2 groups × (static + 5 rates) steps, each labelled; no caption repeats.
+    assert_eq!(
+        (&facts[0], &facts[2], &facts[3]),
+        (
+            &serde_json::json!(4),
+            &serde_json::json!(24),
+            &serde_json::json!(0)
+        ),
+        "{facts}"
     );
     let tables = session.run(
         "return ['table-2', 'table-2-runs', 'checks', 'steps']\
@@ -97,10 +114,28 @@ fn the_report_of_the_papers_study_renders_in_chromium() {
     let session = Session::start(&chromium, &driver);
     session.open(&format!("file://{}", page.display()));
     let ids = session.assert_plots_complete();
-    // Fig. 4b, Fig. 5, the residuals, and the Allan deviation of each static reading
-    // (two methods × three groups).
-    assert_eq!(&ids[..3], ["plot-time", "plot-fit", "plot-residual"]);
-    assert_eq!(ids.len(), 3 + 6, "{ids:?}");
+    // Fig. 4b, Fig. 5, the residuals, and the Allan deviations of the six static readings
+    // (two methods × three groups) in one plot.
+    assert_eq!(
+        ids,
+        ["plot-time", "plot-fit", "plot-residual", "plot-allan"]
+    );
+    // Every step of Fig. 4b labelled (rotated, not touching: checked above); the six readings
+    // drawn; no noise term left blank without a bound and a reason.
+    let facts = session.run(
+        "return [document.getElementById('plot-time').querySelectorAll('text.marker-label').length,\
+                 document.querySelectorAll('#steps tbody tr').length,\
+                 document.getElementById('plot-allan').querySelectorAll('g.series:not(.reference)').length,\
+                 [...document.querySelectorAll('#static tbody td')].filter((td) => td.textContent === '\u{2014}').length,\
+                 document.querySelectorAll('#noise-notes li').length]",
+    );
+    assert_eq!(facts[0], facts[1], "every step labelled: {facts}");
+    assert_eq!(
+        (&facts[2], &facts[3]),
+        (&serde_json::json!(6), &serde_json::json!(0)),
+        "{facts}"
+    );
+    assert!(facts[4].as_u64().unwrap() >= 1, "{facts}");
     session.run("document.getElementById('plots').scrollIntoView()");
     let png = session.screenshot_png();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);

@@ -248,9 +248,14 @@ impl Chart {
         let left = 14.0 + LABEL_PX + 8.0 + y_label_w + 8.0;
         let right = w - 18.0;
         let (legend, legend_rows) = legend_layout(&self.series, w, left);
-        let top = 10.0 + TITLE_PX + 10.0 + BAND_ROW_PX * self.bands.len() as f64;
-        let bottom = h - (8.0 + TICK_PX + 8.0 + LABEL_PX + 8.0 + 18.0 * legend_rows as f64);
         let x_scale = x_scale.onto(left, right);
+        let band_layouts: Vec<BandLayout> = self
+            .bands
+            .iter()
+            .map(|b| band_layout(b, &x_scale))
+            .collect();
+        let top = 10.0 + TITLE_PX + 10.0 + band_layouts.iter().map(|b| b.height_px).sum::<f64>();
+        let bottom = h - (8.0 + TICK_PX + 8.0 + LABEL_PX + 8.0 + 18.0 * legend_rows as f64);
         let y_scale = y_scale.onto(bottom, top);
 
         let mut svg = Svg::default();
@@ -291,7 +296,7 @@ impl Chart {
         };
         draw_x_axis(&mut svg, &self.x, &x_scale, &frame, h, legend_rows);
         draw_y_axis(&mut svg, &self.y, &y_scale, &frame, &y_ticks);
-        self.draw_bands(&mut svg, &x_scale, &frame);
+        self.draw_bands(&mut svg, &x_scale, &frame, &band_layouts);
         self.draw_series(&mut svg, &x_scale, &y_scale, &id);
         draw_legend(&mut svg, &legend, h, legend_rows);
         svg.raw("</svg>");
@@ -347,14 +352,17 @@ impl Chart {
         svg.close_group();
     }
 
-    fn draw_bands(&self, svg: &mut Svg, xs: &Scale, frame: &Frame) {
+    fn draw_bands(&self, svg: &mut Svg, xs: &Scale, frame: &Frame, layouts: &[BandLayout]) {
         if self.bands.is_empty() {
             return;
         }
         svg.open_group("markers");
-        for (row, band) in self.bands.iter().enumerate() {
+        let mut row_bottom = frame.top - layouts.iter().map(|l| l.height_px).sum::<f64>();
+        for (band, layout) in self.bands.iter().zip(layouts) {
             let stroke = color(band.color);
-            let y = frame.top - BAND_ROW_PX * (self.bands.len() - row) as f64 + 10.0;
+            row_bottom += layout.height_px;
+            // Horizontal labels sit on a baseline 4 px above the row's bottom; rotated ones
+            // start 3 px above it and read upwards.
             let mut last_end = f64::NEG_INFINITY;
             for step in &band.steps {
                 if !(xs.accepts(step.start) && xs.accepts(step.end)) {
@@ -362,7 +370,7 @@ impl Chart {
                 }
                 let (a, b) = (xs.px(step.start), xs.px(step.end));
                 svg.line(
-                    (a, y + 3.0),
+                    (a, row_bottom - 1.0),
                     (a, frame.bottom),
                     &format!(
                         r#"class="step" stroke="{stroke}" stroke-width="0.7" stroke-opacity="0.45" stroke-dasharray="2 3""#
@@ -370,23 +378,61 @@ impl Chart {
                 );
                 let width = text_width_px(&step.label, MARKER_PX);
                 let centre = (a + b) / 2.0;
-                if width < (b - a).abs() + 6.0 && centre - width / 2.0 > last_end + 2.0 {
-                    svg.text(
-                        (centre, y),
-                        &Text {
-                            content: &step.label,
-                            class: "marker-label",
-                            size_px: MARKER_PX,
-                            anchor: Anchor::Middle,
-                            vertical: false,
-                            fill: Some(stroke),
-                        },
-                    );
+                let text = |anchor, vertical| Text {
+                    content: &step.label,
+                    class: "marker-label",
+                    size_px: MARKER_PX,
+                    anchor,
+                    vertical,
+                    fill: Some(stroke),
+                };
+                if layout.vertical {
+                    // A rotated label is MARKER_PX wide: every step whose centre is clear of
+                    // the last label's.
+                    if centre - last_end >= MARKER_PX + 1.0 {
+                        let x = centre + 0.35 * MARKER_PX;
+                        svg.text((x, row_bottom - 3.0), &text(Anchor::Start, true));
+                        last_end = centre;
+                    }
+                } else if centre - width / 2.0 > last_end + 2.0 {
+                    svg.text((centre, row_bottom - 4.0), &text(Anchor::Middle, false));
                     last_end = centre + width / 2.0;
                 }
             }
         }
         svg.close_group();
+    }
+}
+
+/// How a band's labels are laid out: along the axis when every label fits above its step,
+/// else rotated to read upwards (the row as tall as the longest label), and where even
+/// rotated labels would touch, only every step clear of the last label is labelled.
+struct BandLayout {
+    vertical: bool,
+    height_px: f64,
+}
+
+fn band_layout(band: &MarkerBand, xs: &Scale) -> BandLayout {
+    let visible = || {
+        band.steps
+            .iter()
+            .filter(|s| xs.accepts(s.start) && xs.accepts(s.end))
+    };
+    let fits = visible()
+        .all(|s| text_width_px(&s.label, MARKER_PX) < (xs.px(s.end) - xs.px(s.start)).abs() + 6.0);
+    if fits {
+        BandLayout {
+            vertical: false,
+            height_px: BAND_ROW_PX,
+        }
+    } else {
+        let longest = visible()
+            .map(|s| text_width_px(&s.label, MARKER_PX))
+            .fold(0.0, f64::max);
+        BandLayout {
+            vertical: true,
+            height_px: longest + 8.0,
+        }
     }
 }
 

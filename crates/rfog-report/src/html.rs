@@ -10,7 +10,7 @@ use crate::escape::escape;
 use crate::font::{font_face_css, FONT_STACK};
 use crate::format::{fixed, or_dash, significant};
 use crate::model::{MethodReport, ReportModel};
-use crate::plots::all_plots;
+use crate::plots::figures;
 use crate::verdict::{checks, verdict, Check, Verdict};
 
 const CSS: &str = "
@@ -213,6 +213,15 @@ fn method_results(h: &mut String, m: &MethodReport) {
     );
 }
 
+/// A noise term's cell: its value, else `≤ bound` when the curve bounds it, else `—`.
+fn term(value: Option<f64>, bound: Option<f64>) -> String {
+    match (value, bound) {
+        (Some(v), _) => significant(v, 3),
+        (None, Some(b)) => format!("≤ {}", significant(b, 2)),
+        (None, None) => "\u{2014}".to_owned(),
+    }
+}
+
 fn results(h: &mut String, model: &ReportModel) {
     h.push_str("<section id=\"results\"><h2>Results</h2>");
     let _ = write!(
@@ -239,9 +248,12 @@ fn results(h: &mut String, model: &ReportModel) {
                         significant(s.bias_stability_deg_h, 3),
                         significant(s.bias_stability_averaging_s, 3)
                     ),
-                    or_dash(s.noise.arw_deg_sqrt_h, |v| significant(v, 3)),
-                    or_dash(s.noise.bias_instability_deg_h, |v| significant(v, 3)),
-                    or_dash(s.noise.rrw_deg_h_sqrt_h, |v| significant(v, 3)),
+                    term(s.noise.arw_deg_sqrt_h, s.noise.arw_bound_deg_sqrt_h),
+                    term(
+                        s.noise.bias_instability_deg_h,
+                        s.noise.bias_instability_bound_deg_h,
+                    ),
+                    term(s.noise.rrw_deg_h_sqrt_h, s.noise.rrw_bound_deg_h_sqrt_h),
                 ]
             })
             .collect();
@@ -261,6 +273,39 @@ fn results(h: &mut String, model: &ReportModel) {
             &rows,
             1,
         );
+        // Readings absent for the same reasons share one line.
+        let mut reasons: Vec<(String, Vec<&str>)> = Vec::new();
+        for s in model
+            .static_readings
+            .iter()
+            .filter(|s| !s.noise.absent.is_empty())
+        {
+            let why = s.noise.absent.join("; ");
+            match reasons.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, labels)) => labels.push(&s.label),
+                None => reasons.push((why, vec![&s.label])),
+            }
+        }
+        let notes: Vec<String> = reasons
+            .iter()
+            .map(|(why, labels)| {
+                format!(
+                    "<li><b>{}</b>: {}.</li>",
+                    escape(&labels.join(", ")),
+                    escape(why)
+                )
+            })
+            .collect();
+        if !notes.is_empty() {
+            let _ = write!(
+                h,
+                "<p>A term the Allan deviation does not show is given as the bound the curve \
+                 sets on it (≤): the term's own curve can nowhere lie above the measured σ(τ), \
+                 read up to the longest τ with at least 10 degrees of freedom. Why each is \
+                 absent:</p><ul id=\"noise-notes\">{}</ul>",
+                notes.join("")
+            );
+        }
     }
     h.push_str("</section>\n");
 }
@@ -339,16 +384,19 @@ fn runs_compared(h: &mut String, model: &ReportModel) {
 
 fn plots(h: &mut String, model: &ReportModel) {
     h.push_str("<section id=\"plots\"><h2>Plots</h2>");
-    let charts = all_plots(model);
-    if charts.is_empty() {
+    let figures = figures(model);
+    if figures.is_empty() {
         h.push_str("<p>No data to plot.</p>");
     }
-    for chart in charts {
+    for (number, figure) in figures.iter().enumerate() {
         let _ = writeln!(
             h,
-            "<figure>{}<figcaption>{}</figcaption></figure>",
-            chart.to_svg(Size::default(), FontEmbedding::FromPage),
-            escape(&chart.title)
+            "<figure>{}<figcaption>Fig. {}. {}</figcaption></figure>",
+            figure
+                .chart
+                .to_svg(Size::default(), FontEmbedding::FromPage),
+            number + 1,
+            escape(&figure.caption)
         );
     }
     h.push_str("</section>\n");

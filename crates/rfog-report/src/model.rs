@@ -291,6 +291,18 @@ pub struct NoiseTerms {
     /// Rate random walk K, °/h/√h (slope +1/2: σ = K·√(τ/3)).
     #[serde(default)]
     pub rrw_deg_h_sqrt_h: Option<f64>,
+    /// For an absent ARW: the largest the Allan curve allows, °/√h.
+    #[serde(default)]
+    pub arw_bound_deg_sqrt_h: Option<f64>,
+    /// For an absent bias instability: the largest the Allan curve allows, °/h.
+    #[serde(default)]
+    pub bias_instability_bound_deg_h: Option<f64>,
+    /// For an absent RRW: the largest the Allan curve allows, °/h/√h.
+    #[serde(default)]
+    pub rrw_bound_deg_h_sqrt_h: Option<f64>,
+    /// Why each absent term is absent, one sentence each, e.g. "RRW: record too short ...".
+    #[serde(default)]
+    pub absent: Vec<String>,
 }
 
 /// Pass/fail limits; each absent one is not checked.

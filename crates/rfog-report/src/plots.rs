@@ -1,6 +1,7 @@
 //! The report's plots, built from the model: output against time with the steps (Fig. 4b),
 //! input against output with the fitted lines (Fig. 5), residuals against rate, and the Allan
-//! deviation of a static reading with its noise-term slopes.
+//! deviations of the static readings with their confidence intervals and noise-term slopes;
+//! each with a caption that says how to read it.
 
 use crate::chart::{Axis, Chart, ErrorBar, MarkerBand, Series, StepMarker, Style};
 use crate::format::{fixed, significant};
@@ -172,62 +173,71 @@ pub fn residual_plot(model: &ReportModel) -> Option<Chart> {
     })
 }
 
-/// Allan deviation of static reading number `index` with confidence bars and the slopes of its
-/// noise terms; `None` without Allan points.
-pub fn allan_plot(reading: &StaticReading, index: usize) -> Option<Chart> {
-    let allan = &reading.allan;
-    if allan.is_empty() {
+/// The Allan deviations of every static reading in one plot, each with its confidence
+/// intervals as bars and the slopes of the noise terms it shows; `None` without Allan points.
+pub fn allan_plot(model: &ReportModel) -> Option<Chart> {
+    let readings: Vec<(usize, &StaticReading)> = model
+        .static_readings
+        .iter()
+        .filter(|r| !r.allan.is_empty())
+        .enumerate()
+        .collect();
+    if readings.is_empty() {
         return None;
     }
-    let taus = allan
+    let taus = readings
         .iter()
-        .map(|a| a.tau_s)
+        .flat_map(|(_, r)| r.allan.iter().map(|a| a.tau_s))
         .filter(|t| *t > 0.0 && t.is_finite());
     let (lo, hi) = taus.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), t| {
         (l.min(t), h.max(t))
     });
-    let mut adev = series(
-        Some("Allan deviation, confidence interval".into()),
-        0,
-        Style::Points,
-        allan.iter().map(|a| (a.tau_s, a.adev_deg_h)).collect(),
-    );
-    adev.error_bars = allan
-        .iter()
-        .map(|a| ErrorBar {
-            x: a.tau_s,
-            low: a.ci_low_deg_h,
-            high: a.ci_high_deg_h,
-        })
-        .collect();
-    let mut all = vec![adev];
-    let noise = &reading.noise;
-    let slope = |name: String, color: usize, f: &dyn Fn(f64) -> f64| Series {
-        reference: true,
-        ..series(
-            Some(name),
+    let mut all = Vec::new();
+    for &(color, reading) in &readings {
+        let allan = &reading.allan;
+        let mut adev = series(
+            Some(reading.label.clone()),
             color,
-            Style::Dashed,
-            vec![(lo, f(lo)), (hi, f(hi))],
-        )
-    };
-    if lo < hi {
-        if let Some(n) = noise.arw_deg_sqrt_h {
-            let name = format!("ARW N = {} °/√h (slope −1/2)", significant(n, 3));
-            all.push(slope(name, 1, &|tau| 60.0 * n / tau.sqrt()));
-        }
-        if let Some(b) = noise.bias_instability_deg_h {
-            let name = format!("bias instability B = {} °/h (0.664·B)", significant(b, 3));
-            all.push(slope(name, 2, &|_| 0.664 * b));
-        }
-        if let Some(k) = noise.rrw_deg_h_sqrt_h {
-            let name = format!("RRW K = {} °/h/√h (slope +1/2)", significant(k, 3));
-            all.push(slope(name, 3, &|tau| k * (tau / 3.0).sqrt() / 60.0));
+            Style::Line,
+            allan.iter().map(|a| (a.tau_s, a.adev_deg_h)).collect(),
+        );
+        adev.error_bars = allan
+            .iter()
+            .map(|a| ErrorBar {
+                x: a.tau_s,
+                low: a.ci_low_deg_h,
+                high: a.ci_high_deg_h,
+            })
+            .collect();
+        all.push(adev);
+        let noise = &reading.noise;
+        let slope = |name: String, f: &dyn Fn(f64) -> f64| Series {
+            reference: true,
+            ..series(
+                Some(format!("{}: {name}", reading.label)),
+                color,
+                Style::Dashed,
+                vec![(lo, f(lo)), (hi, f(hi))],
+            )
+        };
+        if lo < hi {
+            if let Some(n) = noise.arw_deg_sqrt_h {
+                let name = format!("ARW N = {} °/√h (slope −1/2)", significant(n, 3));
+                all.push(slope(name, &|tau| 60.0 * n / tau.sqrt()));
+            }
+            if let Some(b) = noise.bias_instability_deg_h {
+                let name = format!("bias instability B = {} °/h (0.664·B)", significant(b, 3));
+                all.push(slope(name, &|_| 0.664 * b));
+            }
+            if let Some(k) = noise.rrw_deg_h_sqrt_h {
+                let name = format!("RRW K = {} °/h/√h (slope +1/2)", significant(k, 3));
+                all.push(slope(name, &|tau| k * (tau / 3.0).sqrt() / 60.0));
+            }
         }
     }
     Some(Chart {
-        id: format!("plot-allan-{index}"),
-        title: format!("Allan deviation of the static reading {:?}", reading.label),
+        id: "plot-allan".into(),
+        title: "Allan deviation of the static readings".into(),
         x: axis("averaging time τ (s)".into(), ScaleKind::Log),
         y: axis("Allan deviation σ(τ) (°/h)".into(), ScaleKind::Log),
         series: all,
@@ -235,20 +245,65 @@ pub fn allan_plot(reading: &StaticReading, index: usize) -> Option<Chart> {
     })
 }
 
+/// A plot with its caption: what the plot's title does not say (how to read it).
+pub struct Figure {
+    /// The plot.
+    pub chart: Chart,
+    /// The caption, plain text.
+    pub caption: String,
+}
+
+/// The largest half-width of the Allan confidence intervals relative to the deviation, as a
+/// fraction, over every static reading.
+fn widest_interval(model: &ReportModel) -> f64 {
+    model
+        .static_readings
+        .iter()
+        .flat_map(|r| &r.allan)
+        .filter(|a| a.adev_deg_h > 0.0)
+        .map(|a| (a.ci_high_deg_h / a.adev_deg_h - 1.0).max(1.0 - a.ci_low_deg_h / a.adev_deg_h))
+        .filter(|w| w.is_finite())
+        .fold(0.0, f64::max)
+}
+
+/// Every plot the model has data for, in report order, with its caption.
+pub fn figures(model: &ReportModel) -> Vec<Figure> {
+    let time = time_plot(model).map(|chart| Figure {
+        chart,
+        caption: "As the paper's Fig. 4b: each method's steps laid end to end (a resumed run \
+                  keeps one time axis); dotted lines mark where a step starts, the labels above \
+                  give its commanded rate, and the long steps at 0 are the static readings."
+            .into(),
+    });
+    let fit = fit_plot(model).map(|chart| Figure {
+        chart,
+        caption: "As the paper's Fig. 5: one point per plateau and group (the mean over its \
+                  dwell), dashed the least-squares line of each method over all its groups."
+            .into(),
+    });
+    let residual = residual_plot(model).map(|chart| Figure {
+        chart,
+        caption: "What the lines leave: each plateau's distance from its group's fitted line, \
+                  divided by K to read as a rate; one line per group. Eq. (10)'s nonlinearity \
+                  is the largest of these against the full-scale output."
+            .into(),
+    });
+    let allan = allan_plot(model).map(|chart| Figure {
+        chart,
+        caption: format!(
+            "Overlapping Allan deviation of each static reading, to the longest τ its record \
+             resolves; the bars are the confidence intervals (χ² with the equivalent degrees of \
+             freedom), at most ±{} % here, so most are within the line. Dashed: the noise terms \
+             read from a curve, where it shows them (see the table of static readings).",
+            significant(100.0 * widest_interval(model), 2)
+        ),
+    });
+    [time, fit, residual, allan].into_iter().flatten().collect()
+}
+
 /// Every plot the model has data for, in report order.
 pub fn all_plots(model: &ReportModel) -> Vec<Chart> {
-    let mut plots: Vec<Chart> = [time_plot(model), fit_plot(model), residual_plot(model)]
-        .into_iter()
-        .flatten()
-        .collect();
-    plots.extend(
-        model
-            .static_readings
-            .iter()
-            .enumerate()
-            .filter_map(|(i, r)| allan_plot(r, i)),
-    );
-    plots
+    figures(model).into_iter().map(|f| f.chart).collect()
 }
 
 #[cfg(test)]

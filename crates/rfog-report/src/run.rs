@@ -227,6 +227,40 @@ fn method_report(
     }
 }
 
+/// The noise terms of a static reading, each absent one with its reason and bound.
+fn noise_terms(
+    allan: Option<&rfog_analysis::AllanResult>,
+    terms: Option<&rfog_analysis::NoiseTerms>,
+) -> NoiseTerms {
+    let (Some(allan), Some(terms)) = (allan, terms) else {
+        return NoiseTerms {
+            absent: vec!["no Allan deviation: the reading has too few samples for one".to_owned()],
+            ..NoiseTerms::default()
+        };
+    };
+    let absent = rfog_analysis::absent_terms(allan, terms);
+    let notes = [
+        ("ARW", &absent.angle_random_walk),
+        ("bias instability", &absent.bias_instability),
+        ("RRW", &absent.rate_random_walk),
+    ];
+    NoiseTerms {
+        arw_deg_sqrt_h: terms.angle_random_walk_deg_sqrt_h.map(|t| t.value),
+        bias_instability_deg_h: terms.bias_instability_deg_h.map(|t| t.value),
+        rrw_deg_h_sqrt_h: terms.rate_random_walk_deg_h_sqrt_h.map(|t| t.value),
+        arw_bound_deg_sqrt_h: absent
+            .angle_random_walk
+            .as_ref()
+            .and_then(|a| a.upper_bound),
+        bias_instability_bound_deg_h: absent.bias_instability.as_ref().and_then(|a| a.upper_bound),
+        rrw_bound_deg_h_sqrt_h: absent.rate_random_walk.as_ref().and_then(|a| a.upper_bound),
+        absent: notes
+            .iter()
+            .filter_map(|(name, a)| a.as_ref().map(|a| format!("{name}: {}", a.reason)))
+            .collect(),
+    }
+}
+
 fn static_readings(m: &MethodResults) -> Vec<StaticReading> {
     m.static_readings
         .iter()
@@ -245,11 +279,7 @@ fn static_readings(m: &MethodResults) -> Vec<StaticReading> {
                     })
                     .collect()
             });
-            let noise = s.noise.map_or_else(NoiseTerms::default, |n| NoiseTerms {
-                arw_deg_sqrt_h: n.angle_random_walk_deg_sqrt_h.map(|t| t.value),
-                bias_instability_deg_h: n.bias_instability_deg_h.map(|t| t.value),
-                rrw_deg_h_sqrt_h: n.rate_random_walk_deg_h_sqrt_h.map(|t| t.value),
-            });
+            let noise = noise_terms(s.allan.as_ref(), s.noise.as_ref());
             StaticReading {
                 label: format!("{} group {} {when}", m.method.name(), s.group),
                 duration_s: s.duration_s,

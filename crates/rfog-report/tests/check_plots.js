@@ -31,6 +31,13 @@ function checkPlots() {
     const drawn = [...svg.querySelectorAll('g.data g.series:not(.reference) :is(path, circle)')]
       .filter((el) => { const b = box(el); return (b.width > 0 || b.height > 0) && overlap(b, area); });
     if (drawn.length === 0) problems.push('no data drawn inside the plot area');
+    // Step labels (Fig. 4b), rotated or not, must not touch one another.
+    const markers = [...svg.querySelectorAll('text.marker-label')].map((t) => t.getBoundingClientRect());
+    for (let i = 1; i < markers.length; i++)
+      for (let j = 0; j < i; j++)
+        if (overlap({ x: markers[i].left, y: markers[i].top, width: markers[i].width, height: markers[i].height },
+                    { x: markers[j].left, y: markers[j].top, width: markers[j].width, height: markers[j].height }))
+          problems.push(`step labels "${svg.querySelectorAll('text.marker-label')[i].textContent}" and "${svg.querySelectorAll('text.marker-label')[j].textContent}" overlap`);
     const legend = [...svg.querySelectorAll('g.legend text.legend-label')].filter(visible);
     if (legend.length === 0) problems.push('no legend');
     for (const t of svg.querySelectorAll('text')) {

@@ -23,8 +23,7 @@ fn the_report_is_self_contained_and_complete() {
         "plot-time",
         "plot-fit",
         "plot-residual",
-        "plot-allan-0",
-        "plot-allan-1",
+        "plot-allan",
         "plateaus-turntable-3",
     ] {
         assert!(html.contains(&format!("id=\"{id}\"")), "no element {id}");
@@ -116,4 +115,49 @@ fn a_model_without_data_still_renders() {
     let html = render_html(&model);
     assert!(html.contains("No data to plot."));
     assert!(html.contains("No limits given"));
+}
+
+#[test]
+fn absent_noise_terms_show_their_bound_and_why() {
+    let mut model = common::paper_model();
+    let with_terms = model.static_readings[1].noise.clone();
+    for reading in &mut model.static_readings[..1] {
+        reading.noise = rfog_report::model::NoiseTerms {
+            arw_bound_deg_sqrt_h: Some(0.0281),
+            bias_instability_bound_deg_h: Some(1.63),
+            rrw_bound_deg_h_sqrt_h: None,
+            absent: vec![
+                "ARW: no τ^−1/2 region".into(),
+                "bias instability: record too short".into(),
+                "RRW: record too short".into(),
+            ],
+            ..Default::default()
+        };
+    }
+    let html = render_html(&model);
+    let row = |label: &str| {
+        let at = html
+            .find(&format!("<td class=\"text\">{label}</td>"))
+            .unwrap();
+        html[at..at + html[at..].find("</tr>").unwrap()].to_owned()
+    };
+    let absent = row(&model.static_readings[0].label);
+    assert!(
+        absent.contains("≤ 0.028") && absent.contains("≤ 1.6") && absent.contains("\u{2014}"),
+        "{absent}"
+    );
+    let present = row(&model.static_readings[1].label);
+    let arw = with_terms.arw_deg_sqrt_h.unwrap();
+    assert!(
+        present.contains(&format!("{arw:.3}")) && !present.contains('≤'),
+        "{present}"
+    );
+    assert!(
+        html.contains(&format!(
+            "<li><b>{}</b>: ARW: no τ^−1/2 region; bias instability: record too short; RRW: \
+             record too short.</li>",
+            model.static_readings[0].label
+        )),
+        "the reasons"
+    );
 }

@@ -26,13 +26,7 @@ impl Noise {
 }
 
 /// The plots of [`paper_model`], in report order.
-pub const PLOT_IDS: [&str; 5] = [
-    "plot-time",
-    "plot-fit",
-    "plot-residual",
-    "plot-allan-0",
-    "plot-allan-1",
-];
+pub const PLOT_IDS: [&str; 4] = ["plot-time", "plot-fit", "plot-residual", "plot-allan"];
 
 pub const RATES_DEG_S: [f64; 11] = [
     0.0, 10.0, 20.0, 30.0, 40.0, 50.0, -10.0, -20.0, -30.0, -40.0, -50.0,
@@ -190,6 +184,7 @@ fn static_reading(label: &str, arw: f64, bi: f64, rrw: f64) -> StaticReading {
             arw_deg_sqrt_h: Some(arw),
             bias_instability_deg_h: Some(bi),
             rrw_deg_h_sqrt_h: Some(rrw),
+            ..NoiseTerms::default()
         },
     }
 }
