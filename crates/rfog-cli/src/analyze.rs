@@ -8,10 +8,11 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use rfog_analysis::plateau::{detect, runs, DetectOptions};
 use rfog_analysis::{
-    plateau, repeatability, scale_factor, slope_noise_floor, Clock, FitOptions, Plateau,
-    PlateauOptions, Point, Repeatability, ScaleFactorResult,
+    plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
+    Repeatability, ScaleFactorResult,
 };
 use rfog_physics::units::{earth_rate_vertical_deg_s, Shown};
+use rfog_run::results::{scale_factor_significance, GroupResults, MIN_SCALE_FACTOR_SIGNIFICANCE};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
@@ -289,6 +290,44 @@ fn clock(c: &Clean, range: Range<usize>) -> Clock<'_> {
     }
 }
 
+/// Refuses a fit whose K the noise could have made: the output does not follow the rate (a
+/// dead or frozen gyro, the wrong column). Judged as the run format judges a run's groups.
+fn refuse_constant_output(
+    table: &Table,
+    args: &AnalyzeArgs,
+    plateaus: &[(usize, Plateau)],
+    fit: &ScaleFactorResult,
+) -> Result<()> {
+    let group = GroupResults {
+        group: 1,
+        scale_factor: fit.scale_factor,
+        nonlinearity: fit.nonlinearity,
+        asymmetry: fit.asymmetry,
+        plateaus: plateaus.iter().map(|(_, p)| p.clone()).collect(),
+        fit: fit.clone(),
+        quality: Vec::new(),
+    };
+    let significance = scale_factor_significance(&group);
+    if significance >= MIN_SCALE_FACTOR_SIGNIFICANCE {
+        return Ok(());
+    }
+    let ratio = if significance.is_nan() {
+        "0/0".to_owned()
+    } else {
+        Shown(significance).to_string()
+    };
+    bail!(
+        "{}: the output does not change with rate: |K| = {} per °/s is within the noise \
+         (|K|/u(K) = {ratio}, below {}; u(K) is the larger of the fit's standard error and the \
+         plateaus' own noise over the rate spread); no scale factor, nonlinearity or bias can \
+         be read from it (is `{}` the gyro's output?)",
+        table.path.display(),
+        Shown(fit.scale_factor.abs()),
+        Shown(MIN_SCALE_FACTOR_SIGNIFICANCE),
+        args.output_column
+    )
+}
+
 fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     let table = Table::read(path)?;
     let c = clean(&table, args)?;
@@ -320,20 +359,7 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     };
     let result =
         scale_factor(&points, &fit).with_context(|| format!("{}", table.path.display()))?;
-    let floor = slope_noise_floor(&points);
-    let tells_rates_apart = result.scale_factor.abs() > floor;
-    if !tells_rates_apart {
-        bail!(
-            "{}: the output does not change with rate: |K| = {} per °/s is below the noise \
-             floor {} per °/s (three standard errors of the slope from the plateaus' own spread, \
-             at least the rounding of their means); no scale factor, nonlinearity or bias can be \
-             read from it (is `{}` the gyro's output?)",
-            table.path.display(),
-            Shown(result.scale_factor.abs()),
-            Shown(floor),
-            args.output_column
-        );
-    }
+    refuse_constant_output(&table, args, &plateaus, &result)?;
     Ok(GroupOut {
         file: path.display().to_string(),
         data: DataReport {
@@ -446,6 +472,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             "--latitude-deg {}: a latitude lies between -90 and 90 degrees",
             Shown(lat)
         );
+    }
+    if let [file] = &args.files[..] {
+        if let Some(dir) = crate::analyze_run::run_dir_of(file) {
+            return crate::analyze_run::analyze(dir, args.format);
+        }
     }
     let groups = args
         .files

@@ -234,7 +234,7 @@ fn a_constant_output_is_no_scale_factor() {
     }
     let e = analyze_error(&write(&dir, "constant.csv", &text));
     assert!(
-        e.contains("constant.csv: the output does not change with rate: |K| = 0 per °/s is below the noise floor"),
+        e.contains("constant.csv: the output does not change with rate: |K| = 0 per °/s is within the noise"),
         "{e}"
     );
     // Noise without any rate response: K is within the plateaus' noise, still no result.
