@@ -158,7 +158,7 @@ fn an_interrupted_run_is_reported_as_such() {
         html.contains("NOT PASSED: the run did not complete"),
         "an incomplete run never shows PASS"
     );
-    assert!(!html.contains("PASS: every result is within its limit"));
+    assert!(!html.contains("PASS: all"));
 }
 
 #[test]

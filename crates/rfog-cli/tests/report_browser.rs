@@ -71,9 +71,21 @@ fn the_report_of_a_run_renders_in_chromium() {
         "return ['table-2', 'table-2-runs', 'checks', 'steps']\
          .map((id) => document.getElementById(id).querySelectorAll('tbody tr').length)",
     );
-    // Two groups and the average; two runs of three rows; 4 NL checks and the deviation;
-    // 2 methods × 2 groups × (static + 5 rates).
-    assert_eq!(tables, serde_json::json!([3, 6, 5, 24]));
+    // Two groups and the average; two runs of three rows; the results' checks; 2 methods ×
+    // 2 groups × (static + 5 rates).
+    let results = rfog_run::results::current_results(&dir).unwrap();
+    assert_eq!(tables, serde_json::json!([3, 6, results.checks.len(), 24]));
+    // The checks shown are the results' own, in their order, with their outcome.
+    let shown = session.run(
+        "return [...document.querySelectorAll('#checks tbody tr')]\
+         .map((tr) => [tr.cells[0].textContent, tr.cells[3].textContent])",
+    );
+    let expected: Vec<(String, &str)> = results
+        .checks
+        .iter()
+        .map(|c| (c.name.clone(), if c.pass { "pass" } else { "FAIL" }))
+        .collect();
+    assert_eq!(shown, serde_json::json!(expected));
 
     session.run("document.getElementById('plots').scrollIntoView()");
     let png = session.screenshot_png();

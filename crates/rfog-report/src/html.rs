@@ -9,9 +9,8 @@ use crate::compare::table_2;
 use crate::escape::escape;
 use crate::font::{font_face_css, FONT_STACK};
 use crate::format::{fixed, or_dash, significant};
-use crate::model::{MethodReport, ReportModel};
+use crate::model::{Check, MethodReport, ReportModel};
 use crate::plots::figures;
-use crate::verdict::{checks, verdict, Check, Verdict};
 
 const CSS: &str = "
 body{margin:24px auto;max-width:1000px;padding:0 16px;color:#111;font-size:14px;line-height:1.4;font-kerning:none}
@@ -30,8 +29,6 @@ dl dt{font-weight:bold;margin-top:6px}dl dd{margin-left:18px}
 
 /// Renders the report as one self-contained HTML document.
 pub fn render_html(model: &ReportModel) -> String {
-    let checks = checks(model);
-    let verdict = verdict(&checks);
     let mut h = String::new();
     let title = escape(&model.title);
     let _ = write!(
@@ -49,15 +46,24 @@ pub fn render_html(model: &ReportModel) -> String {
         .status
         .as_deref()
         .is_some_and(|s| s != "completed");
-    let (class, text) = match verdict {
+    let failed = model.checks.iter().filter(|c| !c.pass).count();
+    let text = match model.pass {
+        None => "No verdict: this is not the report of a run".to_owned(),
+        Some(true) if model.checks.is_empty() => "PASS: the run completed; nothing to check".into(),
+        Some(true) => format!("PASS: all {} checks passed", model.checks.len()),
         // A run that did not finish has not passed, whatever its finished groups show.
-        Verdict::Pass if incomplete => (
-            "fail",
-            "NOT PASSED: the run did not complete (its recorded groups are within their limits)",
+        Some(false) if incomplete && failed == 0 => {
+            "NOT PASSED: the run did not complete (its recorded groups pass their checks)".into()
+        }
+        Some(false) => format!(
+            "FAIL: {failed} of {} checks failed (see Pass/fail)",
+            model.checks.len()
         ),
-        Verdict::Pass => ("pass", "PASS: every result is within its limit"),
-        Verdict::Fail => ("fail", "FAIL: a result is beyond its limit (see Pass/fail)"),
-        Verdict::NoLimits => ("none", "No limits given: nothing checked"),
+    };
+    let class = match model.pass {
+        None => "none",
+        Some(true) => "pass",
+        Some(false) => "fail",
     };
     let _ = writeln!(h, "<p class=\"verdict {class}\" id=\"verdict\">{text}</p>");
     if let Some(status) = model
@@ -78,7 +84,7 @@ pub fn render_html(model: &ReportModel) -> String {
     comparison(&mut h, model);
     runs_compared(&mut h, model);
     plots(&mut h, model);
-    pass_fail(&mut h, &checks);
+    pass_fail(&mut h, &model.checks);
     plateaus(&mut h, model);
     sequence(&mut h, model);
     definitions(&mut h);
@@ -405,7 +411,7 @@ fn plots(h: &mut String, model: &ReportModel) {
 fn pass_fail(h: &mut String, checks: &[Check]) {
     h.push_str("<section id=\"limits\"><h2>Pass/fail</h2>");
     if checks.is_empty() {
-        h.push_str("<p>The plan gives no limits.</p>");
+        h.push_str("<p>Nothing was checked.</p>");
     } else {
         h.push_str(
             "<table id=\"checks\"><thead><tr><th class=\"text\">check</th><th>value</th>\
@@ -436,11 +442,12 @@ fn plateaus(h: &mut String, model: &ReportModel) {
     for m in &model.methods {
         for g in &m.groups {
             let _ = write!(h, "<h3>{}, group {}</h3>", escape(&m.method), g.group);
+            let linked = g.plateaus.iter().any(|p| p.link.is_some());
             let rows: Vec<Vec<String>> = g
                 .plateaus
                 .iter()
                 .map(|p| {
-                    vec![
+                    let mut row = vec![
                         fixed(p.rate_deg_s, 3),
                         format!(
                             "{} – {}",
@@ -452,21 +459,42 @@ fn plateaus(h: &mut String, model: &ReportModel) {
                         significant(p.std_output, 4),
                         significant(p.residual_output, 4),
                         or_dash(p.residual_ppm, |v| fixed(v, 0)),
-                    ]
+                    ];
+                    if linked {
+                        row.extend(match p.link {
+                            Some(l) => [
+                                l.missing_samples.to_string(),
+                                l.corrupt_frames.to_string(),
+                                l.resync_bytes.to_string(),
+                                l.retries.to_string(),
+                            ],
+                            None => std::array::from_fn(|_| "\u{2014}".to_owned()),
+                        });
+                    }
+                    row
                 })
                 .collect();
+            let mut header = vec![
+                "rate (°/s)",
+                "window (s)",
+                "n",
+                "mean (output)",
+                "std (output)",
+                "residual (output)",
+                "residual (ppm)",
+            ];
+            if linked {
+                header.extend([
+                    "missing samples",
+                    "corrupt frames",
+                    "resync bytes",
+                    "retries",
+                ]);
+            }
             table(
                 h,
                 &format!("plateaus-{}-{}", escape(&m.method), g.group),
-                &[
-                    "rate (°/s)",
-                    "window (s)",
-                    "n",
-                    "mean (output)",
-                    "std (output)",
-                    "residual (output)",
-                    "residual (ppm)",
-                ],
+                &header,
                 &rows,
                 0,
             );

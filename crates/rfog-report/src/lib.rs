@@ -15,7 +15,6 @@ pub mod plots;
 pub mod run;
 pub mod scale;
 mod svg;
-pub mod verdict;
 
 pub use escape::escape;
 pub use html::render_html;

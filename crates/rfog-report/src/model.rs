@@ -25,9 +25,13 @@ pub struct ReportModel {
     /// Static readings (zero input) before and after, with their noise analysis.
     #[serde(default)]
     pub static_readings: Vec<StaticReading>,
-    /// Pass/fail limits (from the plan); an absent limit is not checked.
+    /// The run's checks, as its results decided them (none: nothing was checked).
     #[serde(default)]
-    pub limits: Limits,
+    pub checks: Vec<Check>,
+    /// The run's verdict from its results: it completed and every check passed. `None`: no
+    /// verdict (a model that is not of a run).
+    #[serde(default)]
+    pub pass: Option<bool>,
     /// Table 2 of this run beside other runs (the report's comparison across runs); empty for
     /// none.
     #[serde(default)]
@@ -149,6 +153,9 @@ pub struct Plateau {
     /// The residual relative to the fitted output at this rate, ppm (`None` at zero rate).
     #[serde(default)]
     pub residual_ppm: Option<f64>,
+    /// The link and the bench during the dwell (`None`: not recorded).
+    #[serde(default)]
+    pub link: Option<LinkQuality>,
 }
 
 /// The least-squares line F = K·Ω + F0 of one group and what follows from it.
@@ -305,29 +312,31 @@ pub struct NoiseTerms {
     pub absent: Vec<String>,
 }
 
-/// Pass/fail limits; each absent one is not checked.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+/// One pass/fail check of the run, as `results.json` decided it: a limit of the plan or a
+/// sanity check every run must pass. The report shows it; it decides nothing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Limits {
-    /// Largest nonlinearity (paper eq. 10) of any group, a fraction.
-    #[serde(default)]
-    pub max_nonlinearity_fraction: Option<f64>,
-    /// Largest asymmetry of any group, a fraction.
-    #[serde(default)]
-    pub max_asymmetry_fraction: Option<f64>,
-    /// Nominal scale factor, output units per °/s; checked with the tolerance.
-    #[serde(default)]
-    pub scale_factor_nominal_per_deg_s: Option<f64>,
-    /// Allowed relative deviation of each method's mean K from the nominal, a fraction.
-    #[serde(default)]
-    pub scale_factor_tolerance_fraction: Option<f64>,
-    /// Largest repeatability of K over the groups, ppm.
-    #[serde(default)]
-    pub max_repeatability_ppm: Option<f64>,
-    /// Largest |deviation| between methods, %.
-    #[serde(default)]
-    pub max_method_deviation_percent: Option<f64>,
-    /// Largest bias stability of any static reading, °/h.
-    #[serde(default)]
-    pub max_bias_stability_deg_h: Option<f64>,
+pub struct Check {
+    /// What was checked, e.g. `turntable group 2: nonlinearity`.
+    pub item: String,
+    /// The value found.
+    pub value: f64,
+    /// The limit as shown, e.g. `≤ 0.005`.
+    pub limit: String,
+    /// Whether it passed.
+    pub pass: bool,
+}
+
+/// What the bench and the gyro's link did during one plateau's dwell.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkQuality {
+    /// Samples the link lost, by the gyro's counter.
+    pub missing_samples: u64,
+    /// Frames whose checksum failed.
+    pub corrupt_frames: u64,
+    /// Bytes dropped to find the frame sync again.
+    pub resync_bytes: u64,
+    /// Times the step was started over because the bench lost its input.
+    pub retries: u32,
 }

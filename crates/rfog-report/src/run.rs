@@ -1,6 +1,7 @@
 //! The report of a run directory: its conditions (`run.json` and the stored plan), the sequence
 //! of the plan, the results (`results.json`, analysed first when missing or older than the
-//! journal), the output against time from `samples.csv`, and the plan's limits.
+//! journal), the output against time from `samples.csv`, and the checks and verdict of the
+//! results, shown as they are.
 //!
 //! The adapter lives here, above the run format (`rfog-run`), because the report is what needs
 //! it: neither the run format nor the station knows of reports, and the CLI stays thin (`rfog report`, `rfog compare` and
@@ -10,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rfog_physics::Ramp;
-use rfog_run::plan::{LoadedPlan, Method, PassLimits};
+use rfog_run::plan::{LoadedPlan, Method};
 use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
 use rfog_run::run_dir::{
     read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord, StepKind, RUN_FILE,
@@ -18,10 +19,11 @@ use rfog_run::run_dir::{
 use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
 
+use crate::format::significant;
 use crate::model::{
-    AllanPoint, Conditions, FitResult, GroupReport, Instrument, Limits, MethodDeviation,
-    MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel, SequenceStep,
-    StaticReading, Trace, TraceStep,
+    AllanPoint, Check, Conditions, FitResult, GroupReport, Instrument, LinkQuality,
+    MethodDeviation, MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel,
+    SequenceStep, StaticReading, Trace, TraceStep,
 };
 use crate::render_html;
 
@@ -170,6 +172,12 @@ fn group_report(
                 std_output: p.std,
                 residual_output: point.residual,
                 residual_ppm: point.residual_ppm_of_sf,
+                link: g.quality.get(j).map(|q| LinkQuality {
+                    missing_samples: q.missing_samples,
+                    corrupt_frames: q.corrupt_frames,
+                    resync_bytes: q.resync_bytes,
+                    retries: q.retries,
+                }),
             }
         })
         .collect();
@@ -382,17 +390,18 @@ fn conditions(plan: &LoadedPlan, run: &RunRecord, status: String) -> Conditions 
     }
 }
 
-/// The plan's limits in the report's terms.
-fn limits(l: &PassLimits) -> Limits {
-    Limits {
-        max_nonlinearity_fraction: l.max_nonlinearity,
-        max_asymmetry_fraction: l.max_asymmetry,
-        scale_factor_nominal_per_deg_s: l.scale_factor_nominal,
-        scale_factor_tolerance_fraction: l.scale_factor_tolerance,
-        max_repeatability_ppm: None,
-        max_method_deviation_percent: l.max_method_deviation.map(|f| f * 100.0),
-        max_bias_stability_deg_h: None,
-    }
+/// The checks of the run's results, as the report shows them.
+fn checks(results: &RunResults) -> Vec<Check> {
+    results
+        .checks
+        .iter()
+        .map(|c| Check {
+            item: c.name.clone(),
+            value: c.value,
+            limit: format!("{} {}", c.bound.symbol(), significant(c.limit, 4)),
+            pass: c.pass,
+        })
+        .collect()
 }
 
 /// The report model of the run in `dir`, from its files (the results analysed first, and
@@ -434,7 +443,8 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
         static_readings: results.methods.iter().flat_map(static_readings).collect(),
         methods,
         comparison,
-        limits: limits(&plan.plan.limits),
+        checks: checks(&results),
+        pass: Some(results.pass),
         runs_compared: Vec::new(),
     })
 }

@@ -2,7 +2,6 @@
 
 mod common;
 
-use rfog_report::verdict::{checks, verdict, Verdict};
 use rfog_report::{render_html, ReportModel};
 
 #[test]
@@ -62,29 +61,55 @@ fn every_text_is_escaped() {
     assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
 }
 
+/// The report shows the results' checks and verdict; it decides neither.
 #[test]
-fn limits_decide_the_verdict() {
+fn the_verdict_and_checks_are_the_results_own() {
     let mut model = common::paper_model();
-    assert_eq!(verdict(&checks(&model)), Verdict::Pass);
-    // The turntable's 0.44 % is beyond 0.30 %; the equivalent input's 0.29 % is not.
-    model.limits.max_nonlinearity_fraction = Some(0.003);
-    let c = checks(&model);
-    assert_eq!(verdict(&c), Verdict::Fail);
-    let failed: Vec<&str> = c
-        .iter()
-        .filter(|c| !c.pass)
-        .map(|c| c.item.as_str())
-        .collect();
-    assert_eq!(failed.len(), 3, "{failed:?}");
-    assert!(failed.iter().all(|f| f.starts_with("turntable group")));
-    assert!(render_html(&model).contains("FAIL"));
-    // A missing value fails its check rather than passing it.
-    model.methods[0].groups[0].fit.asymmetry_fraction = None;
-    assert!(checks(&model)
-        .iter()
-        .any(|c| c.item == "equivalent group 1: asymmetry, ppm" && !c.pass));
-    model.limits = Default::default();
-    assert_eq!(verdict(&checks(&model)), Verdict::NoLimits);
+    let html = render_html(&model);
+    assert!(html.contains(&format!(
+        "id=\"verdict\">PASS: all {} checks passed",
+        model.checks.len()
+    )));
+    // A check the results failed is shown failed, with the count; nothing is recomputed (the
+    // value is within the limit the report would have applied).
+    model.checks[2].pass = false;
+    model.pass = Some(false);
+    let html = render_html(&model);
+    assert!(html.contains(&format!("FAIL: 1 of {} checks failed", model.checks.len())));
+    assert_eq!(html.matches("<td class=\"fail\">FAIL</td>").count(), 1);
+    // An incomplete run whose checks pass has not passed.
+    model.checks[2].pass = true;
+    model.conditions.status = Some("aborted: interrupted".into());
+    assert!(render_html(&model).contains("NOT PASSED: the run did not complete"));
+    // No verdict without a run's results.
+    model.pass = None;
+    model.checks.clear();
+    let html = render_html(&model);
+    assert!(html.contains("No verdict") && html.contains("Nothing was checked"));
+}
+
+#[test]
+fn link_quality_is_shown_per_plateau() {
+    let mut model = common::paper_model();
+    let plateau = &mut model.methods[0].groups[0].plateaus[3];
+    plateau.link = Some(rfog_report::model::LinkQuality {
+        missing_samples: 4803,
+        corrupt_frames: 17,
+        resync_bytes: 255,
+        retries: 2,
+    });
+    let html = render_html(&model);
+    let at = html.find("id=\"plateaus-equivalent-1\"").unwrap();
+    let table = &html[at..at + html[at..].find("</table>").unwrap()];
+    assert!(table.contains("<th>missing samples</th>"), "{table}");
+    assert!(
+        table.contains("<td>4803</td><td>17</td><td>255</td><td>2</td>"),
+        "{table}"
+    );
+    // Another group without link records has no such columns.
+    let at = html.find("id=\"plateaus-equivalent-2\"").unwrap();
+    let table = &html[at..at + html[at..].find("</table>").unwrap()];
+    assert!(!table.contains("missing samples"), "{table}");
 }
 
 #[test]
@@ -114,7 +139,7 @@ fn a_model_without_data_still_renders() {
     .unwrap();
     let html = render_html(&model);
     assert!(html.contains("No data to plot."));
-    assert!(html.contains("No limits given"));
+    assert!(html.contains("No verdict"));
 }
 
 #[test]

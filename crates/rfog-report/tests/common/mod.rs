@@ -117,6 +117,7 @@ fn method(index: usize, noise: &mut Noise, sequence: &mut Vec<SequenceStep>) -> 
                         std_output: jitter,
                         residual_output: residual,
                         residual_ppm: (rate != 0.0).then(|| residual / fitted * 1e6),
+                        link: None,
                     }
                 })
                 .collect();
@@ -197,6 +198,25 @@ pub fn paper_model() -> ReportModel {
         method(0, &mut noise, &mut sequence),
         method(1, &mut noise, &mut sequence),
     ];
+    // As results.json decides them: each group's nonlinearity against the plan's 0.5 %,
+    // and the deviation between the methods against 1 %.
+    let checks: Vec<Check> = methods
+        .iter()
+        .flat_map(|m| {
+            m.groups.iter().map(|g| Check {
+                item: format!("{} group {}: nonlinearity", m.method, g.group),
+                value: g.fit.nonlinearity.paper_fraction,
+                limit: "≤ 0.005".into(),
+                pass: g.fit.nonlinearity.paper_fraction <= 0.005,
+            })
+        })
+        .chain([Check {
+            item: "deviation of K between the methods, %".into(),
+            value: 0.77,
+            limit: "≤ 1".into(),
+            pass: true,
+        }])
+        .collect();
     ReportModel {
         title: "Scale-factor test of RFOG PAPER-01".into(),
         conditions: Conditions {
@@ -233,15 +253,8 @@ pub fn paper_model() -> ReportModel {
             static_reading("before", 0.01, 0.5, 2.0),
             static_reading("after", 0.012, 0.6, 2.5),
         ],
-        limits: Limits {
-            max_nonlinearity_fraction: Some(0.005),
-            max_asymmetry_fraction: Some(5e-4),
-            scale_factor_nominal_per_deg_s: Some(141_500.0),
-            scale_factor_tolerance_fraction: Some(0.015),
-            max_repeatability_ppm: Some(5000.0),
-            max_method_deviation_percent: Some(1.0),
-            max_bias_stability_deg_h: Some(1.0),
-        },
+        checks,
+        pass: Some(true),
         runs_compared: Vec::new(),
     }
 }
