@@ -122,21 +122,23 @@ fn huge_numbers_are_named_as_what_they_are() {
     );
 }
 
+/// The error of `rfog saw` (which reads the configuration) with the override `set`.
+fn saw_error(set: &str) -> String {
+    error(&rfog(&[
+        "saw",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "10",
+        "--set",
+        set,
+    ]))
+}
+
 #[test]
 fn numbers_are_echoed_short() {
-    // `rfog saw` reads the configuration; 1e300 must not come back as 301 digits.
-    let saw = |set: &str| {
-        error(&rfog(&[
-            "saw",
-            "-c",
-            "examples/paper.toml",
-            "--rates",
-            "10",
-            "--set",
-            set,
-        ]))
-    };
-    let e = saw("laser.power_w=-1e300");
+    // 1e300 must not come back as 301 digits.
+    let e = saw_error("laser.power_w=-1e300");
     assert!(
         e.contains("laser.power_w = -1e300: must be a positive number"),
         "{e}"
@@ -158,15 +160,7 @@ fn numbers_are_echoed_short() {
 
 #[test]
 fn an_absurd_fiber_length_is_blamed_on_the_fiber_length() {
-    let e = error(&rfog(&[
-        "saw",
-        "-c",
-        "examples/paper.toml",
-        "--rates",
-        "10",
-        "--set",
-        "coil.fiber_length_m=1e300",
-    ]));
+    let e = saw_error("coil.fiber_length_m=1e300");
     assert!(
         e.contains("coil.fiber_length_m = 1e300: must lie between 0.01 and 100000"),
         "{e}"

@@ -128,6 +128,16 @@ fn bad_plans_are_refused_before_anything_runs() {
     );
 }
 
+/// Starts `rfog ARGS` with its stderr piped (and stdout discarded).
+fn spawn_quiet_stdout(args: &[&str]) -> Child {
+    rfog()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// Waits for a line on the child's stderr containing `needle`.
 fn wait_for_stderr(child: &mut Child, needle: &str) {
     let stderr = child.stderr.take().unwrap();
@@ -150,12 +160,7 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     let mut args = paper_test(runs.path(), &SHORT);
     // Slow enough to be interrupted mid-run: the field engine.
     args.extend(["--set", "plan.bench.engine=\"field\""]);
-    let mut child = rfog()
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_quiet_stdout(&args);
     wait_for_stderr(&mut child, "[  3/");
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -334,12 +339,7 @@ fn a_stopped_run_gives_its_reason_once() {
     for s in &sets {
         args.extend(["--set", s.as_str()]);
     }
-    let mut child = rfog()
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_quiet_stdout(&args);
     let (tx, rx) = std::sync::mpsc::channel();
     let stderr = child.stderr.take().unwrap();
     std::thread::spawn(move || {
