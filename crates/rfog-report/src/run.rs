@@ -10,6 +10,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rfog_physics::units::Shown;
 use rfog_physics::Ramp;
 use rfog_run::plan::{LoadedPlan, Method};
 use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
@@ -19,7 +20,6 @@ use rfog_run::run_dir::{
 use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
 
-use crate::format::significant;
 use crate::model::{
     AllanPoint, Check, Conditions, FitResult, GroupReport, Instrument, LinkQuality,
     MethodDeviation, MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel,
@@ -398,7 +398,7 @@ fn checks(results: &RunResults) -> Vec<Check> {
         .map(|c| Check {
             item: c.name.clone(),
             value: c.value,
-            limit: format!("{} {}", c.bound.symbol(), significant(c.limit, 4)),
+            limit: format!("{} {}", c.bound.symbol(), Shown(c.limit)),
             pass: c.pass,
         })
         .collect()
