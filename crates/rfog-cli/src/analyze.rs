@@ -4,18 +4,19 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use rfog_analysis::plateau::{detect, runs, DetectOptions};
 use rfog_analysis::{
     plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
     Repeatability, ScaleFactorResult,
 };
-use rfog_physics::units::earth_rate_vertical_deg_s;
+use rfog_physics::units::{earth_rate_vertical_deg_s, Shown};
+use rfog_run::results::{scale_factor_significance, GroupResults, MIN_SCALE_FACTOR_SIGNIFICANCE};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::table::Table;
+use crate::table::{check_value, Table};
 
 /// Arguments of `rfog analyze`.
 #[derive(Debug, Args)]
@@ -88,6 +89,9 @@ pub struct AnalyzeArgs {
 /// What happened to the rows of one file.
 #[derive(Debug, Serialize)]
 struct DataReport {
+    /// How the file is laid out: `comma-separated`, `semicolon-separated`,
+    /// `whitespace-separated` or `.npy array`.
+    layout: &'static str,
     rows: usize,
     /// Rows dropped for a NaN or empty cell in a used column.
     dropped_nan: usize,
@@ -156,7 +160,7 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
     let time = match (table.index(&args.time_column), args.sample_rate_hz) {
         (Ok(i), _) => Source::Column(i),
         (Err(_), Some(hz)) if hz.is_finite() && hz > 0.0 => Source::Rate(hz),
-        (Err(_), Some(hz)) => bail!("--sample-rate-hz {hz}: must be a positive number"),
+        (Err(_), Some(hz)) => bail!("--sample-rate-hz {}: must be a positive number", Shown(hz)),
         (Err(e), None) => return Err(e.context("give the time column or --sample-rate-hz")),
     };
     let time_column = match time {
@@ -176,14 +180,8 @@ fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
         .collect();
     for &i in &keep {
         for &c in &used {
-            let v = table.column(c)[i];
-            if !v.is_finite() {
-                bail!(
-                    "{}: column `{}`: {v} is not finite",
-                    table.at(i),
-                    table.name(c)
-                );
-            }
+            check_value(table.column(c)[i])
+                .map_err(|why| anyhow!("{}: column `{}`: {why}", table.at(i), table.name(c)))?;
         }
     }
     let pick = |c: usize| {
@@ -216,8 +214,8 @@ fn check_time(
             "{}:{}: column `{time_column}`: time {} s is not after {} s of line {}",
             table.path.display(),
             lines[i + 1],
-            t[i + 1],
-            t[i],
+            Shown(t[i + 1]),
+            Shown(t[i]),
             lines[i]
         );
     }
@@ -250,8 +248,8 @@ fn steps(table: &Table, c: &Clean, args: &AnalyzeArgs) -> Result<Vec<(Range<usiz
                     table.path.display(),
                     c.lines[k],
                     args.rate_column,
-                    rate,
-                    rates[k]
+                    Shown(rate),
+                    Shown(rates[k])
                 );
             }
             Ok((r, rate))
@@ -292,6 +290,44 @@ fn clock(c: &Clean, range: Range<usize>) -> Clock<'_> {
     }
 }
 
+/// Refuses a fit whose K the noise could have made: the output does not follow the rate (a
+/// dead or frozen gyro, the wrong column). Judged as the run format judges a run's groups.
+fn refuse_constant_output(
+    table: &Table,
+    args: &AnalyzeArgs,
+    plateaus: &[(usize, Plateau)],
+    fit: &ScaleFactorResult,
+) -> Result<()> {
+    let group = GroupResults {
+        group: 1,
+        scale_factor: fit.scale_factor,
+        nonlinearity: fit.nonlinearity,
+        asymmetry: fit.asymmetry,
+        plateaus: plateaus.iter().map(|(_, p)| p.clone()).collect(),
+        fit: fit.clone(),
+        quality: Vec::new(),
+    };
+    let significance = scale_factor_significance(&group);
+    if significance >= MIN_SCALE_FACTOR_SIGNIFICANCE {
+        return Ok(());
+    }
+    let ratio = if significance.is_nan() {
+        "0/0".to_owned()
+    } else {
+        Shown(significance).to_string()
+    };
+    bail!(
+        "{}: the output does not change with rate: |K| = {} per °/s is within the noise \
+         (|K|/u(K) = {ratio}, below {}; u(K) is the larger of the fit's standard error and the \
+         plateaus' own noise over the rate spread); no scale factor, nonlinearity or bias can \
+         be read from it (is `{}` the gyro's output?)",
+        table.path.display(),
+        Shown(fit.scale_factor.abs()),
+        Shown(MIN_SCALE_FACTOR_SIGNIFICANCE),
+        args.output_column
+    )
+}
+
 fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     let table = Table::read(path)?;
     let c = clean(&table, args)?;
@@ -309,7 +345,11 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
         let clock = clock(&c, range.clone());
         let first_line = c.lines[range.start];
         let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
-            format!("{}:{first_line}: step at {rate} °/s", table.path.display())
+            format!(
+                "{}:{first_line}: step at {} °/s",
+                table.path.display(),
+                Shown(rate)
+            )
         })?;
         plateaus.push((first_line, p));
     }
@@ -319,9 +359,11 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     };
     let result =
         scale_factor(&points, &fit).with_context(|| format!("{}", table.path.display()))?;
+    refuse_constant_output(&table, args, &plateaus, &result)?;
     Ok(GroupOut {
         file: path.display().to_string(),
         data: DataReport {
+            layout: table.layout(),
             rows: table.rows(),
             dropped_nan: c.dropped_nan,
             gaps,
@@ -350,8 +392,8 @@ fn print_group(g: &GroupOut) {
     let r = &g.result;
     println!("{}", g.file);
     println!(
-        "  rows {}, dropped (NaN) {}, time gaps {} ({:.3} s)",
-        g.data.rows, g.data.dropped_nan, g.data.gaps, g.data.gap_time_s
+        "  rows {} ({}), dropped (NaN) {}, time gaps {} ({:.3} s)",
+        g.data.rows, g.data.layout, g.data.dropped_nan, g.data.gaps, g.data.gap_time_s
     );
     println!(
         "  scale factor K   {} ± {} per °/s",
@@ -404,7 +446,7 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
         .zip(&g.plateaus)
         .map(|(p, pl)| {
             let mut row = vec![
-                format!("{}", p.rate_deg_s),
+                Shown(p.rate_deg_s).to_string(),
                 num(p.mean),
                 num(p.std),
                 p.n.to_string(),
@@ -426,7 +468,10 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
 /// Runs `rfog analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if let Some(lat) = args.latitude_deg.filter(|l| !(-90.0..=90.0).contains(l)) {
-        bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
+        bail!(
+            "--latitude-deg {}: a latitude lies between -90 and 90 degrees",
+            Shown(lat)
+        );
     }
     if let [file] = &args.files[..] {
         if let Some(dir) = crate::analyze_run::run_dir_of(file) {

@@ -36,8 +36,7 @@ fn report_of_a_run_directory() {
         "plot-time",
         "plot-fit",
         "plot-residual",
-        "plot-allan-0",
-        "plot-allan-3",
+        "plot-allan",
         "checks",
         "plateaus-equivalent-2",
         "plateaus-turntable-1",
@@ -159,7 +158,7 @@ fn an_interrupted_run_is_reported_as_such() {
         html.contains("NOT PASSED: the run did not complete"),
         "an incomplete run never shows PASS"
     );
-    assert!(!html.contains("PASS: every result is within its limit"));
+    assert!(!html.contains("PASS: all"));
 }
 
 #[test]

@@ -128,6 +128,16 @@ fn bad_plans_are_refused_before_anything_runs() {
     );
 }
 
+/// Starts `rfog ARGS` with its stderr piped (and stdout discarded).
+fn spawn_quiet_stdout(args: &[&str]) -> Child {
+    rfog()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// Waits for a line on the child's stderr containing `needle`.
 fn wait_for_stderr(child: &mut Child, needle: &str) {
     let stderr = child.stderr.take().unwrap();
@@ -150,12 +160,7 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     let mut args = paper_test(runs.path(), &SHORT);
     // Slow enough to be interrupted mid-run: the field engine.
     args.extend(["--set", "plan.bench.engine=\"field\""]);
-    let mut child = rfog()
-        .args(&args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_quiet_stdout(&args);
     wait_for_stderr(&mut child, "[  3/");
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -193,8 +198,9 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     assert_eq!(results(&dir)["status"], "completed");
 }
 
-/// Starts `rfog emulate bench` and returns it with the addresses it printed.
-fn emulate(dialect: &str) -> (Child, String, String, String) {
+/// Starts `rfog emulate bench` at `speed` times real time and returns it with the addresses it
+/// printed.
+fn emulate(dialect: &str, speed: &str) -> (Child, String, String, String) {
     let mut child = rfog()
         .args([
             "emulate",
@@ -212,7 +218,7 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
             "--listen-gyro",
             "127.0.0.1:0",
             "--speed",
-            "100",
+            speed,
         ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -233,6 +239,19 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
     (child, sg, table, gyro)
 }
 
+/// The `--set` values that point a plan at the emulators' addresses.
+fn instrument_sets(dialect: &str, sg: &str, table: &str, gyro: &str) -> [String; 7] {
+    [
+        "plan.bench.kind=\"instruments\"".to_owned(),
+        format!("plan.bench.signal_generator.address=\"{sg}\""),
+        format!("plan.bench.signal_generator.dialect=\"{dialect}\""),
+        format!("plan.bench.turntable.address=\"{table}\""),
+        "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
+        "plan.bench.gyro.transport=\"tcp\"".to_owned(),
+        format!("plan.bench.gyro.address=\"{gyro}\""),
+    ]
+}
+
 #[test]
 fn every_dialect_over_loopback_matches_the_in_process_bench() {
     let in_process = {
@@ -248,17 +267,9 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
         results(&only_run_dir(runs.path()))
     };
     for dialect in ["keysight", "rigol", "siglent"] {
-        let (mut emulator, sg, table, gyro) = emulate(dialect);
+        let (mut emulator, sg, table, gyro) = emulate(dialect, "100");
         let runs = tempfile::tempdir().unwrap();
-        let sets = [
-            "plan.bench.kind=\"instruments\"".to_owned(),
-            format!("plan.bench.signal_generator.address=\"{sg}\""),
-            format!("plan.bench.signal_generator.dialect=\"{dialect}\""),
-            format!("plan.bench.turntable.address=\"{table}\""),
-            "plan.bench.turntable.protocol=\"acutronic\"".to_owned(),
-            "plan.bench.gyro.transport=\"tcp\"".to_owned(),
-            format!("plan.bench.gyro.address=\"{gyro}\""),
-        ];
+        let sets = instrument_sets(dialect, &sg, &table, &gyro);
         let mut args = paper_test(runs.path(), &SHORT);
         args.push("--quiet");
         for s in &sets {
@@ -415,4 +426,49 @@ fn a_kvh_style_stream_completes_a_plan_with_no_samples_missing() {
     // The plan's copy in the run directory carries the frame itself.
     let plan = std::fs::read_to_string(dir.join("plan.toml")).unwrap();
     assert!(plan.contains("CRC-32/MPEG-2"), "{plan}");
+}
+
+/// The instruments vanish mid-run: the error says why once (the stopped run's message quotes
+/// the step's, which quotes the link's), with where the run directory is.
+#[test]
+fn a_stopped_run_gives_its_reason_once() {
+    let (mut emulator, sg, table, gyro) = emulate("keysight", "2");
+    let runs = tempfile::tempdir().unwrap();
+    let sets = instrument_sets("keysight", &sg, &table, &gyro);
+    let mut args = paper_test(runs.path(), &SHORT);
+    for s in &sets {
+        args.extend(["--set", s.as_str()]);
+    }
+    let mut child = spawn_quiet_stdout(&args);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    while !lines.iter().any(|l: &String| l.contains("[  3/")) {
+        lines.push(
+            rx.recv_timeout(Duration::from_secs(60))
+                .expect("the run never got there"),
+        );
+    }
+    let _ = emulator.kill();
+    let _ = emulator.wait();
+    assert!(!child.wait().unwrap().success());
+    lines.extend(rx.iter());
+    let message = lines
+        .iter()
+        .find(|l| l.starts_with("rfog: error: "))
+        .unwrap_or_else(|| panic!("no error line in {lines:#?}"));
+    // "step N: ADDRESS: what happened; the run directory ...": the link's reason, once.
+    let reason = message
+        .strip_prefix("rfog: error: step ")
+        .and_then(|m| m.split_once(": "))
+        .and_then(|(_, m)| m.split("; the run directory").next())
+        .unwrap_or_else(|| panic!("{message}"));
+    assert!(reason.len() > 10, "{message}");
+    assert_eq!(message.matches(reason).count(), 1, "{message}");
+    assert!(message.contains("rfog test --resume"), "{message}");
 }

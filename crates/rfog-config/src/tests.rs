@@ -213,3 +213,25 @@ fn equivalence_error_against_winding_geometry() {
     assert!((preset - seen[0]).abs() < 1e-15);
     assert!((0.0070..0.0095).contains(&preset), "{preset}");
 }
+
+#[test]
+fn an_absurd_fiber_length_is_blamed_on_itself_in_short_numbers() {
+    let e = load_err(&paper_text(), &["coil.fiber_length_m=1e300"]);
+    assert!(
+        e.contains("coil.fiber_length_m = 1e300: must lie between 0.01 and 100000"),
+        "{e}"
+    );
+    let e = load_err(&paper_text(), &["laser.power_w=-1e300"]);
+    assert!(
+        e.contains("laser.power_w = -1e300: must be a positive number"),
+        "{e}"
+    );
+    // A long but possible coil: the deviation is at fault, and the message says where the
+    // free spectral range comes from.
+    let e = load_err(&paper_text(), &["coil.fiber_length_m=2000"]);
+    assert!(
+        e.contains("modulator.triangle_deviation_hz = 144000")
+            && e.contains("from coil.fiber_length_m = 2000 and coil.group_index"),
+        "{e}"
+    );
+}

@@ -9,9 +9,8 @@ use crate::compare::table_2;
 use crate::escape::escape;
 use crate::font::{font_face_css, FONT_STACK};
 use crate::format::{fixed, or_dash, significant};
-use crate::model::{MethodReport, ReportModel};
-use crate::plots::all_plots;
-use crate::verdict::{checks, verdict, Check, Verdict};
+use crate::model::{Check, MethodReport, ReportModel};
+use crate::plots::figures;
 
 const CSS: &str = "
 body{margin:24px auto;max-width:1000px;padding:0 16px;color:#111;font-size:14px;line-height:1.4;font-kerning:none}
@@ -30,8 +29,6 @@ dl dt{font-weight:bold;margin-top:6px}dl dd{margin-left:18px}
 
 /// Renders the report as one self-contained HTML document.
 pub fn render_html(model: &ReportModel) -> String {
-    let checks = checks(model);
-    let verdict = verdict(&checks);
     let mut h = String::new();
     let title = escape(&model.title);
     let _ = write!(
@@ -49,15 +46,24 @@ pub fn render_html(model: &ReportModel) -> String {
         .status
         .as_deref()
         .is_some_and(|s| s != "completed");
-    let (class, text) = match verdict {
+    let failed = model.checks.iter().filter(|c| !c.pass).count();
+    let text = match model.pass {
+        None => "No verdict: this is not the report of a run".to_owned(),
+        Some(true) if model.checks.is_empty() => "PASS: the run completed; nothing to check".into(),
+        Some(true) => format!("PASS: all {} checks passed", model.checks.len()),
         // A run that did not finish has not passed, whatever its finished groups show.
-        Verdict::Pass if incomplete => (
-            "fail",
-            "NOT PASSED: the run did not complete (its recorded groups are within their limits)",
+        Some(false) if incomplete && failed == 0 => {
+            "NOT PASSED: the run did not complete (its recorded groups pass their checks)".into()
+        }
+        Some(false) => format!(
+            "FAIL: {failed} of {} checks failed (see Pass/fail)",
+            model.checks.len()
         ),
-        Verdict::Pass => ("pass", "PASS: every result is within its limit"),
-        Verdict::Fail => ("fail", "FAIL: a result is beyond its limit (see Pass/fail)"),
-        Verdict::NoLimits => ("none", "No limits given: nothing checked"),
+    };
+    let class = match model.pass {
+        None => "none",
+        Some(true) => "pass",
+        Some(false) => "fail",
     };
     let _ = writeln!(h, "<p class=\"verdict {class}\" id=\"verdict\">{text}</p>");
     if let Some(status) = model
@@ -78,7 +84,7 @@ pub fn render_html(model: &ReportModel) -> String {
     comparison(&mut h, model);
     runs_compared(&mut h, model);
     plots(&mut h, model);
-    pass_fail(&mut h, &checks);
+    pass_fail(&mut h, &model.checks);
     plateaus(&mut h, model);
     sequence(&mut h, model);
     definitions(&mut h);
@@ -213,6 +219,15 @@ fn method_results(h: &mut String, m: &MethodReport) {
     );
 }
 
+/// A noise term's cell: its value, else `≤ bound` when the curve bounds it, else `—`.
+fn term(value: Option<f64>, bound: Option<f64>) -> String {
+    match (value, bound) {
+        (Some(v), _) => significant(v, 3),
+        (None, Some(b)) => format!("≤ {}", significant(b, 2)),
+        (None, None) => "\u{2014}".to_owned(),
+    }
+}
+
 fn results(h: &mut String, model: &ReportModel) {
     h.push_str("<section id=\"results\"><h2>Results</h2>");
     let _ = write!(
@@ -239,9 +254,12 @@ fn results(h: &mut String, model: &ReportModel) {
                         significant(s.bias_stability_deg_h, 3),
                         significant(s.bias_stability_averaging_s, 3)
                     ),
-                    or_dash(s.noise.arw_deg_sqrt_h, |v| significant(v, 3)),
-                    or_dash(s.noise.bias_instability_deg_h, |v| significant(v, 3)),
-                    or_dash(s.noise.rrw_deg_h_sqrt_h, |v| significant(v, 3)),
+                    term(s.noise.arw_deg_sqrt_h, s.noise.arw_bound_deg_sqrt_h),
+                    term(
+                        s.noise.bias_instability_deg_h,
+                        s.noise.bias_instability_bound_deg_h,
+                    ),
+                    term(s.noise.rrw_deg_h_sqrt_h, s.noise.rrw_bound_deg_h_sqrt_h),
                 ]
             })
             .collect();
@@ -261,6 +279,39 @@ fn results(h: &mut String, model: &ReportModel) {
             &rows,
             1,
         );
+        // Readings absent for the same reasons share one line.
+        let mut reasons: Vec<(String, Vec<&str>)> = Vec::new();
+        for s in model
+            .static_readings
+            .iter()
+            .filter(|s| !s.noise.absent.is_empty())
+        {
+            let why = s.noise.absent.join("; ");
+            match reasons.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, labels)) => labels.push(&s.label),
+                None => reasons.push((why, vec![&s.label])),
+            }
+        }
+        let notes: Vec<String> = reasons
+            .iter()
+            .map(|(why, labels)| {
+                format!(
+                    "<li><b>{}</b>: {}.</li>",
+                    escape(&labels.join(", ")),
+                    escape(why)
+                )
+            })
+            .collect();
+        if !notes.is_empty() {
+            let _ = write!(
+                h,
+                "<p>A term the Allan deviation does not show is given as the bound the curve \
+                 sets on it (≤): the term's own curve can nowhere lie above the measured σ(τ), \
+                 read up to the longest τ with at least 10 degrees of freedom. Why each is \
+                 absent:</p><ul id=\"noise-notes\">{}</ul>",
+                notes.join("")
+            );
+        }
     }
     h.push_str("</section>\n");
 }
@@ -339,16 +390,19 @@ fn runs_compared(h: &mut String, model: &ReportModel) {
 
 fn plots(h: &mut String, model: &ReportModel) {
     h.push_str("<section id=\"plots\"><h2>Plots</h2>");
-    let charts = all_plots(model);
-    if charts.is_empty() {
+    let figures = figures(model);
+    if figures.is_empty() {
         h.push_str("<p>No data to plot.</p>");
     }
-    for chart in charts {
+    for (number, figure) in figures.iter().enumerate() {
         let _ = writeln!(
             h,
-            "<figure>{}<figcaption>{}</figcaption></figure>",
-            chart.to_svg(Size::default(), FontEmbedding::FromPage),
-            escape(&chart.title)
+            "<figure>{}<figcaption>Fig. {}. {}</figcaption></figure>",
+            figure
+                .chart
+                .to_svg(Size::default(), FontEmbedding::FromPage),
+            number + 1,
+            escape(&figure.caption)
         );
     }
     h.push_str("</section>\n");
@@ -357,7 +411,7 @@ fn plots(h: &mut String, model: &ReportModel) {
 fn pass_fail(h: &mut String, checks: &[Check]) {
     h.push_str("<section id=\"limits\"><h2>Pass/fail</h2>");
     if checks.is_empty() {
-        h.push_str("<p>The plan gives no limits.</p>");
+        h.push_str("<p>Nothing was checked.</p>");
     } else {
         h.push_str(
             "<table id=\"checks\"><thead><tr><th class=\"text\">check</th><th>value</th>\
@@ -388,11 +442,12 @@ fn plateaus(h: &mut String, model: &ReportModel) {
     for m in &model.methods {
         for g in &m.groups {
             let _ = write!(h, "<h3>{}, group {}</h3>", escape(&m.method), g.group);
+            let linked = g.plateaus.iter().any(|p| p.link.is_some());
             let rows: Vec<Vec<String>> = g
                 .plateaus
                 .iter()
                 .map(|p| {
-                    vec![
+                    let mut row = vec![
                         fixed(p.rate_deg_s, 3),
                         format!(
                             "{} – {}",
@@ -404,21 +459,42 @@ fn plateaus(h: &mut String, model: &ReportModel) {
                         significant(p.std_output, 4),
                         significant(p.residual_output, 4),
                         or_dash(p.residual_ppm, |v| fixed(v, 0)),
-                    ]
+                    ];
+                    if linked {
+                        row.extend(match p.link {
+                            Some(l) => [
+                                l.missing_samples.to_string(),
+                                l.corrupt_frames.to_string(),
+                                l.resync_bytes.to_string(),
+                                l.retries.to_string(),
+                            ],
+                            None => std::array::from_fn(|_| "\u{2014}".to_owned()),
+                        });
+                    }
+                    row
                 })
                 .collect();
+            let mut header = vec![
+                "rate (°/s)",
+                "window (s)",
+                "n",
+                "mean (output)",
+                "std (output)",
+                "residual (output)",
+                "residual (ppm)",
+            ];
+            if linked {
+                header.extend([
+                    "missing samples",
+                    "corrupt frames",
+                    "resync bytes",
+                    "retries",
+                ]);
+            }
             table(
                 h,
                 &format!("plateaus-{}-{}", escape(&m.method), g.group),
-                &[
-                    "rate (°/s)",
-                    "window (s)",
-                    "n",
-                    "mean (output)",
-                    "std (output)",
-                    "residual (output)",
-                    "residual (ppm)",
-                ],
+                &header,
                 &rows,
                 0,
             );

@@ -1,6 +1,7 @@
 //! The report of a run directory: its conditions (`run.json` and the stored plan), the sequence
 //! of the plan, the results (`results.json`, analysed first when missing or older than the
-//! journal), the output against time from `samples.csv`, and the plan's limits.
+//! journal), the output against time from `samples.csv`, and the checks and verdict of the
+//! results, shown as they are.
 //!
 //! The adapter lives here, above the run format (`rfog-run`), because the report is what needs
 //! it: neither the run format nor the station knows of reports, and the CLI stays thin (`rfog report`, `rfog compare` and
@@ -9,8 +10,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rfog_physics::units::Shown;
 use rfog_physics::Ramp;
-use rfog_run::plan::{LoadedPlan, Method, PassLimits};
+use rfog_run::plan::{LoadedPlan, Method};
 use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
 use rfog_run::run_dir::{
     read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord, StepKind, RUN_FILE,
@@ -19,9 +21,9 @@ use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
 
 use crate::model::{
-    AllanPoint, Conditions, FitResult, GroupReport, Instrument, Limits, MethodDeviation,
-    MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel, SequenceStep,
-    StaticReading, Trace, TraceStep,
+    AllanPoint, Check, Conditions, FitResult, GroupReport, Instrument, LinkQuality,
+    MethodDeviation, MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel,
+    SequenceStep, StaticReading, Trace, TraceStep,
 };
 use crate::render_html;
 
@@ -170,6 +172,12 @@ fn group_report(
                 std_output: p.std,
                 residual_output: point.residual,
                 residual_ppm: point.residual_ppm_of_sf,
+                link: g.quality.get(j).map(|q| LinkQuality {
+                    missing_samples: q.missing_samples,
+                    corrupt_frames: q.corrupt_frames,
+                    resync_bytes: q.resync_bytes,
+                    retries: q.retries,
+                }),
             }
         })
         .collect();
@@ -227,6 +235,40 @@ fn method_report(
     }
 }
 
+/// The noise terms of a static reading, each absent one with its reason and bound.
+fn noise_terms(
+    allan: Option<&rfog_analysis::AllanResult>,
+    terms: Option<&rfog_analysis::NoiseTerms>,
+) -> NoiseTerms {
+    let (Some(allan), Some(terms)) = (allan, terms) else {
+        return NoiseTerms {
+            absent: vec!["no Allan deviation: the reading has too few samples for one".to_owned()],
+            ..NoiseTerms::default()
+        };
+    };
+    let absent = rfog_analysis::absent_terms(allan, terms);
+    let notes = [
+        ("ARW", &absent.angle_random_walk),
+        ("bias instability", &absent.bias_instability),
+        ("RRW", &absent.rate_random_walk),
+    ];
+    NoiseTerms {
+        arw_deg_sqrt_h: terms.angle_random_walk_deg_sqrt_h.map(|t| t.value),
+        bias_instability_deg_h: terms.bias_instability_deg_h.map(|t| t.value),
+        rrw_deg_h_sqrt_h: terms.rate_random_walk_deg_h_sqrt_h.map(|t| t.value),
+        arw_bound_deg_sqrt_h: absent
+            .angle_random_walk
+            .as_ref()
+            .and_then(|a| a.upper_bound),
+        bias_instability_bound_deg_h: absent.bias_instability.as_ref().and_then(|a| a.upper_bound),
+        rrw_bound_deg_h_sqrt_h: absent.rate_random_walk.as_ref().and_then(|a| a.upper_bound),
+        absent: notes
+            .iter()
+            .filter_map(|(name, a)| a.as_ref().map(|a| format!("{name}: {}", a.reason)))
+            .collect(),
+    }
+}
+
 fn static_readings(m: &MethodResults) -> Vec<StaticReading> {
     m.static_readings
         .iter()
@@ -245,11 +287,7 @@ fn static_readings(m: &MethodResults) -> Vec<StaticReading> {
                     })
                     .collect()
             });
-            let noise = s.noise.map_or_else(NoiseTerms::default, |n| NoiseTerms {
-                arw_deg_sqrt_h: n.angle_random_walk_deg_sqrt_h.map(|t| t.value),
-                bias_instability_deg_h: n.bias_instability_deg_h.map(|t| t.value),
-                rrw_deg_h_sqrt_h: n.rate_random_walk_deg_h_sqrt_h.map(|t| t.value),
-            });
+            let noise = noise_terms(s.allan.as_ref(), s.noise.as_ref());
             StaticReading {
                 label: format!("{} group {} {when}", m.method.name(), s.group),
                 duration_s: s.duration_s,
@@ -352,17 +390,18 @@ fn conditions(plan: &LoadedPlan, run: &RunRecord, status: String) -> Conditions 
     }
 }
 
-/// The plan's limits in the report's terms.
-fn limits(l: &PassLimits) -> Limits {
-    Limits {
-        max_nonlinearity_fraction: l.max_nonlinearity,
-        max_asymmetry_fraction: l.max_asymmetry,
-        scale_factor_nominal_per_deg_s: l.scale_factor_nominal,
-        scale_factor_tolerance_fraction: l.scale_factor_tolerance,
-        max_repeatability_ppm: None,
-        max_method_deviation_percent: l.max_method_deviation.map(|f| f * 100.0),
-        max_bias_stability_deg_h: None,
-    }
+/// The checks of the run's results, as the report shows them.
+fn checks(results: &RunResults) -> Vec<Check> {
+    results
+        .checks
+        .iter()
+        .map(|c| Check {
+            item: c.name.clone(),
+            value: c.value,
+            limit: format!("{} {}", c.bound.symbol(), Shown(c.limit)),
+            pass: c.pass,
+        })
+        .collect()
 }
 
 /// The report model of the run in `dir`, from its files (the results analysed first, and
@@ -404,7 +443,8 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
         static_readings: results.methods.iter().flat_map(static_readings).collect(),
         methods,
         comparison,
-        limits: limits(&plan.plan.limits),
+        checks: checks(&results),
+        pass: Some(results.pass),
         runs_compared: Vec::new(),
     })
 }

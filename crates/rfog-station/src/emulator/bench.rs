@@ -95,11 +95,11 @@ pub fn start_bench(
             });
             let device: Arc<Mutex<dyn LineDevice>> =
                 Arc::new(Mutex::new(EmulatedGenerator::new(*dialect, limits, sink)));
-            let socket = serve_lines(TcpListener::bind(address)?, device.clone(), *faults)?;
+            let socket = serve_lines(listen(address)?, device.clone(), *faults)?;
             let vxi11 = match &spec.signal_generator_vxi11 {
                 Some((portmapper, core)) => Some(serve_vxi11(
-                    TcpListener::bind(portmapper)?,
-                    TcpListener::bind(core)?,
+                    listen(portmapper)?,
+                    listen(core)?,
                     device,
                     *faults,
                 )?),
@@ -113,7 +113,7 @@ pub fn start_bench(
         Some((address, dialect, faults)) => {
             let device = EmulatedTable::new(*dialect, twin.clone());
             Some(serve_lines(
-                TcpListener::bind(address)?,
+                listen(address)?,
                 Arc::new(Mutex::new(device)),
                 *faults,
             )?)
@@ -138,6 +138,13 @@ pub fn start_bench(
     })
 }
 
+/// A listener on `address`; the error names the address ("127.0.0.1:5025: cannot listen:
+/// Address already in use").
+fn listen(address: &str) -> std::io::Result<TcpListener> {
+    TcpListener::bind(address)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{address}: cannot listen: {e}")))
+}
+
 /// Starts the gyro stream; returns where to read it and the thread to join at the end (none
 /// for a pty, whose writes block while nobody reads: that thread ends with the process).
 fn start_gyro(
@@ -151,7 +158,7 @@ fn start_gyro(
     };
     match g.link {
         GyroLink::Tcp(address) => {
-            let listener = TcpListener::bind(&address)?;
+            let listener = listen(&address)?;
             listener.set_nonblocking(true)?;
             let address = listener.local_addr()?.to_string();
             let thread = std::thread::spawn(move || {
