@@ -1,28 +1,44 @@
-"""Shared helpers of the Python tests: the rfog binary and emulators started from it."""
+"""Shared fixtures of the Python tests: the `rfog` binary and the repository's paths."""
 
 import os
+import pathlib
 import subprocess
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
-def rfog_bin() -> str:
-    """The rfog binary: $RFOG_BIN, else target/release/rfog (built by `cargo build --release`)."""
-    path = Path(os.environ.get("RFOG_BIN", REPO / "target" / "release" / "rfog"))
-    if not path.exists():
-        pytest.fail(f"{path} does not exist: run `cargo build --release` first")
-    return str(path)
+@pytest.fixture(scope="session")
+def rfog_bin() -> pathlib.Path:
+    """The release `rfog` binary (`RFOG_BIN` overrides; `scripts/test` builds it)."""
+    path = pathlib.Path(os.environ.get("RFOG_BIN", REPO / "target" / "release" / "rfog"))
+    if not path.is_file():
+        pytest.fail(f"no rfog binary at {path}: run `cargo build --release` or set RFOG_BIN")
+    return path
+
+
+@pytest.fixture(scope="session")
+def run_rfog(rfog_bin):
+    """Runs `rfog ARGS...` from the repository root and returns the finished process."""
+
+    def run(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+        done = subprocess.run(
+            [str(rfog_bin), *args], cwd=REPO, capture_output=True, text=True, timeout=120
+        )
+        if check and done.returncode != 0:
+            pytest.fail(f"rfog {' '.join(args)} exited {done.returncode}: {done.stderr}")
+        return done
+
+    return run
 
 
 class Emulator:
     """`rfog emulate ...` running as a subprocess; `lines` are what it printed on start."""
 
-    def __init__(self, args, expect_lines):
+    def __init__(self, rfog, args, expect_lines):
         self.proc = subprocess.Popen(
-            [rfog_bin(), "emulate", *args],
+            [str(rfog), "emulate", *args],
             cwd=REPO,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
@@ -53,12 +69,12 @@ class Emulator:
 
 
 @pytest.fixture
-def emulate():
-    """Starts emulators; all are stopped at the end of the test."""
+def emulate(rfog_bin):
+    """Starts `rfog emulate` subprocesses; all are stopped at the end of the test."""
     started = []
 
     def start(args, expect_lines=1):
-        e = Emulator(args, expect_lines)
+        e = Emulator(rfog_bin, args, expect_lines)
         started.append(e)
         return e
 

@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use rfog_sim::{Engine, Gyro, Input, Sample};
 use serde::Serialize;
 
-use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};
+use crate::common::{print_csv, print_json, print_table, ConfigArgs, EngineArg, Format};
 use crate::saw::check_limits;
 
 /// Arguments of `rfog simulate`.
@@ -61,14 +61,6 @@ enum InputKind {
     Equivalent,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum EngineArg {
-    /// Round-trip field recursion (the reference).
-    Field,
-    /// One step per modulation period from a field-computed table.
-    Fast,
-}
-
 #[derive(Debug, Serialize)]
 struct Summary {
     engine: &'static str,
@@ -88,30 +80,17 @@ struct Summary {
     round_trip_steps_per_s: Option<f64>,
 }
 
-/// Running mean and variance (Welford).
+/// The settled output's running statistics and the true rate's sum.
 #[derive(Default)]
 struct Stats {
-    n: u64,
-    mean: f64,
-    m2: f64,
+    output: rfog_analysis::RunningStats,
     rate_sum: f64,
 }
 
 impl Stats {
     fn add(&mut self, s: &Sample) {
-        self.n += 1;
-        let d = s.output_counts - self.mean;
-        self.mean += d / self.n as f64;
-        self.m2 += d * (s.output_counts - self.mean);
+        self.output.push(s.output_counts);
         self.rate_sum += s.true_rate_deg_s;
-    }
-
-    fn std(&self) -> f64 {
-        if self.n > 1 {
-            (self.m2 / (self.n - 1) as f64).sqrt()
-        } else {
-            0.0
-        }
     }
 }
 
@@ -139,10 +118,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             (Input::Sawtooth(setting), "equivalent")
         }
     };
-    let engine = match args.engine {
-        EngineArg::Field => Engine::Field,
-        EngineArg::Fast => Engine::Fast,
-    };
+    let engine = Engine::from(args.engine);
     let seed = args.seed.unwrap_or(config.simulation.seed);
     let settle_s = match args.settle_s {
         Some(s) if s.is_finite() && s >= 0.0 => s,
@@ -230,10 +206,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         output_rate_hz: rate_hz,
         settle_s,
         samples: total,
-        settled_samples: stats.n,
-        mean_counts: stats.mean,
-        std_counts: stats.std(),
-        mean_true_rate_deg_s: stats.rate_sum / stats.n.max(1) as f64,
+        settled_samples: stats.output.count() as u64,
+        mean_counts: stats.output.mean(),
+        std_counts: stats.output.std(),
+        mean_true_rate_deg_s: stats.rate_sum / stats.output.count().max(1) as f64,
         all_locked,
         real_time_factor: simulated_s / wall_s,
         round_trip_steps_per_s: (engine == Engine::Field).then(|| steps as f64 / wall_s),

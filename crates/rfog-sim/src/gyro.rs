@@ -1,8 +1,9 @@
 //! The digital twin as the test station sees it: a gyro on its bench (signal generator and
 //! rate table), producing output samples.
 
+use rfog_config::GyroConfig;
 use rfog_physics::sawtooth::SawtoothCalculator;
-use rfog_physics::{Coil, GyroConfig, LockLoop, SawtoothSetting};
+use rfog_physics::{Coil, LockLoop, SawtoothSetting};
 
 use crate::detector::Detector;
 use crate::fast::{DiscriminantTable, FastOptics};
@@ -17,10 +18,12 @@ use crate::SimError;
 /// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
 pub const FAST_TABLE_POINTS: usize = 8192;
 
-/// Which physics advances the twin.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which physics advances the twin (as written in plans: `plan.bench.engine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Engine {
     /// Round-trip field recursion of both directions (the reference).
+    #[default]
     Field,
     /// One step per modulation period from a table the field engine computes.
     Fast,
@@ -241,7 +244,7 @@ impl Gyro {
         }
     }
 
-    /// The analog noise per ADC sample with no light, LSB (see [`Detector::dither_lsb`]).
+    /// The analog noise per ADC sample with no light, LSB.
     pub fn adc_dither_lsb(&self) -> f64 {
         self.detector.dither_lsb()
     }

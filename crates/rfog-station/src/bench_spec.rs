@@ -1,28 +1,18 @@
-//! The `[plan.bench]` section of a test plan: which bench runs (simulated or instruments) and
-//! where each instrument is reached. The rest of the plan lives elsewhere; this part stays with
-//! the station because it names the station's drivers and transports.
+//! The bench of a plan (`[plan.bench]`): simulated, or the instruments' addresses, protocols and
+//! the gyro's data link. The run format keeps this section as TOML; the station reads it here.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::StationError;
+use rfog_run::{LoadedPlan, Method, PlanError};
+use rfog_sim::Engine;
 
+use crate::error::StationError;
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::table::TableProtocol;
 use crate::transport::{LineSettings, SerialSettings};
-
-/// Which engine the simulated bench runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SimEngine {
-    /// Field-level reference engine.
-    #[default]
-    Field,
-    /// Per-modulation-period engine from a discriminant table.
-    Fast,
-}
 
 /// What the sequencer drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -33,6 +23,16 @@ pub enum BenchKind {
     Simulated,
     /// Instruments at the addresses below (real, or our emulators).
     Instruments,
+}
+
+impl BenchKind {
+    /// Name as written in plans and run records.
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchKind::Simulated => "simulated",
+            BenchKind::Instruments => "instruments",
+        }
+    }
 }
 
 /// A signal generator on the network.
@@ -53,6 +53,27 @@ pub struct GeneratorSpec {
     /// Seconds to wait after each setting command (default: 0.1 for Siglent, else 0).
     #[serde(default)]
     pub settle_s: Option<f64>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
+}
+
+/// A rate table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
+    /// the signal generator).
+    pub address: String,
+    /// Protocol.
+    pub protocol: TableProtocol,
+    /// Text the identity must contain, else the run is refused.
+    #[serde(default)]
+    pub expect_idn: Option<String>,
     /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terminator: Option<String>,
@@ -84,27 +105,6 @@ impl TableSpec {
     }
 }
 
-/// A rate table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TableSpec {
-    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
-    /// the signal generator).
-    pub address: String,
-    /// Protocol.
-    pub protocol: TableProtocol,
-    /// Text the identity must contain, else the run is refused.
-    #[serde(default)]
-    pub expect_idn: Option<String>,
-    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub terminator: Option<String>,
-    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
-    /// flow_control.
-    #[serde(default)]
-    pub serial: SerialSettings,
-}
-
 /// How gyro frames arrive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -132,9 +132,9 @@ pub struct GyroLinkSpec {
     #[serde(default)]
     pub frame: Option<FrameSpec>,
     /// A file holding the frame format (as examples/frames/*.toml), relative to the plan file;
-    /// instead of `frame`. Read when the plan is loaded (the loaded plan holds its `frame`).
+    /// instead of `frame`. [`load_plan`] replaces it by the `frame` it holds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub frame_file: Option<PathBuf>,
+    pub frame_file: Option<std::path::PathBuf>,
 }
 
 impl GyroLinkSpec {
@@ -159,6 +159,7 @@ impl GyroLinkSpec {
         Ok(spec)
     }
 }
+
 fn default_baud() -> u32 {
     921_600
 }
@@ -172,7 +173,7 @@ pub struct BenchSpec {
     pub kind: BenchKind,
     /// Engine of the simulated bench.
     #[serde(default)]
-    pub engine: SimEngine,
+    pub engine: Engine,
     /// Seconds to wait for any instrument answer or gyro frame.
     #[serde(default = "default_timeout")]
     pub timeout_s: f64,
@@ -195,7 +196,7 @@ impl Default for BenchSpec {
     fn default() -> Self {
         Self {
             kind: BenchKind::default(),
-            engine: SimEngine::default(),
+            engine: Engine::default(),
             timeout_s: default_timeout(),
             signal_generator: None,
             turntable: None,
@@ -204,9 +205,181 @@ impl Default for BenchSpec {
     }
 }
 
+impl BenchSpec {
+    /// The bench of a loaded plan, checked against its methods: an instruments bench needs the
+    /// gyro's link, a generator for the equivalent method and a table for the turntable method.
+    pub fn of(plan: &LoadedPlan) -> Result<Self, PlanError> {
+        let invalid = |key: &str, message: String| PlanError::Invalid {
+            path: plan.path.clone(),
+            key: key.to_owned(),
+            message,
+        };
+        let spec: BenchSpec =
+            plan.plan
+                .bench
+                .clone()
+                .try_into()
+                .map_err(|e: toml::de::Error| PlanError::File {
+                    path: plan.path.clone(),
+                    message: format!("[plan.bench]: {}", e.message()),
+                })?;
+        if !(spec.timeout_s.is_finite() && spec.timeout_s > 0.0 && spec.timeout_s <= 3_600.0) {
+            return Err(invalid(
+                "bench.timeout_s",
+                format!("{} must be positive and at most 3600 s", spec.timeout_s),
+            ));
+        }
+        let mut spec = spec;
+        if let Some(gyro) = spec.gyro.as_mut() {
+            gyro.inline_frame_file(&plan.base_dir)
+                .map_err(|e| invalid("bench.gyro.frame_file", e.to_string()))?;
+        }
+        spec.check_instruments(plan, invalid)?;
+        Ok(spec)
+    }
+
+    fn check_instruments(
+        &self,
+        plan: &LoadedPlan,
+        invalid: impl Fn(&str, String) -> PlanError,
+    ) -> Result<(), PlanError> {
+        if self.kind == BenchKind::Instruments {
+            if self.gyro.is_none() {
+                return Err(invalid(
+                    "bench.gyro",
+                    "an instruments bench needs the gyro's data link".into(),
+                ));
+            }
+            if plan.plan.methods.contains(&Method::Equivalent) && self.signal_generator.is_none() {
+                return Err(invalid(
+                    "bench.signal_generator",
+                    "the equivalent method needs a signal generator".into(),
+                ));
+            }
+            if plan.plan.methods.contains(&Method::Turntable) && self.turntable.is_none() {
+                return Err(invalid(
+                    "bench.turntable",
+                    "the turntable method needs a rate table".into(),
+                ));
+            }
+            if let Some(gyro) = &self.gyro {
+                gyro.frame_spec()
+                    .map_err(|e| invalid("bench.gyro.frame", e.to_string()))?;
+            }
+            let lines = [
+                (
+                    "bench.signal_generator",
+                    self.signal_generator.as_ref().map(|g| g.line()),
+                ),
+                ("bench.turntable", self.turntable.as_ref().map(|t| t.line())),
+            ];
+            for (key, line) in lines {
+                if let Some(Err(e)) = line.map(|l| l.validate()) {
+                    return Err(invalid(key, e));
+                }
+            }
+            if let Some(s) = self.signal_generator.as_ref().and_then(|g| g.settle_s) {
+                if !(0.0..=10.0).contains(&s) {
+                    return Err(invalid(
+                        "bench.signal_generator.settle_s",
+                        format!("{s} must be 0..10 s"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads a plan with [`rfog_run::load_plan`] and its bench: what `rfog test` runs.
+pub fn load_plan(
+    path: &std::path::Path,
+    overrides: &[String],
+) -> Result<(LoadedPlan, BenchSpec), PlanError> {
+    let mut plan = rfog_run::load_plan(path, overrides)?;
+    inline_frame_file(&mut plan)?;
+    let bench = BenchSpec::of(&plan)?;
+    Ok((plan, bench))
+}
+
+/// Replaces `[plan.bench.gyro] frame_file` by the frame it holds, in the plan itself, so that the
+/// run directory's copy of the plan carries the frame (its path is relative to this plan file).
+fn inline_frame_file(plan: &mut LoadedPlan) -> Result<(), PlanError> {
+    let invalid = |message: String| PlanError::Invalid {
+        path: plan.path.clone(),
+        key: "bench.gyro.frame_file".into(),
+        message,
+    };
+    let Some(gyro) = plan
+        .plan
+        .bench
+        .get_mut("gyro")
+        .and_then(|g| g.as_table_mut())
+    else {
+        return Ok(());
+    };
+    let Some(file) = gyro.remove("frame_file") else {
+        return Ok(());
+    };
+    let file = file
+        .as_str()
+        .ok_or_else(|| invalid("must be a path".into()))?;
+    if gyro.contains_key("frame") {
+        return Err(invalid("give `frame` or `frame_file`, not both".into()));
+    }
+    let frame = FrameSpec::load(&plan.base_dir.join(file)).map_err(|e| invalid(e.to_string()))?;
+    let table = toml::Table::try_from(&frame).map_err(|e| invalid(e.to_string()))?;
+    gyro.insert("frame".into(), toml::Value::Table(table));
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
+    use std::path::{Path, PathBuf};
+
     use super::*;
+    use crate::sg::Dialect;
+
+    fn example(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples")
+            .join(name)
+    }
+
+    #[test]
+    fn the_papers_plan_runs_on_the_simulated_bench() {
+        let (_, bench) = load_plan(&example("paper.toml"), &[]).unwrap();
+        assert_eq!(bench.kind, BenchKind::Simulated);
+        assert_eq!(bench.engine, Engine::Field);
+    }
+
+    #[test]
+    fn the_bench_plan_example_loads() {
+        let (plan, bench) = load_plan(&example("bench-plan.toml"), &[]).unwrap();
+        assert_eq!(bench.kind, BenchKind::Instruments);
+        assert_eq!(
+            bench.signal_generator.as_ref().unwrap().dialect,
+            Some(Dialect::Keysight)
+        );
+        assert_eq!(plan.config.gyro.serial, "LEI2020-PROTO");
+    }
+
+    #[test]
+    fn an_instruments_bench_needs_its_instruments() {
+        let paper = example("paper.toml");
+        let e = load_plan(&paper, &["plan.bench.kind=\"instruments\"".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("plan.bench.gyro"), "{e}");
+        let e = load_plan(&paper, &["plan.bench.timeout_s=0".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("plan.bench.timeout_s"), "{e}");
+        let e = load_plan(&paper, &["plan.bench.kindd=1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("paper.toml") && e.contains("kindd"), "{e}");
+    }
 
     /// The README's worked examples of `[plan.bench]` sections parse.
     #[test]
@@ -233,14 +406,32 @@ mod tests {
         )
         .unwrap();
         assert!(bad.line().validate().unwrap_err().contains("data_bits"));
-        let g: GyroLinkSpec = toml::from_str(
-            "transport = \"serial\"\naddress = \"/dev/ttyUSB1\"\nframe_file = \"frames/kvh-dsp1750.toml\"",
-        )
-        .unwrap();
-        let mut g2 = g.clone();
-        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
-        g2.inline_frame_file(&examples).unwrap();
-        assert_eq!(g2.frame_spec().unwrap().counter_modulus, Some(128));
-        assert!(g2.frame_file.is_none());
+    }
+
+    #[test]
+    fn a_frame_file_is_read_into_the_plan() {
+        let paper = example("paper.toml");
+        let sets: Vec<String> = [
+            "plan.bench.kind=\"instruments\"",
+            "plan.methods=[\"equivalent\"]",
+            "plan.bench.signal_generator.address=\"127.0.0.1:5025\"",
+            "plan.bench.gyro.transport=\"tcp\"",
+            "plan.bench.gyro.address=\"127.0.0.1:5030\"",
+            "plan.bench.gyro.frame_file=\"frames/kvh-dsp1750.toml\"",
+        ]
+        .map(String::from)
+        .into();
+        let (plan, bench) = load_plan(&paper, &sets).unwrap();
+        let gyro = bench.gyro.unwrap();
+        assert!(gyro.frame_file.is_none());
+        assert_eq!(gyro.frame_spec().unwrap().counter_modulus, Some(128));
+        // The plan itself now holds the frame, as the run directory will.
+        assert!(plan.plan.bench["gyro"]["frame"]["checksum"]["crc"]
+            .as_str()
+            .is_some_and(|c| c == "CRC-32/MPEG-2"));
+        let mut bad = sets.clone();
+        bad[5] = "plan.bench.gyro.frame_file=\"frames/nope.toml\"".into();
+        let e = load_plan(&paper, &bad).unwrap_err().to_string();
+        assert!(e.contains("frame_file") && e.contains("nope.toml"), "{e}");
     }
 }

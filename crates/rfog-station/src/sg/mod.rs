@@ -7,7 +7,7 @@ pub use dialect::{number as dialect_number, Dialect, RampState};
 use std::time::Duration;
 
 use rfog_physics::signal_generator::RampLimits;
-use rfog_physics::{Ramp, SawtoothSetting};
+use rfog_physics::SawtoothSetting;
 
 use crate::error::StationError;
 use crate::transport::{LineClient, LineSettings};
@@ -21,6 +21,29 @@ pub trait RampSource: Send {
     fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError>;
     /// Switches the output off. Called on every exit path.
     fn output_off(&mut self) -> Result<(), StationError>;
+    /// Reads every setting back, sending none, and checks it is still `setting` (during a
+    /// dwell: a generator that was reset or reconfigured from its front panel is caught).
+    fn confirm(&mut self, setting: &SawtoothSetting) -> Result<(), StationError>;
+}
+
+/// The generator state a setting asks for.
+fn ramp_state(setting: &SawtoothSetting) -> RampState {
+    match setting.ramp.symmetry_percent() {
+        Some(symmetry_percent) => RampState {
+            vpp_unit: true,
+            ramp_function: true,
+            frequency_hz: setting.frequency_hz,
+            amplitude_vpp: setting.amplitude_vpp,
+            offset_v: 0.0,
+            symmetry_percent,
+            output_on: true,
+            high_z: true,
+        },
+        None => RampState {
+            output_on: false,
+            ..RampState::default()
+        },
+    }
 }
 
 /// Checks a setting against the generator's limits before anything is sent.
@@ -28,28 +51,9 @@ pub fn check_ramp_limits(
     setting: &SawtoothSetting,
     limits: &RampLimits,
 ) -> Result<(), StationError> {
-    if setting.ramp == Ramp::Off {
-        return Ok(());
-    }
-    let ok = setting.amplitude_vpp.is_finite()
-        && setting.amplitude_vpp > 0.0
-        && setting.amplitude_vpp <= limits.max_amplitude_vpp
-        && setting.frequency_hz.is_finite()
-        && setting.frequency_hz >= limits.min_frequency_hz
-        && setting.frequency_hz <= limits.max_frequency_hz;
-    if ok {
-        Ok(())
-    } else {
-        Err(StationError::Limit(format!(
-            "sawtooth {:.3} Hz at {:.3} Vpp is outside the generator's limits \
-             ({}..{} Hz, at most {} Vpp into high-Z)",
-            setting.frequency_hz,
-            setting.amplitude_vpp,
-            limits.min_frequency_hz,
-            limits.max_frequency_hz,
-            limits.max_amplitude_vpp
-        )))
-    }
+    limits
+        .check(setting)
+        .map_err(|e| StationError::Limit(format!("sawtooth refused: {e}")))
 }
 
 /// Read-backs match when they differ by less than this fraction: Rigol answers with 7
@@ -226,22 +230,17 @@ impl RampSource for ScpiGenerator {
 
     fn apply(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
         check_ramp_limits(setting, &self.limits)?;
-        let Some(symmetry_percent) = setting.ramp.symmetry_percent() else {
+        if setting.ramp.symmetry_percent().is_none() {
             return self.output_off();
-        };
-        let state = RampState {
-            vpp_unit: true,
-            ramp_function: true,
-            frequency_hz: setting.frequency_hz,
-            amplitude_vpp: setting.amplitude_vpp,
-            offset_v: 0.0,
-            symmetry_percent,
-            output_on: true,
-            high_z: true,
-        };
+        }
+        let state = ramp_state(setting);
         let commands = self.dialect.configure_commands(&state);
         self.send_checked(&commands)?;
         self.verify(&state)
+    }
+
+    fn confirm(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
+        self.verify(&ramp_state(setting))
     }
 
     /// Switches off; after a lost or stalled connection it reconnects once and tries again,

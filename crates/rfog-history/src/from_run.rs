@@ -9,11 +9,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rfog_history::{History, HistoryError, MethodResult, NewRun, Point, RunId, RunStatus};
+use rfog_run::results::{current_results, MethodResults, RunResults};
+use rfog_run::run_dir::{
+    read_journal, read_record, JournalEvent, RunDirError, RunRecord, StepId, StepKind,
+};
+use rfog_run::{journal_status, stored_plan, RunStatus};
 
-use crate::results::{current_results, MethodResults, RunResults};
-use crate::run_dir::{read_journal, read_record, JournalEvent, RunDirError, StepId, StepKind};
-use crate::runner::stored_plan;
+use crate::{History, HistoryError, MethodResult, NewRun, Point, RunId};
 
 /// Why a run could not be recorded.
 #[derive(Debug, thiserror::Error)]
@@ -41,34 +43,6 @@ pub struct Recorded {
     pub points: usize,
     /// Result rows recorded (per method: the average and each group).
     pub results: usize,
-}
-
-/// How the run ended, from the last start or end event of its journal: the status and, unless
-/// it completed, why (the abort reason, or that the journal has no end).
-pub fn journal_status(events: &[JournalEvent]) -> (RunStatus, Option<String>) {
-    let last = events.iter().rev().find(|e| {
-        matches!(
-            e,
-            JournalEvent::RunStarted { .. }
-                | JournalEvent::Aborted { .. }
-                | JournalEvent::Completed { .. }
-        )
-    });
-    match last {
-        Some(JournalEvent::Completed { .. }) => (RunStatus::Completed, None),
-        Some(JournalEvent::Aborted { reason, .. }) => {
-            let status = if reason.ends_with("interrupted") {
-                RunStatus::Aborted
-            } else {
-                RunStatus::Failed
-            };
-            (status, Some(reason.clone()))
-        }
-        _ => (
-            RunStatus::Running,
-            Some("the journal has no end: the run is still going, or its writer died".into()),
-        ),
-    }
 }
 
 /// The plateaus of the journal's completed rate steps (the last attempt of each), numbered
@@ -160,6 +134,50 @@ pub fn result_rows(results: &RunResults) -> Vec<MethodResult> {
     results.methods.iter().flat_map(method_rows).collect()
 }
 
+/// Records a run in progress: its row as `running` (with its start time) and the plateaus its
+/// journal holds so far, without analysing it. Called as a run goes, so a run killed at any
+/// point is in the history with what it had.
+pub fn record_progress(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordError> {
+    let record = read_record(run_dir)?;
+    let events = read_journal(run_dir)?;
+    let points = journal_points(&events);
+    let mut history = History::open(db_path)?;
+    let run_id = history.upsert_run(&new_run(&record, run_dir))?;
+    history.add_points(run_id, &points)?;
+    Ok(Recorded {
+        db: history.path().to_owned(),
+        run_id,
+        status: RunStatus::Running,
+        message: None,
+        points: points.len(),
+        results: 0,
+    })
+}
+
+/// The history's row of a run.
+fn new_run(record: &RunRecord, run_dir: &Path) -> NewRun {
+    let config_hash = stored_plan(run_dir)
+        .ok()
+        .map(|(plan, _)| plan.config_sha256());
+    let run_dir_text = std::fs::canonicalize(run_dir)
+        .unwrap_or_else(|_| run_dir.to_owned())
+        .display()
+        .to_string();
+    NewRun {
+        // The directory name alone is not unique: two runs of one gyro started in the same
+        // second in two runs directories share it.
+        run_uid: format!("{}@{}", record.run_id, record.started_utc),
+        gyro_serial: record.serial.clone(),
+        plan_hash: Some(record.plan_sha256.clone()),
+        config_hash,
+        rfog_version: Some(record.rfog_version.clone()),
+        seed: Some(record.seed),
+        bench: Some(record.bench.clone()),
+        run_dir: Some(run_dir_text),
+        started_at: Some(record.started_utc.clone()),
+    }
+}
+
 /// Records the run in `run_dir` into the history database at `db_path` (created if missing):
 /// the run row, its plateaus, its results (`results.json`, analysed and written first when
 /// missing or older than the journal) and its status from the journal (`completed`, `failed`
@@ -172,9 +190,6 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let events = read_journal(run_dir)?;
     let (mut status, mut message) = journal_status(&events);
     let points = journal_points(&events);
-    let config_hash = stored_plan(run_dir)
-        .ok()
-        .map(|(plan, _)| plan.config_sha256());
     let results = match current_results(run_dir) {
         Ok(r) => result_rows(&r),
         Err(e) => {
@@ -189,23 +204,8 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
             Vec::new()
         }
     };
-    let run_dir_text = std::fs::canonicalize(run_dir)
-        .unwrap_or_else(|_| run_dir.to_owned())
-        .display()
-        .to_string();
     let mut history = History::open(db_path)?;
-    let run_id = history.upsert_run(&NewRun {
-        // The directory name alone is not unique: two runs of one gyro started in the same
-        // second in two runs directories share it.
-        run_uid: format!("{}@{}", record.run_id, record.started_utc),
-        gyro_serial: record.serial,
-        plan_hash: Some(record.plan_sha256),
-        config_hash,
-        rfog_version: Some(record.rfog_version),
-        seed: Some(record.seed),
-        bench: Some(record.bench),
-        run_dir: Some(run_dir_text),
-    })?;
+    let run_id = history.upsert_run(&new_run(&record, run_dir))?;
     history.add_points(run_id, &points)?;
     history.finish_run(run_id, status, message.as_deref(), &results)?;
     Ok(Recorded {
@@ -216,46 +216,4 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
         points: points.len(),
         results: results.len(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn started(attempt: u32) -> JournalEvent {
-        JournalEvent::RunStarted {
-            attempt,
-            utc: String::new(),
-        }
-    }
-
-    fn aborted(reason: &str) -> JournalEvent {
-        JournalEvent::Aborted {
-            step: Some(3),
-            reason: reason.into(),
-            outputs_off: true,
-            utc: String::new(),
-        }
-    }
-
-    #[test]
-    fn the_last_start_or_end_decides_the_status() {
-        let completed = JournalEvent::Completed { utc: String::new() };
-        assert_eq!(journal_status(&[]).0, RunStatus::Running);
-        assert_eq!(journal_status(&[started(1)]).0, RunStatus::Running);
-        assert_eq!(
-            journal_status(&[started(1), aborted("step 3: interrupted")]),
-            (RunStatus::Aborted, Some("step 3: interrupted".into()))
-        );
-        assert_eq!(
-            journal_status(&[started(1), aborted("step 3: 127.0.0.1:5025: timeout")]).0,
-            RunStatus::Failed
-        );
-        let resumed = [started(1), aborted("x"), started(2), completed];
-        assert_eq!(journal_status(&resumed), (RunStatus::Completed, None));
-        assert_eq!(
-            journal_status(&[started(1), aborted("x"), started(2)]).0,
-            RunStatus::Running
-        );
-    }
 }
