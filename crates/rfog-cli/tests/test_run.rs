@@ -193,8 +193,9 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     assert_eq!(results(&dir)["status"], "completed");
 }
 
-/// Starts `rfog emulate bench` and returns it with the addresses it printed.
-fn emulate(dialect: &str) -> (Child, String, String, String) {
+/// Starts `rfog emulate bench` on the paper's gyro (fast engine, speed 100) with `args`, and
+/// returns it with the `lines` addresses it printed.
+fn emulate_bench(args: &[&str], lines: usize) -> (Child, Vec<String>) {
     let mut child = rfog()
         .args([
             "emulate",
@@ -203,6 +204,33 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
             "examples/paper.toml",
             "--engine",
             "fast",
+            "--speed",
+            "100",
+        ])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap()).lines();
+    let addresses = (0..lines)
+        .map(|_| {
+            out.next()
+                .unwrap()
+                .unwrap()
+                .rsplit(' ')
+                .next()
+                .unwrap()
+                .to_owned()
+        })
+        .collect();
+    (child, addresses)
+}
+
+/// Starts `rfog emulate bench` and returns it with the addresses it printed.
+fn emulate(dialect: &str) -> (Child, String, String, String) {
+    let (child, a) = emulate_bench(
+        &[
             "--sg",
             "127.0.0.1:0",
             "--dialect",
@@ -211,26 +239,10 @@ fn emulate(dialect: &str) -> (Child, String, String, String) {
             "127.0.0.1:0",
             "--listen-gyro",
             "127.0.0.1:0",
-            "--speed",
-            "100",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let mut next = || {
-        lines
-            .next()
-            .unwrap()
-            .unwrap()
-            .rsplit(' ')
-            .next()
-            .unwrap()
-            .to_owned()
-    };
-    let (sg, table, gyro) = (next(), next(), next());
-    (child, sg, table, gyro)
+        ],
+        3,
+    );
+    (child, a[0].clone(), a[1].clone(), a[2].clone())
 }
 
 #[test]
@@ -321,41 +333,20 @@ fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
 /// through `rfog test`: the sequence wraps several times and no sample is counted missing.
 #[test]
 fn a_kvh_style_stream_completes_a_plan_with_no_samples_missing() {
-    let mut child = rfog()
-        .args([
-            "emulate",
-            "bench",
-            "-c",
-            "examples/paper.toml",
-            "--engine",
-            "fast",
+    let (mut child, a) = emulate_bench(
+        &[
             "--sg",
             "127.0.0.1:0",
             "--dialect",
             "keysight",
             "--listen-gyro",
             "127.0.0.1:0",
-            "--speed",
-            "100",
             "--frame",
             "examples/frames/kvh-dsp1750.toml",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let mut next = || {
-        lines
-            .next()
-            .unwrap()
-            .unwrap()
-            .rsplit(' ')
-            .next()
-            .unwrap()
-            .to_owned()
-    };
-    let (sg, gyro) = (next(), next());
+        ],
+        2,
+    );
+    let (sg, gyro) = (a[0].clone(), a[1].clone());
     let runs = tempfile::tempdir().unwrap();
     let sets = [
         "plan.methods=[\"equivalent\"]".to_owned(),

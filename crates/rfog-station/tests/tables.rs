@@ -19,11 +19,20 @@ fn table(
     protocol: TableProtocol,
     twin: SharedTwin,
 ) -> (rfog_station::emulator::EmulatorHandle, LineTable) {
+    faulty_table(dialect, protocol, twin, Faults::default())
+}
+
+fn faulty_table(
+    dialect: TableDialect,
+    protocol: TableProtocol,
+    twin: SharedTwin,
+    faults: Faults,
+) -> (rfog_station::emulator::EmulatorHandle, LineTable) {
     let device = EmulatedTable::new(dialect, twin);
     let emu = serve_lines(
         TcpListener::bind("127.0.0.1:0").unwrap(),
         Arc::new(Mutex::new(device)),
-        Faults::default(),
+        faults,
     )
     .unwrap();
     let t = LineTable::connect(
@@ -213,26 +222,16 @@ fn the_controllers_refuse_what_they_do_not_know() {
 fn a_table_that_does_not_enter_rate_mode_is_an_error() {
     // The controller trips out of rate mode as the demand arrives (line 2).
     let tripping = |protocol: TableProtocol| {
-        let device = EmulatedTable::new(TableDialect::Acutronic, LineTwin::shared());
-        let emu = serve_lines(
-            TcpListener::bind("127.0.0.1:0").unwrap(),
-            Arc::new(Mutex::new(device)),
-            Faults {
-                error_at: Some(2),
-                ..Faults::default()
-            },
-        )
-        .unwrap();
-        let t = LineTable::connect(
-            &emu.address().to_string(),
+        let faults = Faults {
+            error_at: Some(2),
+            ..Faults::default()
+        };
+        faulty_table(
+            TableDialect::Acutronic,
             protocol,
-            TableLimits {
-                max_rate_deg_s: 100.0,
-            },
-            Duration::from_millis(500),
+            LineTwin::shared(),
+            faults,
         )
-        .unwrap();
-        (emu, t)
     };
     // The error queue tells.
     let (_emu, mut t) = tripping(TableProtocol::Acutronic);

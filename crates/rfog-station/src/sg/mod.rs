@@ -139,28 +139,12 @@ impl ScpiGenerator {
     }
 
     fn drain_errors(&mut self, after: &str) -> Result<(), StationError> {
-        let mut errors = Vec::new();
-        for _ in 0..32 {
-            let answer = self.client.query(self.dialect.error_query())?;
-            let code: i64 = answer
-                .split(',')
-                .next()
-                .and_then(|c| c.trim().parse().ok())
-                .ok_or_else(|| self.protocol(self.dialect.error_query(), &answer))?;
-            if code == 0 {
-                break;
-            }
-            errors.push(answer);
-        }
-        if errors.is_empty() {
-            Ok(())
-        } else {
-            Err(StationError::Instrument {
-                address: self.client.address().to_owned(),
-                command: after.to_owned(),
-                message: errors.join("; "),
+        // `0,"No error"` (Rigol, Siglent) or `+0,"No error"` (Keysight).
+        self.client
+            .pop_errors(self.dialect.error_query(), after, |answer| {
+                let code: i64 = answer.split(',').next()?.trim().parse().ok()?;
+                Some(code == 0)
             })
-        }
     }
 
     fn protocol(&self, command: &str, answer: &str) -> StationError {

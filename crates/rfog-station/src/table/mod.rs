@@ -172,27 +172,14 @@ impl LineTable {
         ) else {
             return Ok(());
         };
-        let mut errors = Vec::new();
-        for _ in 0..16 {
-            let answer = self.client.query(&q)?;
-            if answer
-                .trim()
-                .trim_start_matches('+')
-                .starts_with(ok.as_str())
-            {
-                break;
-            }
-            errors.push(answer);
-        }
-        if errors.is_empty() {
-            Ok(())
-        } else {
-            Err(StationError::Instrument {
-                address: self.client.address().to_owned(),
-                command: command.to_owned(),
-                message: errors.join("; "),
-            })
-        }
+        self.client.pop_errors(&q, command, |answer| {
+            Some(
+                answer
+                    .trim()
+                    .trim_start_matches('+')
+                    .starts_with(ok.as_str()),
+            )
+        })
     }
 }
 

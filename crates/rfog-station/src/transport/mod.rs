@@ -235,6 +235,41 @@ impl LineClient {
         }
     }
 
+    /// Pops an instrument's error queue with `query` until `is_empty` says the answer means "no
+    /// error" (`Some(true)`; `None`: not an answer to an error query); the errors popped are an
+    /// error naming `after`, the command they followed.
+    pub fn pop_errors(
+        &mut self,
+        query: &str,
+        after: &str,
+        is_empty: impl Fn(&str) -> Option<bool>,
+    ) -> Result<(), StationError> {
+        let mut errors = Vec::new();
+        for _ in 0..32 {
+            let answer = self.query(query)?;
+            match is_empty(&answer) {
+                Some(true) => break,
+                Some(false) => errors.push(answer),
+                None => {
+                    return Err(StationError::Protocol {
+                        address: self.address.clone(),
+                        command: query.to_owned(),
+                        answer,
+                    })
+                }
+            }
+        }
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(StationError::Instrument {
+                address: self.address.clone(),
+                command: after.to_owned(),
+                message: errors.join("; "),
+            })
+        }
+    }
+
     fn io_error(&self, command: &str, e: std::io::Error) -> StationError {
         match e.kind() {
             ErrorKind::WouldBlock | ErrorKind::TimedOut => StationError::Timeout {
