@@ -58,9 +58,9 @@ fn reach(t: &mut LineTable, twin: &SharedTwin, rate: f64) -> f64 {
     t.read_rate().unwrap()
 }
 
-#[test]
-fn each_protocol_commands_reads_and_stops() {
-    let acl_template = CommandTemplate {
+/// The ACL commands as a template that reads the mode back but has no error query.
+fn acl_template() -> CommandTemplate {
+    CommandTemplate {
         identity: "*IDN?".into(),
         set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
         read_rate: ":read:rate? 1".into(),
@@ -69,7 +69,12 @@ fn each_protocol_commands_reads_and_stops() {
         rate_mode_reply: Some("RATE".into()),
         error_query: None,
         no_error_reply: None,
-    };
+    }
+}
+
+#[test]
+fn each_protocol_commands_reads_and_stops() {
+    let acl_template = acl_template();
     for (dialect, protocol, idn) in [
         (
             TableDialect::Acutronic,
@@ -238,16 +243,7 @@ fn a_table_that_does_not_enter_rate_mode_is_an_error() {
     let e = t.command_rate(10.0).unwrap_err().to_string();
     assert!(e.contains("-221") && e.contains(":demand:rate 1,10"), "{e}");
     // Without an error query, the mode read back tells.
-    let mut template = CommandTemplate {
-        identity: "*IDN?".into(),
-        set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
-        read_rate: ":read:rate? 1".into(),
-        stop: vec![":mode:off 1".into()],
-        mode_query: Some(":read:mode? 1".into()),
-        rate_mode_reply: Some("RATE".into()),
-        error_query: None,
-        no_error_reply: None,
-    };
+    let mut template = acl_template();
     let (_emu, mut t) = tripping(TableProtocol::Template(template.clone()));
     let e = t.command_rate(10.0).unwrap_err().to_string();
     assert!(e.contains("axis mode reads back OFF"), "{e}");
