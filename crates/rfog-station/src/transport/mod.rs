@@ -34,36 +34,58 @@ impl Stream for serialport::TTYPort {
     }
 }
 
-/// A character device (the Linux usbtmc driver's `/dev/usbtmcN`) read with `poll` so that a
-/// silent instrument is a timeout, not a hang.
+/// A character device (the Linux usbtmc driver's `/dev/usbtmcN`) opened non-blocking and read
+/// until data come or the timeout passes, so that a silent instrument is a timeout, not a hang.
 #[derive(Debug)]
 struct PolledFile {
     file: File,
     timeout: Duration,
 }
 
+impl PolledFile {
+    fn open(path: &std::path::Path, timeout: Duration) -> std::io::Result<Self> {
+        use std::os::unix::fs::OpenOptionsExt;
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)?;
+        Ok(Self { file, timeout })
+    }
+}
+
 impl Read for PolledFile {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        use std::os::fd::AsRawFd;
-        let mut fds = libc::pollfd {
-            fd: self.file.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let ms = self.timeout.as_millis().min(i32::MAX as u128) as libc::c_int;
-        // SAFETY: one valid pollfd for the duration of the call.
-        let n = unsafe { libc::poll(&mut fds, 1, ms) };
-        match n {
-            0 => Err(std::io::Error::new(ErrorKind::TimedOut, "no data")),
-            n if n < 0 => Err(std::io::Error::last_os_error()),
-            _ => self.file.read(buf),
+        let started = std::time::Instant::now();
+        loop {
+            match self.file.read(buf) {
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    if started.elapsed() >= self.timeout {
+                        return Err(std::io::Error::new(ErrorKind::TimedOut, "no data"));
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                other => return other,
+            }
         }
     }
 }
 
 impl Write for PolledFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file.write(buf)
+        // A full device buffer is waited out like a read.
+        let started = std::time::Instant::now();
+        loop {
+            match self.file.write(buf) {
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    if started.elapsed() >= self.timeout {
+                        return Err(std::io::Error::new(ErrorKind::TimedOut, "device busy"));
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                other => return other,
+            }
+        }
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
@@ -149,12 +171,7 @@ impl LineClient {
             }
             Resource::Usbtmc { .. } => {
                 let path = resource.usbtmc_path()?;
-                let file = std::fs::OpenOptions::new()
-                    .read(true)
-                    .write(true)
-                    .open(&path)
-                    .map_err(connect_err)?;
-                Box::new(PolledFile { file, timeout })
+                Box::new(PolledFile::open(&path, timeout).map_err(connect_err)?)
             }
             Resource::Serial { path } => {
                 let port = settings
