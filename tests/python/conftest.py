@@ -81,18 +81,3 @@ def emulate(rfog_bin):
     yield start
     for e in started:
         e.stop()
-
-
-@pytest.fixture(scope="session")
-def run_rfog():
-    """Runs `rfog ARGS...` from the repository root and returns the finished process."""
-
-    def run(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-        done = subprocess.run(
-            [rfog_bin(), *args], cwd=REPO, capture_output=True, text=True, timeout=120
-        )
-        if check and done.returncode != 0:
-            pytest.fail(f"rfog {' '.join(args)} exited {done.returncode}: {done.stderr}")
-        return done
-
-    return run

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use rfog_run::lock::{lock_run_dir, RunLock};
-use rfog_run::plan::{load_plan, LoadedPlan};
+use rfog_run::plan::LoadedPlan;
 use rfog_run::results::{write_results, MethodResults, RunResults};
 use rfog_run::run_dir::{Phase, StepKind};
 use rfog_run::{attempt_seed, next_attempt, read_journal, stored_plan, JournalEvent};
@@ -170,7 +170,8 @@ pub fn run(args: &TestArgs) -> Result<()> {
         }
         None => {
             let path = args.plan.as_ref().expect("clap: PLAN unless --resume");
-            let plan = load_plan(path, &args.overrides)?;
+            // The station's loader: the plan with its bench checked and a frame_file read in.
+            let (plan, _) = rfog_station::bench_spec::load_plan(path, &args.overrides)?;
             progress.history = history_db(&plan, args.db.as_deref());
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
             let mut bench = bench_for(&plan, 1)?;

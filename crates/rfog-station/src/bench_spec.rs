@@ -1,8 +1,7 @@
-//! The `[plan.bench]` section of a test plan: which bench runs (simulated or instruments) and
-//! where each instrument is reached. The rest of the plan lives elsewhere; this part stays with
-//! the station because it names the station's drivers and transports.
+//! The bench of a plan (`[plan.bench]`): simulated, or the instruments' addresses, protocols and
+//! the gyro's data link. The run format keeps this section as TOML; the station reads it here.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
@@ -10,7 +9,6 @@ use rfog_run::{LoadedPlan, Method, PlanError};
 use rfog_sim::Engine;
 
 use crate::error::StationError;
-
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::table::TableProtocol;
@@ -64,6 +62,27 @@ pub struct GeneratorSpec {
     pub serial: SerialSettings,
 }
 
+/// A rate table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
+    /// the signal generator).
+    pub address: String,
+    /// Protocol.
+    pub protocol: TableProtocol,
+    /// Text the identity must contain, else the run is refused.
+    #[serde(default)]
+    pub expect_idn: Option<String>,
+    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminator: Option<String>,
+    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
+    /// flow_control.
+    #[serde(default)]
+    pub serial: SerialSettings,
+}
+
 /// The line settings of an instrument link.
 fn line(terminator: &Option<String>, serial: &SerialSettings) -> LineSettings {
     LineSettings {
@@ -84,27 +103,6 @@ impl TableSpec {
     pub fn line(&self) -> LineSettings {
         line(&self.terminator, &self.serial)
     }
-}
-
-/// A rate table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TableSpec {
-    /// Where the controller is: `host:port`, a resource string or a serial device path (as for
-    /// the signal generator).
-    pub address: String,
-    /// Protocol.
-    pub protocol: TableProtocol,
-    /// Text the identity must contain, else the run is refused.
-    #[serde(default)]
-    pub expect_idn: Option<String>,
-    /// Line terminator: `"\n"` (default), `"\r\n"` or `"\r"`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub terminator: Option<String>,
-    /// Serial line settings (RS-232 only): baud_rate, data_bits, parity, stop_bits,
-    /// flow_control.
-    #[serde(default)]
-    pub serial: SerialSettings,
 }
 
 /// How gyro frames arrive.
@@ -134,9 +132,9 @@ pub struct GyroLinkSpec {
     #[serde(default)]
     pub frame: Option<FrameSpec>,
     /// A file holding the frame format (as examples/frames/*.toml), relative to the plan file;
-    /// instead of `frame`. Read when the plan is loaded (the loaded plan holds its `frame`).
+    /// instead of `frame`. [`load_plan`] replaces it by the `frame` it holds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub frame_file: Option<PathBuf>,
+    pub frame_file: Option<std::path::PathBuf>,
 }
 
 impl GyroLinkSpec {
@@ -161,6 +159,7 @@ impl GyroLinkSpec {
         Ok(spec)
     }
 }
+
 fn default_baud() -> u32 {
     921_600
 }
@@ -230,6 +229,11 @@ impl BenchSpec {
                 format!("{} must be positive and at most 3600 s", spec.timeout_s),
             ));
         }
+        let mut spec = spec;
+        if let Some(gyro) = spec.gyro.as_mut() {
+            gyro.inline_frame_file(&plan.base_dir)
+                .map_err(|e| invalid("bench.gyro.frame_file", e.to_string()))?;
+        }
         spec.check_instruments(plan, invalid)?;
         Ok(spec)
     }
@@ -258,6 +262,10 @@ impl BenchSpec {
                     "the turntable method needs a rate table".into(),
                 ));
             }
+            if let Some(gyro) = &self.gyro {
+                gyro.frame_spec()
+                    .map_err(|e| invalid("bench.gyro.frame", e.to_string()))?;
+            }
             let lines = [
                 (
                     "bench.signal_generator",
@@ -270,36 +278,64 @@ impl BenchSpec {
                     return Err(invalid(key, e));
                 }
             }
-            if let Some(gyro) = &self.gyro {
-                gyro.frame_spec()
-                    .map_err(|e| invalid("bench.gyro.frame", e.to_string()))?;
+            if let Some(s) = self.signal_generator.as_ref().and_then(|g| g.settle_s) {
+                if !(0.0..=10.0).contains(&s) {
+                    return Err(invalid(
+                        "bench.signal_generator.settle_s",
+                        format!("{s} must be 0..10 s"),
+                    ));
+                }
             }
         }
         Ok(())
     }
 }
 
-/// Reads a plan with [`rfog_run::load_plan`] and its bench: what `rfog test` runs. A gyro
-/// `frame_file` is read into the plan's `frame`, so that the run directory's copy of the plan
-/// carries the frame format itself.
-pub fn load_plan(path: &Path, overrides: &[String]) -> Result<(LoadedPlan, BenchSpec), PlanError> {
+/// Reads a plan with [`rfog_run::load_plan`] and its bench: what `rfog test` runs.
+pub fn load_plan(
+    path: &std::path::Path,
+    overrides: &[String],
+) -> Result<(LoadedPlan, BenchSpec), PlanError> {
     let mut plan = rfog_run::load_plan(path, overrides)?;
+    inline_frame_file(&mut plan)?;
     let bench = BenchSpec::of(&plan)?;
-    if let (Some(gyro), Some(toml::Value::Table(table))) =
-        (&bench.gyro, plan.plan.bench.get_mut("gyro"))
-    {
-        if table.remove("frame_file").is_some() {
-            let frame = toml::Value::try_from(gyro.frame.as_ref().expect("inlined above"))
-                .expect("a frame spec serializes");
-            table.insert("frame".into(), frame);
-        }
-    }
     Ok((plan, bench))
+}
+
+/// Replaces `[plan.bench.gyro] frame_file` by the frame it holds, in the plan itself, so that the
+/// run directory's copy of the plan carries the frame (its path is relative to this plan file).
+fn inline_frame_file(plan: &mut LoadedPlan) -> Result<(), PlanError> {
+    let invalid = |message: String| PlanError::Invalid {
+        path: plan.path.clone(),
+        key: "bench.gyro.frame_file".into(),
+        message,
+    };
+    let Some(gyro) = plan
+        .plan
+        .bench
+        .get_mut("gyro")
+        .and_then(|g| g.as_table_mut())
+    else {
+        return Ok(());
+    };
+    let Some(file) = gyro.remove("frame_file") else {
+        return Ok(());
+    };
+    let file = file
+        .as_str()
+        .ok_or_else(|| invalid("must be a path".into()))?;
+    if gyro.contains_key("frame") {
+        return Err(invalid("give `frame` or `frame_file`, not both".into()));
+    }
+    let frame = FrameSpec::load(&plan.base_dir.join(file)).map_err(|e| invalid(e.to_string()))?;
+    let table = toml::Table::try_from(&frame).map_err(|e| invalid(e.to_string()))?;
+    gyro.insert("frame".into(), toml::Value::Table(table));
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
-    use std::path::PathBuf;
+    use std::path::{Path, PathBuf};
 
     use super::*;
     use crate::sg::Dialect;
@@ -370,14 +406,32 @@ mod tests {
         )
         .unwrap();
         assert!(bad.line().validate().unwrap_err().contains("data_bits"));
-        let g: GyroLinkSpec = toml::from_str(
-            "transport = \"serial\"\naddress = \"/dev/ttyUSB1\"\nframe_file = \"frames/kvh-dsp1750.toml\"",
-        )
-        .unwrap();
-        let mut g2 = g.clone();
-        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
-        g2.inline_frame_file(&examples).unwrap();
-        assert_eq!(g2.frame_spec().unwrap().counter_modulus, Some(128));
-        assert!(g2.frame_file.is_none());
+    }
+
+    #[test]
+    fn a_frame_file_is_read_into_the_plan() {
+        let paper = example("paper.toml");
+        let sets: Vec<String> = [
+            "plan.bench.kind=\"instruments\"",
+            "plan.methods=[\"equivalent\"]",
+            "plan.bench.signal_generator.address=\"127.0.0.1:5025\"",
+            "plan.bench.gyro.transport=\"tcp\"",
+            "plan.bench.gyro.address=\"127.0.0.1:5030\"",
+            "plan.bench.gyro.frame_file=\"frames/kvh-dsp1750.toml\"",
+        ]
+        .map(String::from)
+        .into();
+        let (plan, bench) = load_plan(&paper, &sets).unwrap();
+        let gyro = bench.gyro.unwrap();
+        assert!(gyro.frame_file.is_none());
+        assert_eq!(gyro.frame_spec().unwrap().counter_modulus, Some(128));
+        // The plan itself now holds the frame, as the run directory will.
+        assert!(plan.plan.bench["gyro"]["frame"]["checksum"]["crc"]
+            .as_str()
+            .is_some_and(|c| c == "CRC-32/MPEG-2"));
+        let mut bad = sets.clone();
+        bad[5] = "plan.bench.gyro.frame_file=\"frames/nope.toml\"".into();
+        let e = load_plan(&paper, &bad).unwrap_err().to_string();
+        assert!(e.contains("frame_file") && e.contains("nope.toml"), "{e}");
     }
 }

@@ -1,7 +1,7 @@
 //! The rfog test bench: instrument roles and drivers, transports, protocol emulators, the
 //! plan's bench section and the sequencer, which writes runs through `rfog-run`.
 
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 
 pub mod bench_setup;
 pub mod bench_spec;

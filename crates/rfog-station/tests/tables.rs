@@ -19,11 +19,20 @@ fn table(
     protocol: TableProtocol,
     twin: SharedTwin,
 ) -> (rfog_station::emulator::EmulatorHandle, LineTable) {
+    faulty_table(dialect, protocol, twin, Faults::default())
+}
+
+fn faulty_table(
+    dialect: TableDialect,
+    protocol: TableProtocol,
+    twin: SharedTwin,
+    faults: Faults,
+) -> (rfog_station::emulator::EmulatorHandle, LineTable) {
     let device = EmulatedTable::new(dialect, twin);
     let emu = serve_lines(
         TcpListener::bind("127.0.0.1:0").unwrap(),
         Arc::new(Mutex::new(device)),
-        Faults::default(),
+        faults,
     )
     .unwrap();
     let t = LineTable::connect(
@@ -49,9 +58,9 @@ fn reach(t: &mut LineTable, twin: &SharedTwin, rate: f64) -> f64 {
     t.read_rate().unwrap()
 }
 
-#[test]
-fn each_protocol_commands_reads_and_stops() {
-    let acl_template = CommandTemplate {
+/// The ACL commands as a template that reads the mode back but has no error query.
+fn acl_template() -> CommandTemplate {
+    CommandTemplate {
         identity: "*IDN?".into(),
         set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
         read_rate: ":read:rate? 1".into(),
@@ -60,7 +69,12 @@ fn each_protocol_commands_reads_and_stops() {
         rate_mode_reply: Some("RATE".into()),
         error_query: None,
         no_error_reply: None,
-    };
+    }
+}
+
+#[test]
+fn each_protocol_commands_reads_and_stops() {
+    let acl_template = acl_template();
     for (dialect, protocol, idn) in [
         (
             TableDialect::Acutronic,
@@ -213,42 +227,23 @@ fn the_controllers_refuse_what_they_do_not_know() {
 fn a_table_that_does_not_enter_rate_mode_is_an_error() {
     // The controller trips out of rate mode as the demand arrives (line 2).
     let tripping = |protocol: TableProtocol| {
-        let device = EmulatedTable::new(TableDialect::Acutronic, LineTwin::shared());
-        let emu = serve_lines(
-            TcpListener::bind("127.0.0.1:0").unwrap(),
-            Arc::new(Mutex::new(device)),
-            Faults {
-                error_at: Some(2),
-                ..Faults::default()
-            },
-        )
-        .unwrap();
-        let t = LineTable::connect(
-            &emu.address().to_string(),
+        let faults = Faults {
+            error_at: Some(2),
+            ..Faults::default()
+        };
+        faulty_table(
+            TableDialect::Acutronic,
             protocol,
-            TableLimits {
-                max_rate_deg_s: 100.0,
-            },
-            Duration::from_millis(500),
+            LineTwin::shared(),
+            faults,
         )
-        .unwrap();
-        (emu, t)
     };
     // The error queue tells.
     let (_emu, mut t) = tripping(TableProtocol::Acutronic);
     let e = t.command_rate(10.0).unwrap_err().to_string();
     assert!(e.contains("-221") && e.contains(":demand:rate 1,10"), "{e}");
     // Without an error query, the mode read back tells.
-    let mut template = CommandTemplate {
-        identity: "*IDN?".into(),
-        set_rate: vec![":mode:rate 1".into(), ":demand:rate 1,{rate_deg_s}".into()],
-        read_rate: ":read:rate? 1".into(),
-        stop: vec![":mode:off 1".into()],
-        mode_query: Some(":read:mode? 1".into()),
-        rate_mode_reply: Some("RATE".into()),
-        error_query: None,
-        no_error_reply: None,
-    };
+    let mut template = acl_template();
     let (_emu, mut t) = tripping(TableProtocol::Template(template.clone()));
     let e = t.command_rate(10.0).unwrap_err().to_string();
     assert!(e.contains("axis mode reads back OFF"), "{e}");

@@ -34,37 +34,58 @@ impl Stream for serialport::TTYPort {
     }
 }
 
-/// A character device (the Linux usbtmc driver's `/dev/usbtmcN`) read with `poll` so that a
-/// silent instrument is a timeout, not a hang.
+/// A character device (the Linux usbtmc driver's `/dev/usbtmcN`) opened non-blocking and read
+/// until data come or the timeout passes, so that a silent instrument is a timeout, not a hang.
 #[derive(Debug)]
 struct PolledFile {
     file: File,
     timeout: Duration,
 }
 
+impl PolledFile {
+    fn open(path: &std::path::Path, timeout: Duration) -> std::io::Result<Self> {
+        use std::os::unix::fs::OpenOptionsExt;
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)?;
+        Ok(Self { file, timeout })
+    }
+}
+
 impl Read for PolledFile {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        use std::os::fd::AsRawFd;
-        let mut fds = libc::pollfd {
-            fd: self.file.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let ms = self.timeout.as_millis().min(i32::MAX as u128) as libc::c_int;
-        // SAFETY: one valid pollfd for the duration of the call.
-        #[allow(unsafe_code)] // poll(2) has no std wrapper; the only unsafe in the station
-        let n = unsafe { libc::poll(&mut fds, 1, ms) };
-        match n {
-            0 => Err(std::io::Error::new(ErrorKind::TimedOut, "no data")),
-            n if n < 0 => Err(std::io::Error::last_os_error()),
-            _ => self.file.read(buf),
+        let started = std::time::Instant::now();
+        loop {
+            match self.file.read(buf) {
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    if started.elapsed() >= self.timeout {
+                        return Err(std::io::Error::new(ErrorKind::TimedOut, "no data"));
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                other => return other,
+            }
         }
     }
 }
 
 impl Write for PolledFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file.write(buf)
+        // A full device buffer is waited out like a read.
+        let started = std::time::Instant::now();
+        loop {
+            match self.file.write(buf) {
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                    if started.elapsed() >= self.timeout {
+                        return Err(std::io::Error::new(ErrorKind::TimedOut, "device busy"));
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                other => return other,
+            }
+        }
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
@@ -150,12 +171,7 @@ impl LineClient {
             }
             Resource::Usbtmc { .. } => {
                 let path = resource.usbtmc_path()?;
-                let file = std::fs::OpenOptions::new()
-                    .read(true)
-                    .write(true)
-                    .open(&path)
-                    .map_err(connect_err)?;
-                Box::new(PolledFile { file, timeout })
+                Box::new(PolledFile::open(&path, timeout).map_err(connect_err)?)
             }
             Resource::Serial { path } => {
                 let port = settings
@@ -233,6 +249,41 @@ impl LineClient {
                 .trim_end_matches(['\r', '\n'])
                 .to_owned()),
             Err(e) => Err(self.io_error(command, e)),
+        }
+    }
+
+    /// Pops an instrument's error queue with `query` until `is_empty` says the answer means "no
+    /// error" (`Some(true)`; `None`: not an answer to an error query); the errors popped are an
+    /// error naming `after`, the command they followed.
+    pub fn pop_errors(
+        &mut self,
+        query: &str,
+        after: &str,
+        is_empty: impl Fn(&str) -> Option<bool>,
+    ) -> Result<(), StationError> {
+        let mut errors = Vec::new();
+        for _ in 0..32 {
+            let answer = self.query(query)?;
+            match is_empty(&answer) {
+                Some(true) => break,
+                Some(false) => errors.push(answer),
+                None => {
+                    return Err(StationError::Protocol {
+                        address: self.address.clone(),
+                        command: query.to_owned(),
+                        answer,
+                    })
+                }
+            }
+        }
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(StationError::Instrument {
+                address: self.address.clone(),
+                command: after.to_owned(),
+                message: errors.join("; "),
+            })
         }
     }
 
