@@ -13,7 +13,10 @@ pub mod scale_factor;
 mod stats;
 pub mod synthetic;
 
-pub use allan::{allan, allan_phase, AllanOptions, AllanResult, Kind, NoiseModel, Phase, Taus};
+pub use allan::{
+    allan, allan_phase, phase_deviations, AllanOptions, AllanResult, Kind, NoiseModel, Phase,
+    Sampling, Taus,
+};
 pub use error::{AnalysisError, Result};
 pub use noise_terms::{bias_stability, noise_terms, BiasStability, NoiseTerms, Term};
 pub use plateau::{plateau, Clock, Plateau, PlateauOptions};

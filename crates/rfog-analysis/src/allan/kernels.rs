@@ -329,6 +329,43 @@ fn strided_sweep(
     }
 }
 
+/// How a deviation takes its terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Sampling {
+    /// A term at every start index i: the overlapping estimators (every curve of
+    /// [`allan_phase`](super::allan_phase)).
+    Overlapping,
+    /// A term at every m-th start index i = 0, m, 2m, ...: the classic, non-overlapping Allan
+    /// and Hadamard deviations (SP 1065 eq. 7 and 18), for comparison with other tools.
+    NonOverlapping,
+}
+
+impl Sampling {
+    /// Number of terms of `kind` at averaging factor m for `len` phase values (0 when none
+    /// fits). Non-overlapping sampling exists for Adev and Hdev only and counts the
+    /// start indices 0, m, 2m, ... below the overlapping count.
+    pub fn terms(self, kind: Kind, len: usize, m: usize) -> usize {
+        let overlapping = kind.terms(len, m).max(0) as usize;
+        match self {
+            Sampling::Overlapping => overlapping,
+            Sampling::NonOverlapping => overlapping.div_ceil(m.max(1)),
+        }
+    }
+}
+
+/// Σ_k (the `order`-th difference of x at lag m starting at i = k·m)² over k in 0..n.
+fn non_overlapping_sum(x: &[f64], m: usize, n: usize, order: u32) -> f64 {
+    let term = |i: usize| {
+        let d = if order == 2 {
+            x[i + 2 * m] - 2.0 * x[i + m] + x[i]
+        } else {
+            x[i + 3 * m] - 3.0 * x[i + 2 * m] + 3.0 * x[i + m] - x[i]
+        };
+        d * d
+    };
+    (0..n).map(|k| term(k * m)).sum()
+}
+
 /// The sum of squares of `kind` at m over its `n` terms (not for Adev, see above).
 fn sum_of_squares(kind: Kind, x: &[f64], m: usize, n: usize) -> f64 {
     match kind {
@@ -339,25 +376,34 @@ fn sum_of_squares(kind: Kind, x: &[f64], m: usize, n: usize) -> f64 {
     }
 }
 
-/// The deviations of `kind` at the averaging factors `ms` (each 1 ≤ m ≤ `kind.max_m(x.len())`,
-/// checked by the caller) of phase `x` sampled at `sample_rate_hz`.
+/// The deviations of `kind` at the averaging factors `ms` of phase `x` sampled at
+/// `sample_rate_hz`, terms taken as `sampling` (each m has at least one term, and
+/// non-overlapping sampling is for Adev or Hdev: both checked by the caller).
 pub(crate) fn deviations(
     kind: Kind,
+    sampling: Sampling,
     x: &[f64],
     ms: &[usize],
     sample_rate_hz: f64,
 ) -> Vec<Deviation> {
-    let sums = match kind {
-        Kind::Adev => second_difference_sums(x, ms),
-        _ => ms
+    let len = x.len();
+    let sums = match (sampling, kind) {
+        (Sampling::Overlapping, Kind::Adev) => second_difference_sums(x, ms),
+        (Sampling::Overlapping, _) => ms
             .iter()
-            .map(|&m| sum_of_squares(kind, x, m, kind.terms(x.len(), m) as usize))
+            .map(|&m| sum_of_squares(kind, x, m, kind.terms(len, m) as usize))
+            .collect(),
+        (Sampling::NonOverlapping, _) => ms
+            .iter()
+            .map(|&m| {
+                non_overlapping_sum(x, m, sampling.terms(kind, len, m), kind.difference_order())
+            })
             .collect(),
     };
     ms.iter()
         .zip(sums)
         .map(|(&m, sum)| {
-            let n = kind.terms(x.len(), m) as usize;
+            let n = sampling.terms(kind, len, m);
             let mf = m as f64;
             let value = match kind {
                 Kind::Adev | Kind::Totdev => (sum / (2.0 * n as f64)).sqrt() / mf,
@@ -378,7 +424,7 @@ mod tests {
     use super::*;
 
     fn dev(kind: Kind, x: &[f64], m: usize, fs: f64) -> Deviation {
-        deviations(kind, x, &[m], fs)[0]
+        deviations(kind, Sampling::Overlapping, x, &[m], fs)[0]
     }
 
     /// The blocked sweep over many m equals one m at a time.

@@ -18,7 +18,7 @@ mod phase;
 use serde::{Deserialize, Serialize};
 
 pub use chi2::chi2_quantile;
-pub use kernels::{Deviation, Kind};
+pub use kernels::{Deviation, Kind, Sampling};
 pub use noise_id::{NoiseId, MAX_POINTS as NOISE_ID_MAX_POINTS, MIN_POINTS as NOISE_ID_MIN_POINTS};
 pub use phase::{MeanAccumulator, Phase, PhaseBuilder};
 
@@ -185,6 +185,7 @@ impl Phase {
         }
         Ok(kernels::deviations(
             kind,
+            Sampling::Overlapping,
             self.values(),
             ms,
             self.sample_rate_hz(),
@@ -195,6 +196,51 @@ impl Phase {
     pub fn identify_noise(&self, kind: Kind, m: usize) -> Option<NoiseId> {
         noise_id::identify(self.values(), m, kind.difference_order())
     }
+}
+
+/// The deviations of `kind` at the averaging factors `ms` of phase values `x` held by the
+/// caller (e.g. a time-error record in seconds), terms taken as `sampling`: for tools that
+/// compare with other software. Every m needs at least one term; the total deviation takes
+/// any m below the number of phase values (its reflection covers them), unlike the τ ≤ T/2
+/// of [`allan_phase`]. Non-overlapping sampling is for Adev and Hdev.
+pub fn phase_deviations(
+    kind: Kind,
+    sampling: Sampling,
+    x: &[f64],
+    ms: &[usize],
+    sample_rate_hz: f64,
+) -> Result<Vec<Deviation>> {
+    phase::check_sample_rate(sample_rate_hz)?;
+    if sampling == Sampling::NonOverlapping && !matches!(kind, Kind::Adev | Kind::Hdev) {
+        return Err(AnalysisError::WrongKind {
+            what: "non-overlapping sampling",
+            needed: "adev or hdev",
+            kind: kind.name(),
+        });
+    }
+    let len = x.len();
+    let fits = |m: usize| match kind {
+        Kind::Totdev => len >= 3 && m < len,
+        _ => sampling.terms(kind, len, m) > 0,
+    };
+    if let Some(&m) = ms.iter().find(|&&m| m == 0 || !fits(m)) {
+        let max_m = (1..len).take_while(|&m| fits(m)).last().unwrap_or(0);
+        return Err(AnalysisError::TauOutOfRange {
+            tau_s: m as f64 / sample_rate_hz,
+            m: m as i64,
+            max_m,
+            kind: kind.name(),
+            n: len.saturating_sub(1),
+        });
+    }
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(AnalysisError::NotFinite {
+            what: "phase value",
+            index: i,
+            value: x[i],
+        });
+    }
+    Ok(kernels::deviations(kind, sampling, x, ms, sample_rate_hz))
 }
 
 /// The Allan-family curve of a phase built from the rate record.
@@ -331,6 +377,73 @@ mod tests {
         for (x, y) in a.deviation.iter().zip(&b.deviation) {
             assert!((x - y).abs() / x < 1e-9, "{x} {y}");
         }
+    }
+
+    /// Non-overlapping sampling takes the terms at i = 0, m, 2m, ... (a direct sum), and the
+    /// total deviation reaches m = L - 1; out-of-range m and non-finite phase are refused.
+    #[test]
+    fn phase_deviations_by_direct_sums() {
+        let x: Vec<f64> = Gaussian::new(9).white(101, 0.0, 1.0);
+        let d2 = |i: usize, m: usize| x[i + 2 * m] - 2.0 * x[i + m] + x[i];
+        let d3 = |i: usize, m: usize| x[i + 3 * m] - 3.0 * x[i + 2 * m] + 3.0 * x[i + m] - x[i];
+        let fs = 4.0;
+        for m in [1, 3, 7, 33] {
+            let starts: Vec<usize> = (0..x.len() - 2 * m).step_by(m).collect();
+            let want = (starts.iter().map(|&i| d2(i, m).powi(2)).sum::<f64>()
+                / (2.0 * starts.len() as f64))
+                .sqrt()
+                / m as f64;
+            let got =
+                phase_deviations(Kind::Adev, Sampling::NonOverlapping, &x, &[m], fs).unwrap()[0];
+            assert_eq!(got.n_terms, starts.len(), "m = {m}");
+            assert!((got.value - want).abs() <= 1e-13 * want, "m = {m}");
+            if 3 * m < x.len() {
+                let starts: Vec<usize> = (0..x.len() - 3 * m).step_by(m).collect();
+                let want = (starts.iter().map(|&i| d3(i, m).powi(2)).sum::<f64>()
+                    / (6.0 * starts.len() as f64))
+                    .sqrt()
+                    / m as f64;
+                let got = phase_deviations(Kind::Hdev, Sampling::NonOverlapping, &x, &[m], fs)
+                    .unwrap()[0];
+                assert_eq!(got.n_terms, starts.len(), "m = {m}");
+                assert!((got.value - want).abs() <= 1e-13 * want, "m = {m}");
+            }
+        }
+        // Total deviation at m = L - 1: every neighbour comes from a reflection.
+        let l = x.len();
+        let m = l - 1;
+        let refl = |k: i64| -> f64 {
+            if k < 0 {
+                2.0 * x[0] - x[(-k) as usize]
+            } else if k as usize >= l {
+                2.0 * x[l - 1] - x[2 * (l - 1) - k as usize]
+            } else {
+                x[k as usize]
+            }
+        };
+        let sum: f64 = (1..l - 1)
+            .map(|i| {
+                let i = i as i64;
+                (refl(i - m as i64) - 2.0 * x[i as usize] + refl(i + m as i64)).powi(2)
+            })
+            .sum();
+        let want = (sum / (2.0 * (l - 2) as f64)).sqrt() / m as f64;
+        let got = phase_deviations(Kind::Totdev, Sampling::Overlapping, &x, &[m], fs).unwrap()[0];
+        assert!((got.value - want).abs() <= 1e-13 * want);
+        let e = phase_deviations(Kind::Adev, Sampling::Overlapping, &x, &[51], fs).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "tau = 12.75 s (m = 51) is outside 1..=50 samples for adev of 100 samples"
+        );
+        let e = phase_deviations(Kind::Mdev, Sampling::NonOverlapping, &x, &[1], fs).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "non-overlapping sampling need adev or hdev, not mdev"
+        );
+        let mut bad = x.clone();
+        bad[7] = f64::NAN;
+        let e = phase_deviations(Kind::Adev, Sampling::Overlapping, &bad, &[1], fs).unwrap_err();
+        assert_eq!(e.to_string(), "phase value #7 is not finite (NaN)");
     }
 
     #[test]

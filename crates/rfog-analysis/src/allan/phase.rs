@@ -74,7 +74,7 @@ fn check_length(data: &[f64]) -> Result<()> {
     Ok(())
 }
 
-fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
+pub(super) fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
     if sample_rate_hz.is_finite() && sample_rate_hz > 0.0 {
         Ok(())
     } else {
