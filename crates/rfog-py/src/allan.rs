@@ -4,6 +4,7 @@ use numpy::ndarray::ArrayView1;
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use rfog_analysis::allan::Deviation;
 use rfog_analysis::allan::{MeanAccumulator, PhaseBuilder};
 use rfog_analysis::{
     allan_phase, noise_terms, phase_deviations, AllanOptions, AllanResult, AnalysisError, Kind,
@@ -49,10 +50,33 @@ fn for_each_chunk(
     Ok(())
 }
 
+/// An empty buffer for `n` f64 values. On Linux it is advised to use transparent huge pages:
+/// the phase of a long record is written once, and with 4 KiB pages its page faults cost
+/// about a third of an overlapping Allan deviation at octave taus.
+fn phase_buffer(n: usize) -> Vec<f64> {
+    let buffer = Vec::<f64>::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = buffer.as_ptr() as usize;
+        let end = start + n * std::mem::size_of::<f64>();
+        let (from, to) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if from < to {
+            // SAFETY: [from, to) lies inside the buffer's allocation, which this process
+            // owns; MADV_HUGEPAGE changes only how the kernel backs those pages, never their
+            // contents or validity. A refusal (no THP support) leaves ordinary pages.
+            unsafe {
+                libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    buffer
+}
+
 /// The phase of a rate (fractional frequency) record: its only input-sized buffer.
 fn phase_of_rate(y: &ArrayView1<'_, f64>, rate_hz: f64) -> Result<Phase, AnalysisError> {
     if let Some(s) = y.as_slice() {
-        return Phase::from_rate(s, rate_hz);
+        return Phase::from_rate_in(s, rate_hz, phase_buffer(s.len() + 1));
     }
     if y.len() < 2 {
         return Err(AnalysisError::TooFew {
@@ -63,7 +87,7 @@ fn phase_of_rate(y: &ArrayView1<'_, f64>, rate_hz: f64) -> Result<Phase, Analysi
     }
     let mut mean = MeanAccumulator::default();
     for_each_chunk(y, |c| mean.push(c))?;
-    let mut builder = PhaseBuilder::new(mean.mean(), rate_hz, y.len())?;
+    let mut builder = PhaseBuilder::in_buffer(mean.mean(), rate_hz, phase_buffer(y.len() + 1))?;
     for_each_chunk(y, |c| builder.push(c))?;
     Ok(builder.finish())
 }
@@ -75,31 +99,34 @@ struct Kept {
     ns: Vec<f64>,
 }
 
-/// The averaging factors of `candidates` that allantools keeps (more than one term) for
-/// phase `x`, their deviations and term counts.
-fn compat_on_phase(
-    kind: Kind,
-    sampling: Sampling,
-    x: &[f64],
-    candidates: &[usize],
-    fs: f64,
-) -> Result<Kept, AnalysisError> {
-    let len = x.len();
-    let ms: Vec<usize> = candidates
-        .iter()
-        .copied()
-        .filter(|&m| {
-            m >= 1
-                && m < len
-                && match kind {
-                    Kind::Totdev => len > 3,
-                    _ => sampling.terms(kind, len, m) > 1,
-                }
-        })
-        .collect();
-    let devs = phase_deviations(kind, sampling, x, &ms, fs)?;
-    let (devs, ns) = devs.iter().map(|d| (d.value, d.n_terms as f64)).unzip();
-    Ok(Kept { ms, devs, ns })
+impl Kept {
+    /// The averaging factors of `candidates` that allantools keeps (more than one term) for
+    /// `len` phase values, with their deviations from `compute`.
+    fn compute(
+        kind: Kind,
+        sampling: Sampling,
+        len: usize,
+        candidates: &[usize],
+        compute: impl FnOnce(&[usize]) -> Result<Vec<Deviation>, AnalysisError>,
+    ) -> Result<Self, AnalysisError> {
+        let ms: Vec<usize> = candidates
+            .iter()
+            .copied()
+            .filter(|&m| {
+                m >= 1
+                    && m < len
+                    && match kind {
+                        Kind::Totdev => len > 3,
+                        _ => sampling.terms(kind, len, m) > 1,
+                    }
+            })
+            .collect();
+        let (devs, ns) = compute(&ms)?
+            .iter()
+            .map(|d| (d.value, d.n_terms as f64))
+            .unzip();
+        Ok(Kept { ms, devs, ns })
+    }
 }
 
 /// allantools' deviation `kind` of `data` (phase in seconds when `freq` is false, fractional
@@ -127,7 +154,9 @@ fn compat_deviations<'py>(
         .detach(|| {
             if freq {
                 let phase = phase_of_rate(&y, rate_hz)?;
-                compat_on_phase(kind, sampling, phase.values(), &ms, rate_hz)
+                Kept::compute(kind, sampling, phase.values().len(), &ms, |ms| {
+                    phase.sampled_deviations(kind, sampling, ms)
+                })
             } else {
                 // A phase in seconds: the kernels' phase is in samples (rate 1), so every kind
                 // but tdev (whose τ = m/rate cancels it) scales by the rate.
@@ -140,7 +169,9 @@ fn compat_deviations<'py>(
                         &owned
                     }
                 };
-                let mut kept = compat_on_phase(kind, sampling, x, &ms, 1.0)?;
+                let mut kept = Kept::compute(kind, sampling, x.len(), &ms, |ms| {
+                    phase_deviations(kind, sampling, x, ms, 1.0)
+                })?;
                 kept.devs.iter_mut().for_each(|d| *d *= scale);
                 Ok(kept)
             }

@@ -211,6 +211,24 @@ pub fn phase_deviations(
     sample_rate_hz: f64,
 ) -> Result<Vec<Deviation>> {
     phase::check_sample_rate(sample_rate_hz)?;
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(AnalysisError::NotFinite {
+            what: "phase value",
+            index: i,
+            value: x[i],
+        });
+    }
+    sampled_deviations(kind, sampling, x, ms, sample_rate_hz)
+}
+
+/// [`phase_deviations`] of finite phase values at a valid sample rate.
+fn sampled_deviations(
+    kind: Kind,
+    sampling: Sampling,
+    x: &[f64],
+    ms: &[usize],
+    sample_rate_hz: f64,
+) -> Result<Vec<Deviation>> {
     if sampling == Sampling::NonOverlapping && !matches!(kind, Kind::Adev | Kind::Hdev) {
         return Err(AnalysisError::WrongKind {
             what: "non-overlapping sampling",
@@ -233,14 +251,19 @@ pub fn phase_deviations(
             n: len.saturating_sub(1),
         });
     }
-    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-        return Err(AnalysisError::NotFinite {
-            what: "phase value",
-            index: i,
-            value: x[i],
-        });
-    }
     Ok(kernels::deviations(kind, sampling, x, ms, sample_rate_hz))
+}
+
+impl Phase {
+    /// [`phase_deviations`] of this phase (finite by construction, so not checked again).
+    pub fn sampled_deviations(
+        &self,
+        kind: Kind,
+        sampling: Sampling,
+        ms: &[usize],
+    ) -> Result<Vec<Deviation>> {
+        sampled_deviations(kind, sampling, self.values(), ms, self.sample_rate_hz())
+    }
 }
 
 /// The Allan-family curve of a phase built from the rate record.

@@ -99,6 +99,12 @@ impl PhaseBuilder {
     /// Starts a phase for samples of mean `mean` at `sample_rate_hz`; `capacity` is the
     /// expected number of samples (the buffer then never reallocates).
     pub fn new(mean: f64, sample_rate_hz: f64, capacity: usize) -> Result<Self> {
+        Self::in_buffer(mean, sample_rate_hz, Vec::with_capacity(capacity + 1))
+    }
+
+    /// As [`PhaseBuilder::new`], writing the phase into `buffer` (cleared first): memory the
+    /// caller prepared, e.g. with capacity for every sample and advised to use huge pages.
+    pub fn in_buffer(mean: f64, sample_rate_hz: f64, mut buffer: Vec<f64>) -> Result<Self> {
         check_sample_rate(sample_rate_hz)?;
         if !mean.is_finite() {
             return Err(AnalysisError::BadParameter {
@@ -107,10 +113,10 @@ impl PhaseBuilder {
                 reason: "must be finite",
             });
         }
-        let mut x = Vec::with_capacity(capacity + 1);
-        x.push(0.0);
+        buffer.clear();
+        buffer.push(0.0);
         Ok(Self {
-            x,
+            x: buffer,
             mean,
             sample_rate_hz,
         })
@@ -152,10 +158,16 @@ pub struct Phase {
 impl Phase {
     /// From rate samples in memory (two passes: mean, then integration).
     pub fn from_rate(data: &[f64], sample_rate_hz: f64) -> Result<Self> {
+        Self::from_rate_in(data, sample_rate_hz, Vec::with_capacity(data.len() + 1))
+    }
+
+    /// As [`Phase::from_rate`], the phase written into `buffer` (see
+    /// [`PhaseBuilder::in_buffer`]).
+    pub fn from_rate_in(data: &[f64], sample_rate_hz: f64, buffer: Vec<f64>) -> Result<Self> {
         check_length(data)?;
         let mut mean = MeanAccumulator::default();
         mean.push(data)?;
-        let mut b = PhaseBuilder::new(mean.mean(), sample_rate_hz, data.len())?;
+        let mut b = PhaseBuilder::in_buffer(mean.mean(), sample_rate_hz, buffer)?;
         b.push(data)?;
         Ok(b.finish())
     }
@@ -230,6 +242,11 @@ mod tests {
         assert_eq!(
             streamed.values(),
             Phase::from_rate_vec(data.clone(), 1.0).unwrap().values()
+        );
+        let used = vec![7.0; 3];
+        assert_eq!(
+            streamed.values(),
+            Phase::from_rate_in(&data, 1.0, used).unwrap().values()
         );
         let mut m = MeanAccumulator::default();
         m.push(&[1.0, 2.0]).unwrap();
