@@ -1,39 +1,33 @@
-"""Shared helpers of the Python tests: power-law noise and the rfog binary."""
+"""Shared fixtures of the Python tests: the `rfog` binary and the repository's paths."""
 
 import os
 import pathlib
+import subprocess
 
-import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-#: Power-law exponents of frequency noise, S_y(f) ~ f^alpha, by name.
-NOISE_ALPHA = {
-    "white_pm": 2,
-    "flicker_pm": 1,
-    "white_fm": 0,
-    "flicker_fm": -1,
-    "random_walk_fm": -2,
-}
-
-
-def power_law_frequency(n: int, alpha: int, seed: int) -> np.ndarray:
-    """Frequency samples whose spectrum is f^alpha: white Gaussian noise shaped in the Fourier
-    domain by f^(alpha/2) (the zero-frequency bin removed), plus an offset of 3 (a bias)."""
-    rng = np.random.default_rng(seed)
-    spectrum = np.fft.rfft(rng.standard_normal(n))
-    f = np.fft.rfftfreq(n)
-    shape = np.zeros_like(f)
-    shape[1:] = f[1:] ** (alpha / 2.0)
-    y = np.fft.irfft(spectrum * shape, n)
-    return 3.0 + y / np.std(y)
+REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="session")
 def rfog_bin() -> pathlib.Path:
-    """The rfog binary (env RFOG_BIN, else target/release/rfog)."""
-    path = pathlib.Path(os.environ.get("RFOG_BIN", ROOT / "target" / "release" / "rfog"))
-    if not path.exists():
-        pytest.fail(f"{path}: build it first (cargo build --release)")
+    """The release `rfog` binary (`RFOG_BIN` overrides; `scripts/test` builds it)."""
+    path = pathlib.Path(os.environ.get("RFOG_BIN", REPO / "target" / "release" / "rfog"))
+    if not path.is_file():
+        pytest.fail(f"no rfog binary at {path}: run `cargo build --release` or set RFOG_BIN")
     return path
+
+
+@pytest.fixture(scope="session")
+def run_rfog(rfog_bin):
+    """Runs `rfog ARGS...` from the repository root and returns the finished process."""
+
+    def run(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+        done = subprocess.run(
+            [str(rfog_bin), *args], cwd=REPO, capture_output=True, text=True, timeout=120
+        )
+        if check and done.returncode != 0:
+            pytest.fail(f"rfog {' '.join(args)} exited {done.returncode}: {done.stderr}")
+        return done
+
+    return run

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rfog
-from conftest import NOISE_ALPHA, power_law_frequency
+from powerlaw import NOISE_ALPHA, power_law_frequency
 
 FUNCTIONS = ["oadev", "adev", "mdev", "tdev", "hdev", "ohdev", "totdev"]
 TAU_SPECS = ["octave", "decade", "all", "log10", None, "explicit"]

@@ -1,8 +1,9 @@
 //! The digital twin as the test station sees it: a gyro on its bench (signal generator and
 //! rate table), producing output samples.
 
+use rfog_config::GyroConfig;
 use rfog_physics::sawtooth::SawtoothCalculator;
-use rfog_physics::{Coil, GyroConfig, LockLoop, SawtoothSetting};
+use rfog_physics::{Coil, LockLoop, SawtoothSetting};
 
 use crate::detector::Detector;
 use crate::fast::{DiscriminantTable, FastOptics};
@@ -241,7 +242,7 @@ impl Gyro {
         }
     }
 
-    /// The analog noise per ADC sample with no light, LSB (see [`Detector::dither_lsb`]).
+    /// The analog noise per ADC sample with no light, LSB.
     pub fn adc_dither_lsb(&self) -> f64 {
         self.detector.dither_lsb()
     }
