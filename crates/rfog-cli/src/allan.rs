@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Result};
 use clap::{Args, ValueEnum};
-use rfog_analysis::allan::{MeanAccumulator, PhaseBuilder};
+use rfog_analysis::allan::phase_buffer;
 use rfog_analysis::{
     allan_phase, noise_terms, AllanOptions, AllanResult, AnalysisError, Kind, NoiseModel,
     NoiseTerms, Phase, Taus,
@@ -66,7 +66,7 @@ enum Units {
     The noise terms are read from the overlapping Allan deviation, or from the total deviation\n\
     with --kind totdev (the Allan deviation is computed as well for the other kinds): ARW\n\
     from the -1/2 slope read at τ = 1 s, bias instability σ_min/0.664, RRW from the +1/2 slope read at τ = 3 s, each with its τ range.\n\
-    A .npy file is streamed (two passes), so only the integrated record is held in memory.")]
+    A .npy file is read once into the buffer where it is integrated: that is all it holds in memory.")]
 pub struct AllanArgs {
     /// Rate record: CSV or whitespace text (see `rfog analyze --help`), or a .npy array.
     #[arg(value_name = "FILE")]
@@ -155,7 +155,8 @@ fn at_row(path: &Path, e: AnalysisError, row_of: impl Fn(usize) -> String) -> an
     }
 }
 
-/// Streams a .npy column into the phase: one pass for the mean, one to integrate.
+/// Reads a .npy column into the phase buffer in one pass and integrates it there: the
+/// buffer is the only one the size of the record.
 fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
     let path = &args.file;
     let Some(fs) = args.sample_rate_hz else {
@@ -180,21 +181,9 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
         bail!("{}: {rows} samples: need at least 2", path.display());
     }
     let row = |i: usize| format!("{} row {}", path.display(), i + 1);
-    let chunk = 1 << 16;
-    let mut scaled = Vec::with_capacity(chunk);
-    let mut mean = MeanAccumulator::default();
-    npy.for_each_chunk(col, chunk, |v| {
-        scaled.clear();
-        scaled.extend(v.iter().map(|x| x * factor));
-        mean.push(&scaled).map_err(|e| at_row(path, e, row))
-    })?;
-    let mut builder = PhaseBuilder::new(mean.mean(), fs, rows).map_err(|e| at_row(path, e, row))?;
-    Npy::open(path)?.for_each_chunk(col, chunk, |v| {
-        scaled.clear();
-        scaled.extend(v.iter().map(|x| x * factor));
-        builder.push(&scaled).map_err(|e| at_row(path, e, row))
-    })?;
-    Ok(builder.finish())
+    let mut y = phase_buffer(rows);
+    npy.append_column(col, factor, &mut y)?;
+    Phase::from_rate_vec(y, fs).map_err(|e| at_row(path, e, row))
 }
 
 /// Reads a text column into the phase, checking the sampling.

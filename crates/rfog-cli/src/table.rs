@@ -185,14 +185,28 @@ impl Dtype {
         }
     }
 
-    fn decode(self, b: &[u8], little: bool) -> f64 {
+    /// Appends to `out` the element at byte `offset` of each row of `rows` (rows of
+    /// `row_bytes`), decoded as `f64`. The type and byte order are matched once per call, so
+    /// the loop over the rows is a plain conversion (a copy for native f8).
+    fn decode_column(
+        self,
+        rows: &[u8],
+        row_bytes: usize,
+        offset: usize,
+        little: bool,
+        out: &mut Vec<f64>,
+    ) {
         macro_rules! num {
             ($t:ty) => {{
-                let a = b.try_into().expect("element size");
+                const N: usize = std::mem::size_of::<$t>();
+                let element = |row: &[u8]| -> [u8; N] {
+                    row[offset..offset + N].try_into().expect("element size")
+                };
+                let rows = rows.chunks_exact(row_bytes);
                 if little {
-                    <$t>::from_le_bytes(a) as f64
+                    out.extend(rows.map(|r| <$t>::from_le_bytes(element(r)) as f64));
                 } else {
-                    <$t>::from_be_bytes(a) as f64
+                    out.extend(rows.map(|r| <$t>::from_be_bytes(element(r)) as f64));
                 }
             }};
         }
@@ -314,18 +328,16 @@ impl Npy {
         })
     }
 
-    /// Streams column `col` (0-based) in chunks of at most `chunk` values to `f`.
-    pub fn for_each_chunk(
-        mut self,
-        col: usize,
-        chunk: usize,
-        mut f: impl FnMut(&[f64]) -> Result<()>,
-    ) -> Result<()> {
+    /// Appends column `col` (0-based) times `factor` to `out`, in one read of the file,
+    /// decoded straight into `out` through reads of about 1 MiB (which bypass the reader's
+    /// own buffer).
+    pub fn append_column(mut self, col: usize, factor: f64, out: &mut Vec<f64>) -> Result<()> {
         let size = self.dtype.size();
         let row_bytes = size * self.cols;
+        let chunk = ((1 << 20) / row_bytes).clamp(1, self.rows.max(1));
         let mut raw = vec![0u8; row_bytes * chunk];
-        let mut values = Vec::with_capacity(chunk);
         let mut left = self.rows;
+        out.reserve(left);
         while left > 0 {
             let take = left.min(chunk);
             let buf = &mut raw[..take * row_bytes];
@@ -337,12 +349,12 @@ impl Npy {
                     self.rows
                 )
             })?;
-            values.clear();
-            values.extend(buf.chunks_exact(row_bytes).map(|row| {
-                self.dtype
-                    .decode(&row[col * size..(col + 1) * size], self.little)
-            }));
-            f(&values)?;
+            let start = out.len();
+            self.dtype
+                .decode_column(buf, row_bytes, col * size, self.little, out);
+            if factor != 1.0 {
+                out[start..].iter_mut().for_each(|v| *v *= factor);
+            }
             left -= take;
         }
         Ok(())
@@ -354,10 +366,7 @@ fn read_npy_table(path: &Path) -> Result<Table> {
     let (rows, cols) = (npy.rows, npy.cols);
     let mut columns = vec![Vec::with_capacity(rows); cols];
     for (c, column) in columns.iter_mut().enumerate() {
-        Npy::open(path)?.for_each_chunk(c, 1 << 16, |v| {
-            column.extend_from_slice(v);
-            Ok(())
-        })?;
+        Npy::open(path)?.append_column(c, 1.0, column)?;
     }
     Ok(Table {
         path: path.to_path_buf(),

@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rfog_analysis::allan::Deviation;
-use rfog_analysis::allan::{MeanAccumulator, PhaseBuilder};
+use rfog_analysis::allan::{phase_buffer, MeanAccumulator, PhaseBuilder};
 use rfog_analysis::{
     allan_phase, noise_terms, phase_deviations, AllanOptions, AllanResult, AnalysisError, Kind,
     NoiseModel, NoiseTerms, Phase, Sampling, Taus,
@@ -50,33 +50,10 @@ fn for_each_chunk(
     Ok(())
 }
 
-/// An empty buffer for `n` f64 values. On Linux it is advised to use transparent huge pages:
-/// the phase of a long record is written once, and with 4 KiB pages its page faults cost
-/// about a third of an overlapping Allan deviation at octave taus.
-fn phase_buffer(n: usize) -> Vec<f64> {
-    let buffer = Vec::<f64>::with_capacity(n);
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let start = buffer.as_ptr() as usize;
-        let end = start + n * std::mem::size_of::<f64>();
-        let (from, to) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
-        if from < to {
-            // SAFETY: [from, to) lies inside the buffer's allocation, which this process
-            // owns; MADV_HUGEPAGE changes only how the kernel backs those pages, never their
-            // contents or validity. A refusal (no THP support) leaves ordinary pages.
-            unsafe {
-                libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    buffer
-}
-
 /// The phase of a rate (fractional frequency) record: its only input-sized buffer.
 fn phase_of_rate(y: &ArrayView1<'_, f64>, rate_hz: f64) -> Result<Phase, AnalysisError> {
     if let Some(s) = y.as_slice() {
-        return Phase::from_rate_in(s, rate_hz, phase_buffer(s.len() + 1));
+        return Phase::from_rate_in(s, rate_hz, phase_buffer(s.len()));
     }
     if y.len() < 2 {
         return Err(AnalysisError::TooFew {
@@ -87,7 +64,7 @@ fn phase_of_rate(y: &ArrayView1<'_, f64>, rate_hz: f64) -> Result<Phase, Analysi
     }
     let mut mean = MeanAccumulator::default();
     for_each_chunk(y, |c| mean.push(c))?;
-    let mut builder = PhaseBuilder::in_buffer(mean.mean(), rate_hz, phase_buffer(y.len() + 1))?;
+    let mut builder = PhaseBuilder::in_buffer(mean.mean(), rate_hz, phase_buffer(y.len()))?;
     for_each_chunk(y, |c| builder.push(c))?;
     Ok(builder.finish())
 }

@@ -21,9 +21,11 @@ pub struct NoiseId {
     pub differences: u32,
 }
 
-/// Most decimated points read: r₁ then has a standard error of about 0.002, far below the
-/// rounding step of 2δ, and identification costs little even at m = 1 of a long record.
-pub const MAX_POINTS: usize = 1 << 18;
+/// Most decimated points read: r₁ then has a standard error of about 1/√MAX_POINTS ≈ 0.006,
+/// far below the 0.25 between a power law's δ and the rounding threshold of 2δ, and
+/// identifying at every octave τ of a long record costs a few milliseconds (2^18 points
+/// took a fifth of `rfog allan` on 1e7 samples, for no change of α).
+pub const MAX_POINTS: usize = 1 << 15;
 
 /// Quadratic least-squares fit of x[k·m], k = 0..n, in the orthogonal polynomials 1, t,
 /// t² - mean(t²) of the centred index t = k - (n-1)/2 (their sums of squares are closed forms).

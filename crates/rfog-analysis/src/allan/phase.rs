@@ -86,6 +86,32 @@ pub(super) fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
     }
 }
 
+/// An empty buffer with room for the phase of `n_samples` rate samples (N + 1 values), for
+/// [`Phase::from_rate_in`], [`PhaseBuilder::in_buffer`] or (filled with the samples)
+/// [`Phase::from_rate_vec`]. On Linux it is advised to use transparent huge pages: the phase
+/// of a long record is written once, and with 4 KiB pages its page faults cost about a third
+/// of an overlapping Allan deviation at octave taus.
+pub fn phase_buffer(n_samples: usize) -> Vec<f64> {
+    let n = n_samples.saturating_add(1);
+    let buffer = Vec::<f64>::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = buffer.as_ptr() as usize;
+        let end = start + n * std::mem::size_of::<f64>();
+        let (from, to) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if from < to {
+            // SAFETY: [from, to) lies inside the buffer's allocation, which this process
+            // owns; MADV_HUGEPAGE changes only how the kernel backs those pages, never their
+            // contents or validity. A refusal (no THP support) leaves ordinary pages.
+            unsafe {
+                libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    buffer
+}
+
 /// Builds the phase from chunks of rate samples, given their mean (the second pass of a
 /// two-pass read; [`Phase::from_rate`] does both passes for data in memory).
 #[derive(Debug, Clone)]
@@ -99,7 +125,7 @@ impl PhaseBuilder {
     /// Starts a phase for samples of mean `mean` at `sample_rate_hz`; `capacity` is the
     /// expected number of samples (the buffer then never reallocates).
     pub fn new(mean: f64, sample_rate_hz: f64, capacity: usize) -> Result<Self> {
-        Self::in_buffer(mean, sample_rate_hz, Vec::with_capacity(capacity + 1))
+        Self::in_buffer(mean, sample_rate_hz, phase_buffer(capacity))
     }
 
     /// As [`PhaseBuilder::new`], writing the phase into `buffer` (cleared first): memory the
@@ -158,7 +184,7 @@ pub struct Phase {
 impl Phase {
     /// From rate samples in memory (two passes: mean, then integration).
     pub fn from_rate(data: &[f64], sample_rate_hz: f64) -> Result<Self> {
-        Self::from_rate_in(data, sample_rate_hz, Vec::with_capacity(data.len() + 1))
+        Self::from_rate_in(data, sample_rate_hz, phase_buffer(data.len()))
     }
 
     /// As [`Phase::from_rate`], the phase written into `buffer` (see
@@ -173,7 +199,7 @@ impl Phase {
     }
 
     /// From rate samples in an owned vector, integrated in place: no buffer beyond the input
-    /// (the one extra value usually fits the vector's spare capacity).
+    /// (the one extra value fits a [`phase_buffer`], and usually any vector's spare capacity).
     pub fn from_rate_vec(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
         check_sample_rate(sample_rate_hz)?;
         check_length(&data)?;
