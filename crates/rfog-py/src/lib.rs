@@ -4,6 +4,8 @@
 //! while they compute.
 
 mod allan;
+mod analyze;
+mod twin;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -17,5 +19,7 @@ pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
 fn _rfog(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     allan::register(m)?;
+    analyze::register(m)?;
+    twin::register(m)?;
     Ok(())
 }

@@ -1,0 +1,251 @@
+"""The configuration, the digital twin and the scale-factor analysis on NumPy arrays."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Mapping, Optional, Union
+
+import numpy as np
+
+from . import _rfog
+from ._arrays import positive, vector
+
+__all__ = ["Analysis", "Config", "ConfigError", "Simulation", "analyze", "load_config", "simulate"]
+
+#: A configuration that cannot be used (a ValueError): the message names the file, line and
+#: key, and the attributes ``path``, ``line`` and ``key`` hold them (None where unknown).
+ConfigError = _rfog.ConfigError
+
+#: A validated configuration, as returned by :func:`load_config`.
+Config = _rfog.Config
+
+ConfigLike = Union[str, "os.PathLike[str]", Config]
+
+
+def _toml_value(value: Any) -> str:
+    """A Python value as the TOML text of a ``--set key=value`` override."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return repr(float(value)) if isinstance(value, (float, np.floating)) else str(int(value))
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise ValueError(f"override value {value!r}: must be a bool, number, string or list of them")
+
+
+def load_config(path: Union[str, "os.PathLike[str]"], set: Optional[Mapping[str, Any]] = None) -> Config:
+    """Reads the gyro-and-bench TOML file `path`, applies the overrides `set` (``{"key.path":
+    value}``, as ``--set key.path=value`` on the command line) and validates it.
+
+    Raises :class:`ConfigError` naming the file, line and key of a bad value.
+    """
+    overrides = [f"{k}={_toml_value(v)}" for k, v in (set or {}).items()]
+    return Config(os.fspath(path), overrides)
+
+
+def _config(config: ConfigLike, set: Optional[Mapping[str, Any]]) -> Config:
+    if isinstance(config, Config):
+        if set:
+            return load_config(config.path, set)
+        return config
+    if isinstance(config, (str, os.PathLike)):
+        return load_config(config, set)
+    raise ValueError(f"config = {config!r}: must be a path or a Config")
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The twin's samples at one input, and their summary (the fields of ``rfog simulate
+    --format json``)."""
+
+    #: End of each sample's interval, s after warm-up.
+    time_s: np.ndarray
+    #: Rate the gyro was subjected to (table rate with its errors, Earth rate, or the
+    #: sawtooth's equivalent rate), deg/s.
+    rate_deg_s: np.ndarray
+    #: Open-loop output, counts.
+    output_counts: np.ndarray
+    #: Whether the laser was locked over each sample.
+    locked: np.ndarray
+    #: The gyro's sample counter.
+    index: np.ndarray
+    #: engine, input, rate_deg_s, seed, simulated_s, output_rate_hz, settle_s, samples,
+    #: settled_samples, mean_counts, std_counts, mean_true_rate_deg_s, all_locked,
+    #: real_time_factor, round_trip_steps_per_s.
+    summary: Dict[str, Any]
+
+    @property
+    def settled(self) -> np.ndarray:
+        """Mask of the samples after the settle time (those the summary is over)."""
+        return self.index >= math.ceil(self.summary["settle_s"] * self.summary["output_rate_hz"])
+
+
+def simulate(
+    config: ConfigLike,
+    input: str,
+    rate: float,
+    seconds: float,
+    engine: str = "field",
+    seed: Optional[int] = None,
+    settle_s: Optional[float] = None,
+    set: Optional[Mapping[str, Any]] = None,
+) -> Simulation:
+    """Runs the digital twin for `seconds` at one input, as ``rfog simulate``.
+
+    Parameters
+    ----------
+    config : path or Config
+        The gyro-and-bench configuration (with the overrides `set`, ``{"key.path": value}``).
+    input : {"turntable", "equivalent"}
+        The rate table at `rate`, or the sawtooth of eq. (8) for `rate` on the modulators
+        (table at rest).
+    rate : float
+        Rate, deg/s.
+    seconds : float
+        Simulated time, s.
+    engine : {"field", "fast"}
+        Round-trip field recursion (the reference) or one step per modulation period.
+    seed : int, optional
+        Seed of every random source; default ``simulation.seed``.
+    settle_s : float, optional
+        Time left out of the summary, s; default the table's acceleration time plus 50 ms.
+    """
+    cfg = _config(config, set)
+    seconds = positive(seconds, "seconds")
+    rate = float(rate)
+    if input not in ("turntable", "equivalent"):
+        raise ValueError(f"input = {input!r}: must be 'turntable' or 'equivalent'")
+    if settle_s is None:
+        accel = json.loads(cfg.to_json())["turntable"]["max_acceleration_deg_s2"]
+        settle_s = (abs(rate) / accel if input == "turntable" else 0.0) + 0.05
+    settle_s = float(settle_s)
+    if not (math.isfinite(settle_s) and settle_s >= 0):
+        raise ValueError(f"settle_s = {settle_s}: must be zero or positive")
+    if settle_s >= seconds:
+        raise ValueError(f"seconds = {seconds} leaves nothing after the {settle_s} s settle time")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"seed = {seed!r}: must be a whole number >= 0")
+    d = _rfog.simulate(cfg, input, rate, seconds, engine, None if seed is None else int(seed))
+    fs = d["output_rate_hz"]
+    settled = d["index"] >= math.ceil(settle_s * fs)
+    out = d["output_counts"][settled]
+    n = int(settled.sum())
+    total = len(d["index"])
+    simulated_s = total / fs
+    summary = {
+        "engine": d["engine"],
+        "input": input,
+        "rate_deg_s": rate,
+        "seed": d["seed"],
+        "simulated_s": simulated_s,
+        "output_rate_hz": fs,
+        "settle_s": settle_s,
+        "samples": total,
+        "settled_samples": n,
+        "mean_counts": float(out.mean()) if n else 0.0,
+        "std_counts": float(out.std(ddof=1)) if n > 1 else 0.0,
+        "mean_true_rate_deg_s": float(d["true_rate_deg_s"][settled].sum() / max(n, 1)),
+        "all_locked": bool(d["locked"][settled].all()),
+        "real_time_factor": simulated_s / d["wall_s"] if d["wall_s"] > 0 else math.inf,
+        "round_trip_steps_per_s": None
+        if d["round_trip_steps"] is None
+        else d["round_trip_steps"] / d["wall_s"],
+    }
+    return Simulation(
+        time_s=d["time_s"],
+        rate_deg_s=d["true_rate_deg_s"],
+        output_counts=d["output_counts"],
+        locked=d["locked"],
+        index=d["index"],
+        summary=summary,
+    )
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Scale factor, nonlinearity and asymmetry of a stepped record (the fields of ``rfog
+    analyze --format json`` for one file)."""
+
+    #: Least-squares slope K of output against input rate, output units per deg/s.
+    scale_factor: float
+    #: Intercept F0, output units.
+    bias: float
+    #: The paper's eq. (10), max|alpha_j|, a fraction (0.0026 for 0.26 %).
+    nonlinearity: float
+    #: Eq. (10) in ppm of the full-scale output.
+    nonlinearity_ppm: float
+    #: |K+ - K-| / mean K in ppm (None without both signs).
+    asymmetry_ppm: Optional[float]
+    #: The points with their fit, as arrays: rate_deg_s, input_rate_deg_s, mean, std, n,
+    #: fitted, residual, alpha, residual_rate_deg_s, residual_ppm_of_sf (NaN at zero rate).
+    points: Dict[str, np.ndarray]
+    #: The plateau behind each point (dicts: first_index, rate_deg_s, mean, std, n, ...).
+    plateaus: List[Dict[str, Any]]
+    #: Every field of the result, as the CLI's JSON has them.
+    result: Dict[str, Any] = field(repr=False)
+
+
+def analyze(
+    time: Any,
+    rate: Any,
+    output: Any,
+    step: Any = None,
+    settle_s: float = 0.0,
+    whole_revolutions: bool = False,
+    max_drift: Optional[float] = None,
+    latitude_deg: Optional[float] = None,
+) -> Analysis:
+    """Scale factor, nonlinearity and asymmetry of a stepped record, as ``rfog analyze``.
+
+    Parameters
+    ----------
+    time, rate, output : array_like
+        Time stamps (s, increasing), commanded rate (deg/s) and gyro output of each sample.
+    step : array_like, optional
+        Step number of each sample; default: steps are the runs of equal commanded rate.
+    settle_s : float
+        Time dropped at the start of each step, s.
+    whole_revolutions : bool
+        Keep a whole number of table revolutions of each step.
+    max_drift : float, optional
+        Flag steps whose drift exceeds this (output units); default their own std.
+    latitude_deg : float, optional
+        Latitude for removing Earth's rate from a vertical, upward input axis.
+
+    Every sample must be finite (``rfog analyze`` drops rows with NaN; here that is the
+    caller's choice, made before).
+    """
+    t, r, y = vector(time, "time"), vector(rate, "rate"), vector(output, "output")
+    s = None if step is None else vector(step, "step")
+    for name, a in (("time", t), ("output", y)):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if len(bad):
+            raise ValueError(f"{name}[{bad[0]}] = {a[bad[0]]}: must be finite")
+    d = json.loads(
+        _rfog.analyze(
+            t, r, y, s, float(settle_s), bool(whole_revolutions),
+            None if max_drift is None else float(max_drift),
+            None if latitude_deg is None else float(latitude_deg),
+        )
+    )
+    plateaus = d.pop("plateaus")
+    pts = d["points"]
+    points = {
+        k: np.array([np.nan if p[k] is None else p[k] for p in pts], dtype=np.int64 if k == "n" else np.float64)
+        for k in (pts[0].keys() if pts else [])
+    }
+    return Analysis(
+        scale_factor=d["scale_factor"],
+        bias=d["bias"],
+        nonlinearity=d["nonlinearity"],
+        nonlinearity_ppm=d["nonlinearity_ppm"],
+        asymmetry_ppm=d["asymmetry_ppm"],
+        points=points,
+        plateaus=plateaus,
+        result=d,
+    )

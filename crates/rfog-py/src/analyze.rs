@@ -1,0 +1,140 @@
+//! The scale-factor analysis of a stepped record held in arrays.
+
+use std::ops::Range;
+
+use numpy::ndarray::ArrayView1;
+use numpy::PyReadonlyArray1;
+use pyo3::prelude::*;
+use rfog_analysis::plateau::runs;
+use rfog_analysis::{
+    plateau, scale_factor, AnalysisError, Clock, FitOptions, Plateau, PlateauOptions, Point,
+    ScaleFactorResult,
+};
+use rfog_physics::units::earth_rate_vertical_deg_s;
+use serde::Serialize;
+
+use crate::value_error;
+
+/// One reduced step with the index of its first sample.
+#[derive(Serialize)]
+struct StepOut {
+    first_index: usize,
+    #[serde(flatten)]
+    plateau: Plateau,
+}
+
+/// The fit and the plateaus behind its points.
+#[derive(Serialize)]
+struct Out {
+    #[serde(flatten)]
+    result: ScaleFactorResult,
+    plateaus: Vec<StepOut>,
+}
+
+/// What `analyze` was asked.
+struct Request<'a> {
+    time_s: ArrayView1<'a, f64>,
+    rate_deg_s: ArrayView1<'a, f64>,
+    output: ArrayView1<'a, f64>,
+    step: Option<ArrayView1<'a, f64>>,
+    options: PlateauOptions,
+    fit: FitOptions,
+}
+
+/// The steps: runs of equal step numbers (or, without them, of equal commanded rates), each
+/// at one commanded rate.
+fn steps(rate: &[f64], step: Option<&[f64]>) -> Result<Vec<(Range<usize>, f64)>, String> {
+    runs(step.unwrap_or(rate))
+        .into_iter()
+        .map(|r| {
+            let first = rate[r.start];
+            match r.clone().find(|&k| rate[k] != first) {
+                Some(k) => Err(format!(
+                    "rate_deg_s[{k}]: the commanded rate changes within a step ({first} then {})",
+                    rate[k]
+                )),
+                None => Ok((r, first)),
+            }
+        })
+        .collect()
+}
+
+fn run(q: &Request<'_>) -> Result<Out, String> {
+    let n = q.output.len();
+    for (name, len) in [
+        ("time_s", q.time_s.len()),
+        ("rate_deg_s", q.rate_deg_s.len()),
+    ]
+    .into_iter()
+    .chain(q.step.as_ref().map(|s| ("step", s.len())))
+    {
+        if len != n {
+            return Err(format!("{name}: {len} values for {n} output samples"));
+        }
+    }
+    let time: Vec<f64> = q.time_s.to_vec();
+    let rate: Vec<f64> = q.rate_deg_s.to_vec();
+    let output: Vec<f64> = q.output.to_vec();
+    let step: Option<Vec<f64>> = q.step.as_ref().map(|s| s.to_vec());
+    if let Some(i) = rate.iter().position(|v| !v.is_finite()) {
+        return Err(format!("rate_deg_s[{i}] = {}: must be finite", rate[i]));
+    }
+    rfog_analysis::plateau::check_increasing(&time).map_err(|e| e.to_string())?;
+    let mut plateaus = Vec::new();
+    for (range, r) in steps(&rate, step.as_deref())? {
+        let p = plateau(
+            &output[range.clone()],
+            Clock::Stamped(&time[range.clone()]),
+            r,
+            &q.options,
+        )
+        .map_err(|e: AnalysisError| format!("step at {r} °/s from sample {}: {e}", range.start))?;
+        plateaus.push(StepOut {
+            first_index: range.start,
+            plateau: p,
+        });
+    }
+    let points: Vec<Point> = plateaus.iter().map(|s| Point::from(&s.plateau)).collect();
+    let result = scale_factor(&points, &q.fit).map_err(|e| e.to_string())?;
+    Ok(Out { result, plateaus })
+}
+
+/// Scale factor, nonlinearity and asymmetry of a stepped record: JSON text of the fit (as in
+/// `rfog analyze --format json`) with its plateaus. Releases the GIL while it computes.
+#[pyfunction]
+#[pyo3(signature = (time_s, rate_deg_s, output, step, settle_s, whole_revolutions, max_drift, latitude_deg))]
+#[allow(clippy::too_many_arguments)]
+fn analyze(
+    py: Python<'_>,
+    time_s: PyReadonlyArray1<'_, f64>,
+    rate_deg_s: PyReadonlyArray1<'_, f64>,
+    output: PyReadonlyArray1<'_, f64>,
+    step: Option<PyReadonlyArray1<'_, f64>>,
+    settle_s: f64,
+    whole_revolutions: bool,
+    max_drift: Option<f64>,
+    latitude_deg: Option<f64>,
+) -> PyResult<String> {
+    let q = Request {
+        time_s: time_s.as_array(),
+        rate_deg_s: rate_deg_s.as_array(),
+        output: output.as_array(),
+        step: step.as_ref().map(|s| s.as_array()),
+        options: PlateauOptions {
+            settle_s,
+            whole_revolutions,
+            max_drift,
+        },
+        fit: FitOptions {
+            earth_rate_deg_s: latitude_deg.map_or(0.0, earth_rate_vertical_deg_s),
+        },
+    };
+    let out = py.detach(|| run(&q)).map_err(value_error)?;
+    serde_json::to_string(&out).map_err(value_error)
+}
+
+/// Adds this module's function to the extension module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(analyze, m)?)?;
+    Ok(())
+}
