@@ -5,6 +5,7 @@
 
 mod allan;
 mod analyze;
+mod run;
 mod twin;
 
 use pyo3::exceptions::PyValueError;
@@ -20,6 +21,7 @@ fn _rfog(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     allan::register(m)?;
     analyze::register(m)?;
+    run::register(m)?;
     twin::register(m)?;
     Ok(())
 }

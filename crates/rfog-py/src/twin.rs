@@ -8,7 +8,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rfog_config::{ConfigError as RustConfigError, GyroConfig};
+use rfog_physics::sawtooth::serrodyne_order_power;
+use rfog_physics::{Ramp, SawtoothSetting};
 use rfog_sim::{Engine, Gyro, Input, Sample};
+use serde::Serialize;
 
 use crate::value_error;
 
@@ -78,7 +81,10 @@ impl PyConfig {
     }
 
     fn __repr__(&self) -> String {
-        format!("Config({:?}, serial={:?})", self.path, self.inner.gyro.serial)
+        format!(
+            "Config({:?}, serial={:?})",
+            self.path, self.inner.gyro.serial
+        )
     }
 }
 
@@ -135,14 +141,19 @@ fn simulate<'py>(
         )));
     }
     if !rate_deg_s.is_finite() {
-        return Err(value_error(format!("rate = {rate_deg_s}: must be a number")));
+        return Err(value_error(format!(
+            "rate = {rate_deg_s}: must be a number"
+        )));
     }
     let input = match input {
         "turntable" => Input::Turntable { rate_deg_s },
-        "equivalent" => Input::Sawtooth(
-            cfg.sawtooth()
-                .setting_for_rate(rate_deg_s, cfg.sawtooth_amplitude_vpp()),
-        ),
+        "equivalent" => {
+            let setting = cfg
+                .sawtooth()
+                .setting_for_rate(rate_deg_s, cfg.sawtooth_amplitude_vpp());
+            check_limits(cfg, &setting)?;
+            Input::Sawtooth(setting)
+        }
         other => {
             return Err(value_error(format!(
                 "input = {other:?}: must be 'turntable' or 'equivalent'"
@@ -167,8 +178,14 @@ fn simulate<'py>(
     let index: Vec<u64> = r.samples.iter().map(|s| s.index).collect();
     d.set_item("index", index.into_pyarray(py))?;
     d.set_item("time_s", column(|s| s.time_s).into_pyarray(py))?;
-    d.set_item("true_rate_deg_s", column(|s| s.true_rate_deg_s).into_pyarray(py))?;
-    d.set_item("output_counts", column(|s| s.output_counts).into_pyarray(py))?;
+    d.set_item(
+        "true_rate_deg_s",
+        column(|s| s.true_rate_deg_s).into_pyarray(py),
+    )?;
+    d.set_item(
+        "output_counts",
+        column(|s| s.output_counts).into_pyarray(py),
+    )?;
     let locked: Vec<bool> = r.samples.iter().map(|s| s.locked).collect();
     d.set_item("locked", locked.into_pyarray(py))?;
     d.set_item("output_rate_hz", r.output_rate_hz)?;
@@ -186,10 +203,100 @@ fn simulate<'py>(
     Ok(d)
 }
 
+/// Refuses a setting beyond the signal generator's ramp limits, naming the limit.
+fn check_limits(cfg: &GyroConfig, setting: &SawtoothSetting) -> PyResult<()> {
+    cfg.ramp_limits().check(setting).map_err(|e| {
+        value_error(format!(
+            "{:.2} °/s: {}: {e}",
+            cfg.sawtooth().rate_for_setting(setting),
+            cfg.signal_generator_model().name()
+        ))
+    })
+}
+
+/// One sawtooth setting, as a row of `rfog saw --format json`.
+#[derive(Serialize)]
+struct SawRow {
+    rate_deg_s: f64,
+    frequency_hz: f64,
+    amplitude_vpp: f64,
+    ramp: &'static str,
+    symmetry_percent: Option<f64>,
+    amplitude_ratio: f64,
+    carrier_leakage: f64,
+}
+
+/// The sawtooth settings for `rates_deg_s` (or, when given, for the sawtooth
+/// `frequencies_hz`, negative for a falling ramp) at `amplitude_vpp` (default: the
+/// configured one), refused beyond the signal generator's limits: JSON text of
+/// `{"drive", "signal_generator", "rows"}` as `rfog saw --format json`.
+#[pyfunction]
+#[pyo3(signature = (config, rates_deg_s, frequencies_hz, amplitude_vpp))]
+fn saw(
+    config: &PyConfig,
+    rates_deg_s: Vec<f64>,
+    frequencies_hz: Option<Vec<f64>>,
+    amplitude_vpp: Option<f64>,
+) -> PyResult<String> {
+    let cfg = &config.inner;
+    let calc = cfg.sawtooth();
+    let amplitude_vpp = amplitude_vpp.unwrap_or_else(|| cfg.sawtooth_amplitude_vpp());
+    if !(amplitude_vpp.is_finite() && amplitude_vpp > 0.0) {
+        return Err(value_error(format!(
+            "amplitude_vpp = {amplitude_vpp}: must be a positive number"
+        )));
+    }
+    let values = frequencies_hz.as_ref().unwrap_or(&rates_deg_s);
+    if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+        return Err(value_error(format!("{bad} is not a finite number")));
+    }
+    let settings: Vec<SawtoothSetting> = match &frequencies_hz {
+        None => rates_deg_s
+            .iter()
+            .map(|&r| calc.setting_for_rate(r, amplitude_vpp))
+            .collect(),
+        Some(f) => f
+            .iter()
+            .map(|&f| SawtoothSetting {
+                frequency_hz: f.abs(),
+                amplitude_vpp,
+                ramp: if f > 0.0 {
+                    Ramp::Rising
+                } else if f < 0.0 {
+                    Ramp::Falling
+                } else {
+                    Ramp::Off
+                },
+            })
+            .collect(),
+    };
+    settings.iter().try_for_each(|s| check_limits(cfg, s))?;
+    let a = calc.amplitude_ratio(amplitude_vpp);
+    let rows: Vec<SawRow> = settings
+        .iter()
+        .map(|s| SawRow {
+            rate_deg_s: calc.rate_for_setting(s),
+            frequency_hz: s.frequency_hz,
+            amplitude_vpp: s.amplitude_vpp,
+            ramp: s.ramp.name(),
+            symmetry_percent: s.ramp.symmetry_percent(),
+            amplitude_ratio: a,
+            carrier_leakage: serrodyne_order_power(a, 0),
+        })
+        .collect();
+    serde_json::to_string(&serde_json::json!({
+        "drive": cfg.drive().name(),
+        "signal_generator": cfg.signal_generator_model().name(),
+        "rows": rows,
+    }))
+    .map_err(value_error)
+}
+
 /// Adds this module's classes and functions to the extension module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add_class::<PyConfig>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(saw, m)?)?;
     Ok(())
 }

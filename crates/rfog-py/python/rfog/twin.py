@@ -13,7 +13,7 @@ import numpy as np
 from . import _rfog
 from ._arrays import positive, vector
 
-__all__ = ["Analysis", "Config", "ConfigError", "Simulation", "analyze", "load_config", "simulate"]
+__all__ = ["Analysis", "Config", "ConfigError", "Simulation", "analyze", "load_config", "saw", "simulate"]
 
 #: A configuration that cannot be used (a ValueError): the message names the file, line and
 #: key, and the attributes ``path``, ``line`` and ``key`` hold them (None where unknown).
@@ -56,6 +56,30 @@ def _config(config: ConfigLike, set: Optional[Mapping[str, Any]]) -> Config:
     if isinstance(config, (str, os.PathLike)):
         return load_config(config, set)
     raise ValueError(f"config = {config!r}: must be a path or a Config")
+
+
+def saw(
+    config: ConfigLike,
+    rates: Any = None,
+    frequencies_hz: Any = None,
+    amplitude_vpp: Optional[float] = None,
+    set: Optional[Mapping[str, Any]] = None,
+) -> Dict[str, Any]:
+    """The sawtooth settings for equivalent `rates` (deg/s) or, inversely, the equivalent
+    rates of sawtooth `frequencies_hz` (negative: a falling ramp), as ``rfog saw --format
+    json``: ``{"drive", "signal_generator", "rows": [{"rate_deg_s", "frequency_hz",
+    "amplitude_vpp", "ramp", "symmetry_percent", "amplitude_ratio", "carrier_leakage"}]}``.
+
+    A setting beyond the signal generator's limits is a ``ValueError`` naming the limit.
+    """
+    cfg = _config(config, set)
+    if (rates is None) == (frequencies_hz is None):
+        raise ValueError("give either rates or frequencies_hz")
+    values = vector(np.atleast_1d(rates if rates is not None else frequencies_hz), "rates" if rates is not None else "frequencies_hz")
+    amplitude = None if amplitude_vpp is None else float(amplitude_vpp)
+    if rates is not None:
+        return json.loads(_rfog.saw(cfg, values.tolist(), None, amplitude))
+    return json.loads(_rfog.saw(cfg, [], values.tolist(), amplitude))
 
 
 @dataclass(frozen=True)

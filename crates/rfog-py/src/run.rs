@@ -1,0 +1,110 @@
+//! A run directory read through `rfog-run`: plan, record, journal, samples and results.
+
+use std::path::PathBuf;
+
+use numpy::IntoPyArray;
+use pyo3::exceptions::PyOSError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rfog_run::run_dir::{read_checked_plan, read_journal, read_samples, Phase, RunDirError};
+use rfog_run::stored::stored_plan;
+use rfog_run::{current_results, journal_status, Method};
+
+use crate::value_error;
+
+/// A run-directory error: `OSError` when a file cannot be read, else `ValueError`.
+fn run_error(e: RunDirError) -> PyErr {
+    match e {
+        RunDirError::Io { .. } => PyOSError::new_err(e.to_string()),
+        e => value_error(e),
+    }
+}
+
+/// The columns of `samples.csv`.
+#[derive(Default)]
+struct Samples {
+    step: Vec<u64>,
+    method: Vec<u8>,
+    group: Vec<u32>,
+    rate_deg_s: Vec<f64>,
+    phase: Vec<u8>,
+    attempt: Vec<u32>,
+    counter: Vec<u64>,
+    time_s: Vec<f64>,
+    output: Vec<f64>,
+}
+
+/// Method names by the codes of the `method` column.
+const METHODS: [Method; 2] = [Method::Equivalent, Method::Turntable];
+/// Phase names by the codes of the `phase` column.
+const PHASES: [Phase; 3] = [Phase::Transition, Phase::Settle, Phase::Dwell];
+
+/// Everything in the run directory `path`, read without writing anything: the record, the
+/// stored plan (checked against its hash), the journal, how the run ended, the samples as
+/// arrays, and the results (`results.json` if current, else a fresh analysis; `None` with
+/// `results_error` when the run cannot be analysed).
+#[pyfunction]
+fn read_run(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyDict>> {
+    let (record, plan_toml) = read_checked_plan(&path).map_err(run_error)?;
+    let journal = read_journal(&path).map_err(run_error)?;
+    let (status, reason) = journal_status(&journal);
+    let plan = stored_plan(&path).map_err(value_error)?.0.plan;
+    let mut s = Samples::default();
+    py.detach(|| {
+        read_samples(&path, |row| {
+            let t = &row.tag;
+            s.step.push(t.step as u64);
+            s.method
+                .push(METHODS.iter().position(|&m| m == t.method).unwrap_or(0) as u8);
+            s.group.push(t.group);
+            s.rate_deg_s.push(t.rate_deg_s);
+            s.phase
+                .push(PHASES.iter().position(|&p| p == t.phase).unwrap_or(0) as u8);
+            s.attempt.push(t.attempt);
+            s.counter.push(row.counter);
+            s.time_s.push(row.time_s);
+            s.output.push(row.output);
+        })
+    })
+    .map_err(run_error)?;
+    let (results, results_error) = match current_results(&path) {
+        Ok(r) => (Some(to_json(&r)?), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
+    let d = PyDict::new(py);
+    d.set_item("record", to_json(&record)?)?;
+    d.set_item("plan_toml", plan_toml)?;
+    d.set_item("plan", to_json(&plan)?)?;
+    d.set_item("journal", to_json(&journal)?)?;
+    d.set_item("status", status.name())?;
+    d.set_item("status_reason", reason)?;
+    d.set_item("results", results)?;
+    d.set_item("results_error", results_error)?;
+    let samples = PyDict::new(py);
+    samples.set_item("step", s.step.into_pyarray(py))?;
+    samples.set_item("method", s.method.into_pyarray(py))?;
+    samples.set_item("group", s.group.into_pyarray(py))?;
+    samples.set_item("rate_deg_s", s.rate_deg_s.into_pyarray(py))?;
+    samples.set_item("phase", s.phase.into_pyarray(py))?;
+    samples.set_item("attempt", s.attempt.into_pyarray(py))?;
+    samples.set_item("counter", s.counter.into_pyarray(py))?;
+    samples.set_item("time_s", s.time_s.into_pyarray(py))?;
+    samples.set_item("output", s.output.into_pyarray(py))?;
+    d.set_item("samples", samples)?;
+    let methods: Vec<&str> = METHODS.iter().map(|m| m.name()).collect();
+    d.set_item("method_names", methods)?;
+    let phases: Vec<&str> = PHASES.iter().map(|p| p.name()).collect();
+    d.set_item("phase_names", phases)?;
+    Ok(d)
+}
+
+/// JSON text of a value, for the Python layer to load.
+fn to_json<T: serde::Serialize>(value: &T) -> PyResult<String> {
+    serde_json::to_string(value).map_err(value_error)
+}
+
+/// Adds this module's function to the extension module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(read_run, m)?)?;
+    Ok(())
+}
