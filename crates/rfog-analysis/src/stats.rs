@@ -26,6 +26,13 @@ impl CompensatedSum {
     pub fn value(&self) -> f64 {
         self.sum + self.compensation
     }
+
+    /// The sum minus `a·b`, the product subtracted from the uncompensated sum with one
+    /// rounding (a fused multiply-add) before the compensation is added: exact to about an
+    /// ulp of the result even where the sum and the product nearly cancel.
+    pub fn minus_product(&self, a: f64, b: f64) -> f64 {
+        (-a).mul_add(b, self.sum) + self.compensation
+    }
 }
 
 /// Compensated mean of a slice (NaN for an empty slice).

@@ -232,22 +232,10 @@ fn second_difference_sums(x: &[f64], ms: &[usize]) -> Vec<f64> {
         return range_sums(x, ms, 0, longest);
     }
     let split = (longest / 2).next_multiple_of(BLOCK);
-    let parallel = std::thread::available_parallelism().is_ok_and(|n| n.get() > 1);
-    let (first, second) = if parallel {
-        std::thread::scope(|scope| {
-            let second = scope.spawn(|| range_sums(x, ms, split, longest));
-            let first = range_sums(x, ms, 0, split);
-            let second = second
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            (first, second)
-        })
-    } else {
-        (
-            range_sums(x, ms, 0, split),
-            range_sums(x, ms, split, longest),
-        )
-    };
+    let (first, second) = super::join(
+        || range_sums(x, ms, 0, split),
+        || range_sums(x, ms, split, longest),
+    );
     first.iter().zip(second).map(|(a, b)| a + b).collect()
 }
 

@@ -5,9 +5,9 @@
 //! Memory: the only buffer the size of the input is the phase ([`Phase`]); estimators, noise
 //! identification and EDF work on it in place.
 //!
-//! Threads: the overlapping Allan deviation of a long record (a million terms or more) sums
-//! the two halves of the record on two scoped threads where two cores are available; the
-//! split does not depend on the core count, so neither does the result.
+//! Threads: the phase of a long record (a million samples or more) is built, and its
+//! overlapping Allan deviation summed, as two halves on two scoped threads where two cores are
+//! available; the split does not depend on the core count, so neither does the result.
 
 mod chi2;
 mod edf;
@@ -23,6 +23,27 @@ pub use noise_id::{NoiseId, MAX_POINTS as NOISE_ID_MAX_POINTS, MIN_POINTS as NOI
 pub use phase::{phase_buffer, MeanAccumulator, Phase, PhaseBuilder};
 
 use crate::error::{AnalysisError, Result};
+
+/// Runs `a` and `b`, on two scoped threads where two cores are available, else one after
+/// the other: callers split their work the same way either way, so results do not depend on
+/// the core count.
+pub(crate) fn join<A: Send, B: Send>(
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if std::thread::available_parallelism().is_ok_and(|n| n.get() > 1) {
+        std::thread::scope(|scope| {
+            let second = scope.spawn(b);
+            let first = a();
+            let second = second
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first, second)
+        })
+    } else {
+        (a(), b())
+    }
+}
 
 /// erf(1/√2): the probability inside ±1σ, the usual confidence of a stability plot.
 pub const ONE_SIGMA_CONFIDENCE: f64 = 0.682_689_492_137_085_9;

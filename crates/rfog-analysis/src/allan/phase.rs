@@ -9,6 +9,10 @@
 use crate::error::{AnalysisError, Result};
 use crate::stats::CompensatedSum;
 
+/// Records of at least this many samples are summed and integrated as two halves (see
+/// [`Phase::from_rate_in`]).
+pub const SPLIT_MIN: usize = 1 << 20;
+
 /// Streaming mean of rate samples, checking that each is finite.
 #[derive(Debug, Clone, Default)]
 pub struct MeanAccumulator {
@@ -188,14 +192,74 @@ impl Phase {
     }
 
     /// As [`Phase::from_rate`], the phase written into `buffer` (see
-    /// [`PhaseBuilder::in_buffer`]).
+    /// [`PhaseBuilder::in_buffer`]). A record of [`SPLIT_MIN`] samples or more is summed and
+    /// integrated as two halves (on two threads where there are two cores): the second half
+    /// starts from the compensated sum of the first, which is at least as accurate as a
+    /// sequential accumulation.
     pub fn from_rate_in(data: &[f64], sample_rate_hz: f64, buffer: Vec<f64>) -> Result<Self> {
         check_length(data)?;
+        if data.len() >= SPLIT_MIN {
+            return Self::from_rate_halves(data, sample_rate_hz, buffer);
+        }
         let mut mean = MeanAccumulator::default();
         mean.push(data)?;
         let mut b = PhaseBuilder::in_buffer(mean.mean(), sample_rate_hz, buffer)?;
         b.push(data)?;
         Ok(b.finish())
+    }
+
+    /// [`Phase::from_rate_in`] of a long record, in two halves.
+    fn from_rate_halves(data: &[f64], sample_rate_hz: f64, mut buffer: Vec<f64>) -> Result<Self> {
+        check_sample_rate(sample_rate_hz)?;
+        let n = data.len();
+        let half = n / 2;
+        let (a, b) = data.split_at(half);
+        let mean_of = |y: &[f64]| {
+            let mut m = MeanAccumulator::default();
+            m.push(y).map(|()| m)
+        };
+        let (first, second) = super::join(|| mean_of(a), || mean_of(b));
+        let first = first?;
+        let second = second.map_err(|e| match e {
+            AnalysisError::NotFinite { what, index, value } => AnalysisError::NotFinite {
+                what,
+                index: index + half,
+                value,
+            },
+            e => e,
+        })?;
+        let mut total = first.sum;
+        total.add(second.sum.value());
+        let mean = total.value() / n as f64;
+        // Σ_{k<half} (y[k] - mean): where the second half's phase starts (Σy and half·mean
+        // nearly cancel for a large offset).
+        let start = first.sum.minus_product(half as f64, mean);
+        buffer.clear();
+        buffer.reserve(n + 1);
+        let (x_first, x_second) = buffer.spare_capacity_mut()[..n + 1].split_at_mut(half + 1);
+        x_first[0].write(0.0);
+        let integrate = |y: &[f64], mut acc: f64, out: &mut [std::mem::MaybeUninit<f64>]| {
+            for (o, &v) in out.iter_mut().zip(y) {
+                acc += v - mean;
+                o.write(acc);
+            }
+            acc
+        };
+        let (end_first, end_second) = super::join(
+            || integrate(a, 0.0, &mut x_first[1..]),
+            || integrate(b, start, x_second),
+        );
+        // SAFETY: the two halves wrote every one of the n + 1 values (x[0], then `half` and
+        // `n - half` integrated samples), and the capacity is at least n + 1.
+        unsafe { buffer.set_len(n + 1) };
+        if !(end_first.is_finite() && end_second.is_finite()) {
+            return Err(first_not_finite(data, 0));
+        }
+        Ok(Self {
+            x: buffer,
+            mean,
+            sample_rate_hz,
+        })
     }
 
     /// From rate samples in an owned vector, integrated in place: no buffer beyond the input
@@ -251,6 +315,39 @@ mod tests {
         let p = Phase::from_rate(&[1.0, 2.0, 3.0, 6.0], 2.0).unwrap();
         assert_eq!(p.values(), &[0.0, -2.0, -3.0, -3.0, 0.0]);
         assert_eq!((p.mean(), p.n_samples(), p.sample_rate_hz()), (3.0, 4, 2.0));
+    }
+
+    /// A long record built in two halves equals the sequential build to rounding, and names
+    /// a bad sample in its second half by its index in the whole record.
+    #[test]
+    fn halves_equal_sequential_build() {
+        let n = SPLIT_MIN + 11;
+        let y = crate::synthetic::Gaussian::new(8).white(n, 1e4, 1.0);
+        let halves = Phase::from_rate(&y, 5.0).unwrap();
+        let mut m = MeanAccumulator::default();
+        m.push(&y).unwrap();
+        let mut b = PhaseBuilder::new(m.mean(), 5.0, n).unwrap();
+        b.push(&y).unwrap();
+        let sequential = b.finish();
+        assert_eq!(halves.values().len(), n + 1);
+        assert!((halves.mean() - sequential.mean()).abs() < 1e-15 * 1e4);
+        let worst = halves
+            .values()
+            .iter()
+            .zip(sequential.values())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // The sequential phase itself drifts by its roundings: each y - ȳ is rounded at the
+        // offset's scale, so it may be off by up to n·ε·|offset| by the end.
+        let bound = n as f64 * f64::EPSILON * 1e4;
+        assert!(worst < bound, "{worst} vs {bound}");
+        let mut bad = y.clone();
+        bad[n - 3] = f64::NAN;
+        let e = Phase::from_rate(&bad, 5.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("sample #{} is not finite (NaN)", n - 3)
+        );
     }
 
     #[test]

@@ -26,3 +26,40 @@ def curve(
     alpha: Optional[int],
     with_terms: bool,
 ) -> Dict[str, Any]: ...
+def analyze(
+    time_s: npt.NDArray[np.float64],
+    rate_deg_s: npt.NDArray[np.float64],
+    output: npt.NDArray[np.float64],
+    step: Optional[npt.NDArray[np.float64]],
+    settle_s: float,
+    whole_revolutions: bool,
+    max_drift: Optional[float],
+    latitude_deg: Optional[float],
+) -> str: ...
+
+class ConfigError(ValueError):
+    path: Optional[str]
+    line: Optional[int]
+    key: Optional[str]
+
+class Config:
+    def __init__(self, path: str, overrides: List[str] = ...) -> None: ...
+    @property
+    def path(self) -> str: ...
+    def to_json(self) -> str: ...
+
+def simulate(
+    config: Config,
+    input: str,
+    rate_deg_s: float,
+    seconds: float,
+    engine: str,
+    seed: Optional[int],
+) -> Dict[str, Any]: ...
+def saw(
+    config: Config,
+    rates_deg_s: List[float],
+    frequencies_hz: Optional[List[float]],
+    amplitude_vpp: Optional[float],
+) -> str: ...
+def read_run(path: str) -> Dict[str, Any]: ...
