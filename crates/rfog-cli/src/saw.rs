@@ -4,8 +4,8 @@
 use anyhow::{bail, Result};
 use clap::Args;
 use rfog_config::GyroConfig;
-use rfog_physics::sawtooth::serrodyne_order_power;
-use rfog_physics::{Ramp, SawtoothSetting};
+use rfog_physics::sawtooth::SettingRow;
+use rfog_physics::SawtoothSetting;
 use serde::Serialize;
 
 use crate::common::{print_csv, print_json, print_table, ConfigArgs, Format};
@@ -47,23 +47,10 @@ pub struct SawArgs {
 }
 
 #[derive(Debug, Serialize)]
-struct Row {
-    rate_deg_s: f64,
-    frequency_hz: f64,
-    amplitude_vpp: f64,
-    ramp: &'static str,
-    symmetry_percent: Option<f64>,
-    /// V_saw/(2Vπ).
-    amplitude_ratio: f64,
-    /// Optical power left at the unshifted carrier, sinc²(a): what backscatter suppression sees.
-    carrier_leakage: f64,
-}
-
-#[derive(Debug, Serialize)]
 struct Output {
     drive: &'static str,
     signal_generator: &'static str,
-    rows: Vec<Row>,
+    rows: Vec<SettingRow>,
 }
 
 /// Runs `rfog saw`.
@@ -92,33 +79,11 @@ pub fn run(args: &SawArgs) -> Result<()> {
     } else {
         args.frequencies_hz
             .iter()
-            .map(|&f| SawtoothSetting {
-                frequency_hz: f.abs(),
-                amplitude_vpp,
-                ramp: if f > 0.0 {
-                    Ramp::Rising
-                } else if f < 0.0 {
-                    Ramp::Falling
-                } else {
-                    Ramp::Off
-                },
-            })
+            .map(|&f| SawtoothSetting::from_signed_frequency(f, amplitude_vpp))
             .collect()
     };
     check_limits(&config, &settings)?;
-    let a = calc.amplitude_ratio(amplitude_vpp);
-    let rows: Vec<Row> = settings
-        .iter()
-        .map(|s| Row {
-            rate_deg_s: calc.rate_for_setting(s),
-            frequency_hz: s.frequency_hz,
-            amplitude_vpp: s.amplitude_vpp,
-            ramp: s.ramp.name(),
-            symmetry_percent: s.ramp.symmetry_percent(),
-            amplitude_ratio: a,
-            carrier_leakage: serrodyne_order_power(a, 0),
-        })
-        .collect();
+    let rows: Vec<SettingRow> = settings.iter().map(|s| calc.describe(s)).collect();
     let output = Output {
         drive: config.drive().name(),
         signal_generator: config.signal_generator_model().name(),

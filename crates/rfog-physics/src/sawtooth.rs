@@ -147,6 +147,58 @@ impl SawtoothCalculator {
     pub fn amplitude_ratio(&self, amplitude_vpp: f64) -> f64 {
         amplitude_vpp / self.full_ramp_vpp()
     }
+
+    /// What a setting does: its equivalent rate, ramp and serrodyne figures (a row of
+    /// `rfog saw`).
+    pub fn describe(&self, setting: &SawtoothSetting) -> SettingRow {
+        let a = self.amplitude_ratio(setting.amplitude_vpp);
+        SettingRow {
+            rate_deg_s: self.rate_for_setting(setting),
+            frequency_hz: setting.frequency_hz,
+            amplitude_vpp: setting.amplitude_vpp,
+            ramp: setting.ramp.name(),
+            symmetry_percent: setting.ramp.symmetry_percent(),
+            amplitude_ratio: a,
+            carrier_leakage: serrodyne_order_power(a, 0),
+        }
+    }
+}
+
+impl SawtoothSetting {
+    /// The setting for a signed ramp frequency: positive a rising ramp, negative a falling one,
+    /// zero off.
+    pub fn from_signed_frequency(frequency_hz: f64, amplitude_vpp: f64) -> Self {
+        Self {
+            frequency_hz: frequency_hz.abs(),
+            amplitude_vpp,
+            ramp: if frequency_hz > 0.0 {
+                Ramp::Rising
+            } else if frequency_hz < 0.0 {
+                Ramp::Falling
+            } else {
+                Ramp::Off
+            },
+        }
+    }
+}
+
+/// A sawtooth setting described: what `rfog saw` prints for it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SettingRow {
+    /// Equivalent rate, °/s.
+    pub rate_deg_s: f64,
+    /// Ramp frequency, Hz.
+    pub frequency_hz: f64,
+    /// Peak-to-peak amplitude into high-Z, V.
+    pub amplitude_vpp: f64,
+    /// "rising", "falling" or "off".
+    pub ramp: &'static str,
+    /// The generator's ramp symmetry, % (None when off).
+    pub symmetry_percent: Option<f64>,
+    /// V_saw/(2Vπ).
+    pub amplitude_ratio: f64,
+    /// Optical power left at the unshifted carrier, sinc²(a): what backscatter suppression sees.
+    pub carrier_leakage: f64,
 }
 
 /// Serrodyne spectrum of an ideal sawtooth of `amplitude_ratio` a (instantaneous flyback): the

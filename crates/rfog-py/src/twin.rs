@@ -8,10 +8,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rfog_config::{ConfigError as RustConfigError, GyroConfig};
-use rfog_physics::sawtooth::serrodyne_order_power;
-use rfog_physics::{Ramp, SawtoothSetting};
+use rfog_physics::sawtooth::SettingRow;
+use rfog_physics::SawtoothSetting;
 use rfog_sim::{Engine, Gyro, Input, Sample};
-use serde::Serialize;
 
 use crate::value_error;
 
@@ -214,18 +213,6 @@ fn check_limits(cfg: &GyroConfig, setting: &SawtoothSetting) -> PyResult<()> {
     })
 }
 
-/// One sawtooth setting, as a row of `rfog saw --format json`.
-#[derive(Serialize)]
-struct SawRow {
-    rate_deg_s: f64,
-    frequency_hz: f64,
-    amplitude_vpp: f64,
-    ramp: &'static str,
-    symmetry_percent: Option<f64>,
-    amplitude_ratio: f64,
-    carrier_leakage: f64,
-}
-
 /// The sawtooth settings for `rates_deg_s` (or, when given, for the sawtooth
 /// `frequencies_hz`, negative for a falling ramp) at `amplitude_vpp` (default: the
 /// configured one), refused beyond the signal generator's limits: JSON text of
@@ -257,33 +244,11 @@ fn saw(
             .collect(),
         Some(f) => f
             .iter()
-            .map(|&f| SawtoothSetting {
-                frequency_hz: f.abs(),
-                amplitude_vpp,
-                ramp: if f > 0.0 {
-                    Ramp::Rising
-                } else if f < 0.0 {
-                    Ramp::Falling
-                } else {
-                    Ramp::Off
-                },
-            })
+            .map(|&f| SawtoothSetting::from_signed_frequency(f, amplitude_vpp))
             .collect(),
     };
     settings.iter().try_for_each(|s| check_limits(cfg, s))?;
-    let a = calc.amplitude_ratio(amplitude_vpp);
-    let rows: Vec<SawRow> = settings
-        .iter()
-        .map(|s| SawRow {
-            rate_deg_s: calc.rate_for_setting(s),
-            frequency_hz: s.frequency_hz,
-            amplitude_vpp: s.amplitude_vpp,
-            ramp: s.ramp.name(),
-            symmetry_percent: s.ramp.symmetry_percent(),
-            amplitude_ratio: a,
-            carrier_leakage: serrodyne_order_power(a, 0),
-        })
-        .collect();
+    let rows: Vec<SettingRow> = settings.iter().map(|s| calc.describe(s)).collect();
     serde_json::to_string(&serde_json::json!({
         "drive": cfg.drive().name(),
         "signal_generator": cfg.signal_generator_model().name(),
