@@ -67,6 +67,32 @@ fn first_not_finite(values: &[f64], offset: usize) -> AnalysisError {
     }
 }
 
+/// The mean of `data`, summed as its two halves (on two threads where there are two cores),
+/// and Σ_{k<half} (y[k] - mean), where the phase of the second half starts (half = n/2).
+fn halves_mean(data: &[f64]) -> Result<(f64, f64)> {
+    let half = data.len() / 2;
+    let (a, b) = data.split_at(half);
+    let mean_of = |y: &[f64]| {
+        let mut m = MeanAccumulator::default();
+        m.push(y).map(|()| m)
+    };
+    let (first, second) = super::join(|| mean_of(a), || mean_of(b));
+    let first = first?;
+    let second = second.map_err(|e| match e {
+        AnalysisError::NotFinite { what, index, value } => AnalysisError::NotFinite {
+            what,
+            index: index + half,
+            value,
+        },
+        e => e,
+    })?;
+    let mut total = first.sum;
+    total.add(second.sum.value());
+    let mean = total.value() / data.len() as f64;
+    // Σy and half·mean nearly cancel for a large offset.
+    Ok((mean, first.sum.minus_product(half as f64, mean)))
+}
+
 fn check_length(data: &[f64]) -> Result<()> {
     if data.len() < 2 {
         return Err(AnalysisError::TooFew {
@@ -214,26 +240,7 @@ impl Phase {
         let n = data.len();
         let half = n / 2;
         let (a, b) = data.split_at(half);
-        let mean_of = |y: &[f64]| {
-            let mut m = MeanAccumulator::default();
-            m.push(y).map(|()| m)
-        };
-        let (first, second) = super::join(|| mean_of(a), || mean_of(b));
-        let first = first?;
-        let second = second.map_err(|e| match e {
-            AnalysisError::NotFinite { what, index, value } => AnalysisError::NotFinite {
-                what,
-                index: index + half,
-                value,
-            },
-            e => e,
-        })?;
-        let mut total = first.sum;
-        total.add(second.sum.value());
-        let mean = total.value() / n as f64;
-        // Σ_{k<half} (y[k] - mean): where the second half's phase starts (Σy and half·mean
-        // nearly cancel for a large offset).
-        let start = first.sum.minus_product(half as f64, mean);
+        let (mean, start) = halves_mean(data)?;
         buffer.clear();
         buffer.reserve(n + 1);
         let (x_first, x_second) = buffer.spare_capacity_mut()[..n + 1].split_at_mut(half + 1);
@@ -267,6 +274,9 @@ impl Phase {
     pub fn from_rate_vec(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
         check_sample_rate(sample_rate_hz)?;
         check_length(&data)?;
+        if data.len() >= SPLIT_MIN {
+            return Self::from_rate_vec_halves(data, sample_rate_hz);
+        }
         let mut acc = MeanAccumulator::default();
         acc.push(&data)?;
         let mean = acc.mean();
@@ -277,6 +287,40 @@ impl Phase {
         for v in &mut data[1..] {
             sum += previous - mean;
             previous = std::mem::replace(v, sum);
+        }
+        Ok(Self {
+            x: data,
+            mean,
+            sample_rate_hz,
+        })
+    }
+
+    /// [`Phase::from_rate_vec`] of a long record, as two halves (see [`Phase::from_rate_in`]):
+    /// each integrated in place on its own thread, the first sample of the second half read
+    /// before the first half's last phase value overwrites it.
+    fn from_rate_vec_halves(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
+        let n = data.len();
+        let half = n / 2;
+        let (mean, start) = halves_mean(&data)?;
+        data.push(0.0);
+        let second_first = data[half];
+        // x[i] = Σ_{k<i} (y[k] - ȳ) written over y[i] after y[i] is read; `previous` is the
+        // sample before the first value overwritten.
+        let integrate = |values: &mut [f64], mut sum: f64, mut previous: f64| {
+            for v in values {
+                sum += previous - mean;
+                previous = std::mem::replace(v, sum);
+            }
+            sum
+        };
+        let (first, second) = data.split_at_mut(half + 1);
+        let y0 = std::mem::replace(&mut first[0], 0.0);
+        let (end_first, end_second) = super::join(
+            || integrate(&mut first[1..], 0.0, y0),
+            || integrate(second, start, second_first),
+        );
+        if !(end_first.is_finite() && end_second.is_finite()) {
+            return Err(first_not_finite(&data[..n], 0));
         }
         Ok(Self {
             x: data,
