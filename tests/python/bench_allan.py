@@ -22,13 +22,16 @@ def data(n: int) -> np.ndarray:
     return y
 
 
-def best_time(f, repeat: int) -> float:
-    best = float("inf")
+def best_time(f, repeat: int) -> tuple:
+    """Best wall time and best CPU time (all threads) of `repeat` calls, s: on a loaded
+    machine the CPU time is the steadier of the two."""
+    wall = cpu = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         f()
-        best = min(best, time.perf_counter() - start)
-    return best
+        wall = min(wall, time.perf_counter() - w)
+        cpu = min(cpu, time.process_time() - c)
+    return wall, cpu
 
 
 def peak_rss_mb() -> float:
@@ -82,10 +85,13 @@ def main() -> None:
     }
     input_mb = y.nbytes / 2**20
     print(f"oadev of {a.samples:.0e} rate samples, {len(ours[0])} octave taus, best of {a.repeat}")
-    print(f"{'':12} {'time s':>8} {'peak +MiB':>9} {'input-sized buffers':>20}")
-    for name, t in (("allantools", t_theirs), ("rfog", t_ours)):
-        print(f"{name:12} {t:8.3f} {mem[name]:9.0f} {mem[name] / input_mb:20.2f}")
-    print(f"speed-up {t_theirs / t_ours:.1f}x; largest relative difference {worst:.1e}")
+    print(f"{'':12} {'wall s':>8} {'CPU s':>8} {'peak +MiB':>9} {'input-sized buffers':>20}")
+    for name, (wall, cpu) in (("allantools", t_theirs), ("rfog", t_ours)):
+        print(f"{name:12} {wall:8.3f} {cpu:8.3f} {mem[name]:9.0f} {mem[name] / input_mb:20.2f}")
+    print(
+        f"speed-up {t_theirs[0] / t_ours[0]:.1f}x wall, {t_theirs[1] / t_ours[1]:.1f}x CPU; "
+        f"largest relative difference {worst:.1e}"
+    )
 
 
 if __name__ == "__main__":
