@@ -5,9 +5,9 @@
 //! Memory: the only buffer the size of the input is the phase ([`Phase`]); estimators, noise
 //! identification and EDF work on it in place.
 //!
-//! Threads: the overlapping Allan deviation of a long record (a million terms or more) sums
-//! the two halves of the record on two scoped threads where two cores are available; the
-//! split does not depend on the core count, so neither does the result.
+//! Threads: the phase of a long record (a million samples or more) is built, and its
+//! overlapping Allan deviation summed, as two halves on two scoped threads where two cores are
+//! available; the split does not depend on the core count, so neither does the result.
 
 mod chi2;
 mod edf;
@@ -18,11 +18,32 @@ mod phase;
 use serde::{Deserialize, Serialize};
 
 pub use chi2::chi2_quantile;
-pub use kernels::{Deviation, Kind};
+pub use kernels::{Deviation, Kind, Sampling};
 pub use noise_id::{NoiseId, MAX_POINTS as NOISE_ID_MAX_POINTS, MIN_POINTS as NOISE_ID_MIN_POINTS};
-pub use phase::{MeanAccumulator, Phase, PhaseBuilder};
+pub use phase::{phase_buffer, MeanAccumulator, Phase, PhaseBuilder, SPLIT_MIN as PHASE_SPLIT_MIN};
 
 use crate::error::{AnalysisError, Result};
+
+/// Runs `a` and `b`, on two scoped threads where two cores are available, else one after
+/// the other: callers split their work the same way either way, so results do not depend on
+/// the core count.
+pub(crate) fn join<A: Send, B: Send>(
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if std::thread::available_parallelism().is_ok_and(|n| n.get() > 1) {
+        std::thread::scope(|scope| {
+            let second = scope.spawn(b);
+            let first = a();
+            let second = second
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (first, second)
+        })
+    } else {
+        (a(), b())
+    }
+}
 
 /// erf(1/√2): the probability inside ±1σ, the usual confidence of a stability plot.
 pub const ONE_SIGMA_CONFIDENCE: f64 = 0.682_689_492_137_085_9;
@@ -185,6 +206,7 @@ impl Phase {
         }
         Ok(kernels::deviations(
             kind,
+            Sampling::Overlapping,
             self.values(),
             ms,
             self.sample_rate_hz(),
@@ -194,6 +216,74 @@ impl Phase {
     /// Identifies the power-law noise at averaging factor `m` (see [`NoiseModel::Identify`]).
     pub fn identify_noise(&self, kind: Kind, m: usize) -> Option<NoiseId> {
         noise_id::identify(self.values(), m, kind.difference_order())
+    }
+}
+
+/// The deviations of `kind` at the averaging factors `ms` of phase values `x` held by the
+/// caller (e.g. a time-error record in seconds), terms taken as `sampling`: for tools that
+/// compare with other software. Every m needs at least one term; the total deviation takes
+/// any m below the number of phase values (its reflection covers them), unlike the τ ≤ T/2
+/// of [`allan_phase`]. Non-overlapping sampling is for Adev and Hdev.
+pub fn phase_deviations(
+    kind: Kind,
+    sampling: Sampling,
+    x: &[f64],
+    ms: &[usize],
+    sample_rate_hz: f64,
+) -> Result<Vec<Deviation>> {
+    phase::check_sample_rate(sample_rate_hz)?;
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(AnalysisError::NotFinite {
+            what: "phase value",
+            index: i,
+            value: x[i],
+        });
+    }
+    sampled_deviations(kind, sampling, x, ms, sample_rate_hz)
+}
+
+/// [`phase_deviations`] of finite phase values at a valid sample rate.
+fn sampled_deviations(
+    kind: Kind,
+    sampling: Sampling,
+    x: &[f64],
+    ms: &[usize],
+    sample_rate_hz: f64,
+) -> Result<Vec<Deviation>> {
+    if sampling == Sampling::NonOverlapping && !matches!(kind, Kind::Adev | Kind::Hdev) {
+        return Err(AnalysisError::WrongKind {
+            what: "non-overlapping sampling",
+            needed: "adev or hdev",
+            kind: kind.name(),
+        });
+    }
+    let len = x.len();
+    let fits = |m: usize| match kind {
+        Kind::Totdev => len >= 3 && m < len,
+        _ => sampling.terms(kind, len, m) > 0,
+    };
+    if let Some(&m) = ms.iter().find(|&&m| m == 0 || !fits(m)) {
+        let max_m = (1..len).take_while(|&m| fits(m)).last().unwrap_or(0);
+        return Err(AnalysisError::TauOutOfRange {
+            tau_s: m as f64 / sample_rate_hz,
+            m: m as i64,
+            max_m,
+            kind: kind.name(),
+            n: len.saturating_sub(1),
+        });
+    }
+    Ok(kernels::deviations(kind, sampling, x, ms, sample_rate_hz))
+}
+
+impl Phase {
+    /// [`phase_deviations`] of this phase (finite by construction, so not checked again).
+    pub fn sampled_deviations(
+        &self,
+        kind: Kind,
+        sampling: Sampling,
+        ms: &[usize],
+    ) -> Result<Vec<Deviation>> {
+        sampled_deviations(kind, sampling, self.values(), ms, self.sample_rate_hz())
     }
 }
 
@@ -331,6 +421,73 @@ mod tests {
         for (x, y) in a.deviation.iter().zip(&b.deviation) {
             assert!((x - y).abs() / x < 1e-9, "{x} {y}");
         }
+    }
+
+    /// Non-overlapping sampling takes the terms at i = 0, m, 2m, ... (a direct sum), and the
+    /// total deviation reaches m = L - 1; out-of-range m and non-finite phase are refused.
+    #[test]
+    fn phase_deviations_by_direct_sums() {
+        let x: Vec<f64> = Gaussian::new(9).white(101, 0.0, 1.0);
+        let d2 = |i: usize, m: usize| x[i + 2 * m] - 2.0 * x[i + m] + x[i];
+        let d3 = |i: usize, m: usize| x[i + 3 * m] - 3.0 * x[i + 2 * m] + 3.0 * x[i + m] - x[i];
+        let fs = 4.0;
+        for m in [1, 3, 7, 33] {
+            let starts: Vec<usize> = (0..x.len() - 2 * m).step_by(m).collect();
+            let want = (starts.iter().map(|&i| d2(i, m).powi(2)).sum::<f64>()
+                / (2.0 * starts.len() as f64))
+                .sqrt()
+                / m as f64;
+            let got =
+                phase_deviations(Kind::Adev, Sampling::NonOverlapping, &x, &[m], fs).unwrap()[0];
+            assert_eq!(got.n_terms, starts.len(), "m = {m}");
+            assert!((got.value - want).abs() <= 1e-13 * want, "m = {m}");
+            if 3 * m < x.len() {
+                let starts: Vec<usize> = (0..x.len() - 3 * m).step_by(m).collect();
+                let want = (starts.iter().map(|&i| d3(i, m).powi(2)).sum::<f64>()
+                    / (6.0 * starts.len() as f64))
+                    .sqrt()
+                    / m as f64;
+                let got = phase_deviations(Kind::Hdev, Sampling::NonOverlapping, &x, &[m], fs)
+                    .unwrap()[0];
+                assert_eq!(got.n_terms, starts.len(), "m = {m}");
+                assert!((got.value - want).abs() <= 1e-13 * want, "m = {m}");
+            }
+        }
+        // Total deviation at m = L - 1: every neighbour comes from a reflection.
+        let l = x.len();
+        let m = l - 1;
+        let refl = |k: i64| -> f64 {
+            if k < 0 {
+                2.0 * x[0] - x[(-k) as usize]
+            } else if k as usize >= l {
+                2.0 * x[l - 1] - x[2 * (l - 1) - k as usize]
+            } else {
+                x[k as usize]
+            }
+        };
+        let sum: f64 = (1..l - 1)
+            .map(|i| {
+                let i = i as i64;
+                (refl(i - m as i64) - 2.0 * x[i as usize] + refl(i + m as i64)).powi(2)
+            })
+            .sum();
+        let want = (sum / (2.0 * (l - 2) as f64)).sqrt() / m as f64;
+        let got = phase_deviations(Kind::Totdev, Sampling::Overlapping, &x, &[m], fs).unwrap()[0];
+        assert!((got.value - want).abs() <= 1e-13 * want);
+        let e = phase_deviations(Kind::Adev, Sampling::Overlapping, &x, &[51], fs).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "tau = 12.75 s (m = 51) is outside 1..=50 samples for adev of 100 samples"
+        );
+        let e = phase_deviations(Kind::Mdev, Sampling::NonOverlapping, &x, &[1], fs).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "non-overlapping sampling need adev or hdev, not mdev"
+        );
+        let mut bad = x.clone();
+        bad[7] = f64::NAN;
+        let e = phase_deviations(Kind::Adev, Sampling::Overlapping, &bad, &[1], fs).unwrap_err();
+        assert_eq!(e.to_string(), "phase value #7 is not finite (NaN)");
     }
 
     #[test]

@@ -9,6 +9,10 @@
 use crate::error::{AnalysisError, Result};
 use crate::stats::CompensatedSum;
 
+/// Records of at least this many samples are summed and integrated as two halves (see
+/// [`Phase::from_rate_in`]).
+pub const SPLIT_MIN: usize = 1 << 20;
+
 /// Streaming mean of rate samples, checking that each is finite.
 #[derive(Debug, Clone, Default)]
 pub struct MeanAccumulator {
@@ -63,6 +67,32 @@ fn first_not_finite(values: &[f64], offset: usize) -> AnalysisError {
     }
 }
 
+/// The mean of `data`, summed as its two halves (on two threads where there are two cores),
+/// and Σ_{k<half} (y[k] - mean), where the phase of the second half starts (half = n/2).
+fn halves_mean(data: &[f64]) -> Result<(f64, f64)> {
+    let half = data.len() / 2;
+    let (a, b) = data.split_at(half);
+    let mean_of = |y: &[f64]| {
+        let mut m = MeanAccumulator::default();
+        m.push(y).map(|()| m)
+    };
+    let (first, second) = super::join(|| mean_of(a), || mean_of(b));
+    let first = first?;
+    let second = second.map_err(|e| match e {
+        AnalysisError::NotFinite { what, index, value } => AnalysisError::NotFinite {
+            what,
+            index: index + half,
+            value,
+        },
+        e => e,
+    })?;
+    let mut total = first.sum;
+    total.add(second.sum.value());
+    let mean = total.value() / data.len() as f64;
+    // Σy and half·mean nearly cancel for a large offset.
+    Ok((mean, first.sum.minus_product(half as f64, mean)))
+}
+
 fn check_length(data: &[f64]) -> Result<()> {
     if data.len() < 2 {
         return Err(AnalysisError::TooFew {
@@ -74,7 +104,7 @@ fn check_length(data: &[f64]) -> Result<()> {
     Ok(())
 }
 
-fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
+pub(super) fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
     if sample_rate_hz.is_finite() && sample_rate_hz > 0.0 {
         Ok(())
     } else {
@@ -84,6 +114,32 @@ fn check_sample_rate(sample_rate_hz: f64) -> Result<()> {
             reason: "must be a positive number",
         })
     }
+}
+
+/// An empty buffer with room for the phase of `n_samples` rate samples (N + 1 values), for
+/// [`Phase::from_rate_in`], [`PhaseBuilder::in_buffer`] or (filled with the samples)
+/// [`Phase::from_rate_vec`]. On Linux it is advised to use transparent huge pages: the phase
+/// of a long record is written once, and with 4 KiB pages its page faults cost about a third
+/// of an overlapping Allan deviation at octave taus.
+pub fn phase_buffer(n_samples: usize) -> Vec<f64> {
+    let n = n_samples.saturating_add(1);
+    let buffer = Vec::<f64>::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = buffer.as_ptr() as usize;
+        let end = start + n * std::mem::size_of::<f64>();
+        let (from, to) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if from < to {
+            // SAFETY: [from, to) lies inside the buffer's allocation, which this process
+            // owns; MADV_HUGEPAGE changes only how the kernel backs those pages, never their
+            // contents or validity. A refusal (no THP support) leaves ordinary pages.
+            unsafe {
+                libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    buffer
 }
 
 /// Builds the phase from chunks of rate samples, given their mean (the second pass of a
@@ -99,6 +155,12 @@ impl PhaseBuilder {
     /// Starts a phase for samples of mean `mean` at `sample_rate_hz`; `capacity` is the
     /// expected number of samples (the buffer then never reallocates).
     pub fn new(mean: f64, sample_rate_hz: f64, capacity: usize) -> Result<Self> {
+        Self::in_buffer(mean, sample_rate_hz, phase_buffer(capacity))
+    }
+
+    /// As [`PhaseBuilder::new`], writing the phase into `buffer` (cleared first): memory the
+    /// caller prepared, e.g. with capacity for every sample and advised to use huge pages.
+    pub fn in_buffer(mean: f64, sample_rate_hz: f64, mut buffer: Vec<f64>) -> Result<Self> {
         check_sample_rate(sample_rate_hz)?;
         if !mean.is_finite() {
             return Err(AnalysisError::BadParameter {
@@ -107,10 +169,10 @@ impl PhaseBuilder {
                 reason: "must be finite",
             });
         }
-        let mut x = Vec::with_capacity(capacity + 1);
-        x.push(0.0);
+        buffer.clear();
+        buffer.push(0.0);
         Ok(Self {
-            x,
+            x: buffer,
             mean,
             sample_rate_hz,
         })
@@ -152,19 +214,69 @@ pub struct Phase {
 impl Phase {
     /// From rate samples in memory (two passes: mean, then integration).
     pub fn from_rate(data: &[f64], sample_rate_hz: f64) -> Result<Self> {
+        Self::from_rate_in(data, sample_rate_hz, phase_buffer(data.len()))
+    }
+
+    /// As [`Phase::from_rate`], the phase written into `buffer` (see
+    /// [`PhaseBuilder::in_buffer`]). A record of [`SPLIT_MIN`] samples or more is summed and
+    /// integrated as two halves (on two threads where there are two cores): the second half
+    /// starts from the compensated sum of the first, which is at least as accurate as a
+    /// sequential accumulation.
+    pub fn from_rate_in(data: &[f64], sample_rate_hz: f64, buffer: Vec<f64>) -> Result<Self> {
         check_length(data)?;
+        if data.len() >= SPLIT_MIN {
+            return Self::from_rate_halves(data, sample_rate_hz, buffer);
+        }
         let mut mean = MeanAccumulator::default();
         mean.push(data)?;
-        let mut b = PhaseBuilder::new(mean.mean(), sample_rate_hz, data.len())?;
+        let mut b = PhaseBuilder::in_buffer(mean.mean(), sample_rate_hz, buffer)?;
         b.push(data)?;
         Ok(b.finish())
     }
 
+    /// [`Phase::from_rate_in`] of a long record, in two halves.
+    fn from_rate_halves(data: &[f64], sample_rate_hz: f64, mut buffer: Vec<f64>) -> Result<Self> {
+        check_sample_rate(sample_rate_hz)?;
+        let n = data.len();
+        let half = n / 2;
+        let (a, b) = data.split_at(half);
+        let (mean, start) = halves_mean(data)?;
+        buffer.clear();
+        buffer.reserve(n + 1);
+        let (x_first, x_second) = buffer.spare_capacity_mut()[..n + 1].split_at_mut(half + 1);
+        x_first[0].write(0.0);
+        let integrate = |y: &[f64], mut acc: f64, out: &mut [std::mem::MaybeUninit<f64>]| {
+            for (o, &v) in out.iter_mut().zip(y) {
+                acc += v - mean;
+                o.write(acc);
+            }
+            acc
+        };
+        let (end_first, end_second) = super::join(
+            || integrate(a, 0.0, &mut x_first[1..]),
+            || integrate(b, start, x_second),
+        );
+        // SAFETY: the two halves wrote every one of the n + 1 values (x[0], then `half` and
+        // `n - half` integrated samples), and the capacity is at least n + 1.
+        unsafe { buffer.set_len(n + 1) };
+        if !(end_first.is_finite() && end_second.is_finite()) {
+            return Err(first_not_finite(data, 0));
+        }
+        Ok(Self {
+            x: buffer,
+            mean,
+            sample_rate_hz,
+        })
+    }
+
     /// From rate samples in an owned vector, integrated in place: no buffer beyond the input
-    /// (the one extra value usually fits the vector's spare capacity).
+    /// (the one extra value fits a [`phase_buffer`], and usually any vector's spare capacity).
     pub fn from_rate_vec(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
         check_sample_rate(sample_rate_hz)?;
         check_length(&data)?;
+        if data.len() >= SPLIT_MIN {
+            return Self::from_rate_vec_halves(data, sample_rate_hz);
+        }
         let mut acc = MeanAccumulator::default();
         acc.push(&data)?;
         let mean = acc.mean();
@@ -175,6 +287,40 @@ impl Phase {
         for v in &mut data[1..] {
             sum += previous - mean;
             previous = std::mem::replace(v, sum);
+        }
+        Ok(Self {
+            x: data,
+            mean,
+            sample_rate_hz,
+        })
+    }
+
+    /// [`Phase::from_rate_vec`] of a long record, as two halves (see [`Phase::from_rate_in`]):
+    /// each integrated in place on its own thread, the first sample of the second half read
+    /// before the first half's last phase value overwrites it.
+    fn from_rate_vec_halves(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
+        let n = data.len();
+        let half = n / 2;
+        let (mean, start) = halves_mean(&data)?;
+        data.push(0.0);
+        let second_first = data[half];
+        // x[i] = Σ_{k<i} (y[k] - ȳ) written over y[i] after y[i] is read; `previous` is the
+        // sample before the first value overwritten.
+        let integrate = |values: &mut [f64], mut sum: f64, mut previous: f64| {
+            for v in values {
+                sum += previous - mean;
+                previous = std::mem::replace(v, sum);
+            }
+            sum
+        };
+        let (first, second) = data.split_at_mut(half + 1);
+        let y0 = std::mem::replace(&mut first[0], 0.0);
+        let (end_first, end_second) = super::join(
+            || integrate(&mut first[1..], 0.0, y0),
+            || integrate(second, start, second_first),
+        );
+        if !(end_first.is_finite() && end_second.is_finite()) {
+            return Err(first_not_finite(&data[..n], 0));
         }
         Ok(Self {
             x: data,
@@ -215,6 +361,39 @@ mod tests {
         assert_eq!((p.mean(), p.n_samples(), p.sample_rate_hz()), (3.0, 4, 2.0));
     }
 
+    /// A long record built in two halves equals the sequential build to rounding, and names
+    /// a bad sample in its second half by its index in the whole record.
+    #[test]
+    fn halves_equal_sequential_build() {
+        let n = SPLIT_MIN + 11;
+        let y = crate::synthetic::Gaussian::new(8).white(n, 1e4, 1.0);
+        let halves = Phase::from_rate(&y, 5.0).unwrap();
+        let mut m = MeanAccumulator::default();
+        m.push(&y).unwrap();
+        let mut b = PhaseBuilder::new(m.mean(), 5.0, n).unwrap();
+        b.push(&y).unwrap();
+        let sequential = b.finish();
+        assert_eq!(halves.values().len(), n + 1);
+        assert!((halves.mean() - sequential.mean()).abs() < 1e-15 * 1e4);
+        let worst = halves
+            .values()
+            .iter()
+            .zip(sequential.values())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // The sequential phase itself drifts by its roundings: each y - ȳ is rounded at the
+        // offset's scale, so it may be off by up to n·ε·|offset| by the end.
+        let bound = n as f64 * f64::EPSILON * 1e4;
+        assert!(worst < bound, "{worst} vs {bound}");
+        let mut bad = y.clone();
+        bad[n - 3] = f64::NAN;
+        let e = Phase::from_rate(&bad, 5.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!("sample #{} is not finite (NaN)", n - 3)
+        );
+    }
+
     #[test]
     fn streaming_equals_in_memory_and_names_bad_samples() {
         let data: Vec<f64> = (0..100).map(|i| ((i * 37) % 11) as f64).collect();
@@ -230,6 +409,11 @@ mod tests {
         assert_eq!(
             streamed.values(),
             Phase::from_rate_vec(data.clone(), 1.0).unwrap().values()
+        );
+        let used = vec![7.0; 3];
+        assert_eq!(
+            streamed.values(),
+            Phase::from_rate_in(&data, 1.0, used).unwrap().values()
         );
         let mut m = MeanAccumulator::default();
         m.push(&[1.0, 2.0]).unwrap();
