@@ -86,6 +86,9 @@ pub enum AnalysisError {
         /// Number of rate samples.
         n: usize,
     },
+    /// A compensation table that cannot be built or applied.
+    #[error("compensation table: {0}")]
+    BadTable(String),
 }
 
 /// Result alias of the analysis library.
