@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use rfog_analysis::linearize::{CalibrationPoint, CompensationTable, TemperatureCheck};
 use rfog_analysis::plateau::{detect, runs, DetectOptions};
 use rfog_analysis::{
     plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
@@ -25,7 +26,8 @@ use crate::table::Table;
     rfog analyze turntable.txt --output-column counts --latitude-deg 40 --whole-revolutions\n  \
     rfog analyze group1.csv group2.csv group3.csv        # repeatability over groups (Table 2)\n  \
     rfog analyze log.npy --sample-rate-hz 100 --rate-column 1 --output-column 2\n  \
-    rfog analyze output_only.csv --rates -50,-30,-10,10,30,50 --min-plateau-s 20\n\n\
+    rfog analyze output_only.csv --rates -50,-30,-10,10,30,50 --min-plateau-s 20\n  \
+    rfog analyze run.csv --linearize table.toml --temperature-c 25   # NL before and after\n\n\
     Input: CSV or whitespace-separated text with a header row (or none: columns are then\n\
     named 1, 2, ...), or a 2-D .npy array (columns 1, 2, ...). One row per gyro sample.\n\
     Steps come from the step column if there is one, else from changes of the commanded rate;\n\
@@ -40,6 +42,28 @@ pub struct AnalyzeArgs {
     /// Log files; each is one group of steps (several give the repeatability of K).
     #[arg(required = true, value_name = "FILE")]
     files: Vec<PathBuf>,
+    #[command(flatten)]
+    log: LogArgs,
+    /// Compensation table (`rfog linearize`, TOML or JSON) applied to every output sample: the
+    /// nonlinearity is shown before and after.
+    #[arg(long, value_name = "TABLE")]
+    linearize: Option<PathBuf>,
+    /// Temperature of the gyro during the log, °C, compared with the table's.
+    #[arg(
+        long,
+        value_name = "C",
+        allow_hyphen_values = true,
+        requires = "linearize"
+    )]
+    temperature_c: Option<f64>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+/// How a stepped-rate log is read and its plateaus taken (shared with `rfog linearize`).
+#[derive(Debug, Args)]
+pub struct LogArgs {
     /// Column of time stamps, s.
     #[arg(long, default_value = "time_s", value_name = "NAME")]
     time_column: String,
@@ -80,9 +104,6 @@ pub struct AnalyzeArgs {
     /// Latitude, degrees north, for removing Earth's rate from a vertical, upward input axis.
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     latitude_deg: Option<f64>,
-    /// Output format.
-    #[arg(long, value_enum, default_value_t = Format::Table)]
-    format: Format,
 }
 
 /// What happened to the rows of one file.
@@ -108,18 +129,44 @@ struct PlateauOut {
 
 /// One group (file) of the JSON output.
 #[derive(Debug, Serialize)]
-struct GroupOut {
+pub(crate) struct GroupOut {
     file: String,
     data: DataReport,
     #[serde(flatten)]
     result: ScaleFactorResult,
+    /// The fit after the compensation table (`--linearize`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    linearized: Option<ScaleFactorResult>,
     plateaus: Vec<PlateauOut>,
 }
 
+impl GroupOut {
+    /// The plateaus as calibration points of an output linearization.
+    pub(crate) fn calibration_points(&self) -> Vec<CalibrationPoint> {
+        self.plateaus
+            .iter()
+            .map(|p| CalibrationPoint {
+                rate_deg_s: p.plateau.rate_deg_s,
+                output: p.plateau.mean,
+            })
+            .collect()
+    }
+}
+
 #[derive(Debug, Serialize)]
-struct MultiOut {
-    groups: Vec<GroupOut>,
+struct MultiOut<'a> {
+    groups: &'a [GroupOut],
     repeatability: Repeatability,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    temperature_check: Option<&'a TemperatureCheck>,
+}
+
+#[derive(Debug, Serialize)]
+struct SingleOut<'a> {
+    #[serde(flatten)]
+    group: &'a GroupOut,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    temperature_check: Option<&'a TemperatureCheck>,
 }
 
 /// How the kept rows are timed.
@@ -141,7 +188,7 @@ struct Clean {
     dropped_nan: usize,
 }
 
-fn clean(table: &Table, args: &AnalyzeArgs) -> Result<Clean> {
+fn clean(table: &Table, args: &LogArgs) -> Result<Clean> {
     let output = table.index(&args.output_column)?;
     let rate = match table.index(&args.rate_column) {
         Ok(i) => Some(i),
@@ -236,7 +283,7 @@ fn check_time(
 }
 
 /// The steps of the cleaned rows with their commanded rates.
-fn steps(table: &Table, c: &Clean, args: &AnalyzeArgs) -> Result<Vec<(Range<usize>, f64)>> {
+fn steps(table: &Table, c: &Clean, args: &LogArgs) -> Result<Vec<(Range<usize>, f64)>> {
     let Some(rates) = &c.rate_deg_s else {
         return detected_steps(table, c, args);
     };
@@ -260,11 +307,7 @@ fn steps(table: &Table, c: &Clean, args: &AnalyzeArgs) -> Result<Vec<(Range<usiz
 }
 
 /// Plateaus detected in the output, given the rates in order by --rates.
-fn detected_steps(
-    table: &Table,
-    c: &Clean,
-    args: &AnalyzeArgs,
-) -> Result<Vec<(Range<usize>, f64)>> {
+fn detected_steps(table: &Table, c: &Clean, args: &LogArgs) -> Result<Vec<(Range<usize>, f64)>> {
     let found = detect(
         &c.output,
         clock(c, 0..c.output.len()),
@@ -292,7 +335,13 @@ fn clock(c: &Clean, range: Range<usize>) -> Clock<'_> {
     }
 }
 
-fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
+/// Reads one log, takes its plateaus and fits them; with `compensation`, also the fit of every
+/// sample passed through the table.
+pub(crate) fn analyze_file(
+    path: &Path,
+    args: &LogArgs,
+    compensation: Option<&CompensationTable>,
+) -> Result<GroupOut> {
     let table = Table::read(path)?;
     let c = clean(&table, args)?;
     let (gaps, gap_time_s) = match &c.timing {
@@ -305,13 +354,18 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
         max_drift: args.max_drift,
     };
     let mut plateaus: Vec<(usize, Plateau)> = Vec::new();
+    let mut linearized_points: Vec<Point> = Vec::new();
     for (range, rate) in steps(&table, &c, args)? {
-        let clock = clock(&c, range.clone());
         let first_line = c.lines[range.start];
-        let p = plateau(&c.output[range], clock, rate, &options).with_context(|| {
-            format!("{}:{first_line}: step at {rate} °/s", table.path.display())
-        })?;
+        let context = || format!("{}:{first_line}: step at {rate} °/s", table.path.display());
+        let output = &c.output[range.clone()];
+        let p = plateau(output, clock(&c, range.clone()), rate, &options).with_context(context)?;
         plateaus.push((first_line, p));
+        if let Some(t) = compensation {
+            let linear: Vec<f64> = output.iter().map(|&f| t.dsp_output(f)).collect();
+            let p = plateau(&linear, clock(&c, range), rate, &options).with_context(context)?;
+            linearized_points.push(Point::from(&p));
+        }
     }
     let points: Vec<Point> = plateaus.iter().map(|(_, p)| Point::from(p)).collect();
     let fit = FitOptions {
@@ -319,6 +373,10 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
     };
     let result =
         scale_factor(&points, &fit).with_context(|| format!("{}", table.path.display()))?;
+    let linearized = compensation
+        .map(|_| scale_factor(&linearized_points, &fit))
+        .transpose()
+        .with_context(|| format!("{}: after the compensation table", table.path.display()))?;
     Ok(GroupOut {
         file: path.display().to_string(),
         data: DataReport {
@@ -328,6 +386,7 @@ fn analyze_file(path: &Path, args: &AnalyzeArgs) -> Result<GroupOut> {
             gap_time_s,
         },
         result,
+        linearized,
         plateaus: plateaus
             .into_iter()
             .map(|(first_line, plateau)| PlateauOut {
@@ -381,6 +440,16 @@ fn print_group(g: &GroupOut) {
         r.asymmetry_ppm.map_or("-".into(), |a| format!("{a:.1}"))
     );
     print_table(&POINT_HEADER[1..], &point_rows(g, false));
+    if let Some(l) = &g.linearized {
+        println!(
+            "  after the compensation table: nonlinearity {:.1} ppm (eq. 10; {:.1} ppm before), \
+             K {} per °/s, {:.1} ppm of K at worst point",
+            l.nonlinearity_ppm,
+            r.nonlinearity_ppm,
+            num(l.scale_factor),
+            l.nonlinearity_sf_ppm
+        );
+    }
 }
 
 const POINT_HEADER: [&str; 10] = [
@@ -425,13 +494,28 @@ fn point_rows(g: &GroupOut, with_file: bool) -> Vec<Vec<String>> {
 
 /// Runs `rfog analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
-    if let Some(lat) = args.latitude_deg.filter(|l| !(-90.0..=90.0).contains(l)) {
+    if let Some(lat) = args
+        .log
+        .latitude_deg
+        .filter(|l| !(-90.0..=90.0).contains(l))
+    {
         bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
+    }
+    let compensation = args
+        .linearize
+        .as_deref()
+        .map(rfog_run::linearize::read_table)
+        .transpose()?;
+    let temperature = compensation
+        .as_ref()
+        .map(|t| t.check_temperature(args.temperature_c));
+    if let Some(w) = temperature.as_ref().and_then(|t| t.warning.as_ref()) {
+        eprintln!("rfog: warning: {w}");
     }
     let groups = args
         .files
         .iter()
-        .map(|f| analyze_file(f, args))
+        .map(|f| analyze_file(f, &args.log, compensation.as_ref()))
         .collect::<Result<Vec<_>>>()?;
     let rep = if groups.len() > 1 {
         let results: Vec<ScaleFactorResult> = groups.iter().map(|g| g.result.clone()).collect();
@@ -443,10 +527,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         Format::Json => {
             let text = match rep {
                 Some(repeatability) => serde_json::to_string_pretty(&MultiOut {
-                    groups,
+                    groups: &groups,
                     repeatability,
+                    temperature_check: temperature.as_ref(),
                 })?,
-                None => serde_json::to_string_pretty(&groups[0])?,
+                None => serde_json::to_string_pretty(&SingleOut {
+                    group: &groups[0],
+                    temperature_check: temperature.as_ref(),
+                })?,
             };
             println!("{text}");
         }

@@ -10,6 +10,7 @@ mod common;
 mod compare;
 mod emulate;
 mod history;
+mod linearize;
 mod report;
 mod run_test;
 mod saw;
@@ -37,6 +38,8 @@ enum Command {
     Emulate(emulate::EmulateArgs),
     /// Scale factor, nonlinearity (eq. 9/10), asymmetry and repeatability from stepped-rate logs.
     Analyze(analyze::AnalyzeArgs),
+    /// Compensation table of the output (inverse curve, cross-validated) from a dense calibration.
+    Linearize(linearize::LinearizeArgs),
     /// Allan-family deviations of a rate record, with confidence intervals and noise terms.
     Allan(allan::AllanArgs),
     /// The self-contained HTML report of a run directory (plots, tables, pass/fail).
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Saw(args) => saw::run(&args),
         Command::Analyze(args) => analyze::run(&args),
         Command::Allan(args) => allan::run(&args),
+        Command::Linearize(args) => linearize::run(&args),
         Command::History(args) => history::run(&args),
         Command::Test(args) => run_test::run(&args),
         Command::Emulate(args) => emulate::run(&args),

@@ -201,6 +201,7 @@ fn method_results(h: &mut String, m: &MethodReport) {
         &rows,
         1,
     );
+    linearized_results(h, m);
     let s = &m.summary;
     let _ = writeln!(
         h,
@@ -213,6 +214,70 @@ fn method_results(h: &mut String, m: &MethodReport) {
     );
 }
 
+/// Nonlinearity before and after the compensation table, when one was applied.
+fn linearized_results(h: &mut String, m: &MethodReport) {
+    let rows: Vec<Vec<String>> = m
+        .groups
+        .iter()
+        .filter_map(|g| g.fit.linearized.as_ref().map(|l| (g, l)))
+        .map(|(g, l)| {
+            vec![
+                g.group.to_string(),
+                fixed(g.fit.nonlinearity.paper_fraction * 1e6, 1),
+                fixed(l.nonlinearity.paper_fraction * 1e6, 1),
+                or_dash(l.nonlinearity.full_scale_ppm, |v| fixed(v, 1)),
+                significant(l.scale_factor_per_deg_s, 7),
+            ]
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    table(
+        h,
+        &format!("linearized-{}", escape(&m.method)),
+        &[
+            "group",
+            "NL eq. 10 before (ppm)",
+            "NL eq. 10 after linearization (ppm)",
+            "NL full scale after (ppm)",
+            "K after (output/(°/s))",
+        ],
+        &rows,
+        1,
+    );
+}
+
+/// Which compensation table was applied, and its temperature check.
+fn linearization_note(h: &mut String, model: &ReportModel) {
+    let Some(l) = &model.linearization else {
+        return;
+    };
+    let arithmetic = l.word_bits.map_or("floating point".to_owned(), |w| {
+        format!("{w}-bit fixed point")
+    });
+    let run_temperature = l
+        .run_temperature_c
+        .map_or("not given".to_owned(), |t| format!("{t} °C"));
+    let _ = writeln!(
+        h,
+        "<p id=\"linearization\">Output linearized by the compensation table {} ({}, {}), made \
+         at {} °C; run temperature {}.</p>",
+        escape(&l.table),
+        escape(&l.model),
+        arithmetic,
+        l.table_temperature_c,
+        run_temperature
+    );
+    if let Some(w) = &l.warning {
+        let _ = writeln!(
+            h,
+            "<p class=\"verdict fail\" id=\"linearization-warning\">Warning: {}</p>",
+            escape(w)
+        );
+    }
+}
+
 fn results(h: &mut String, model: &ReportModel) {
     h.push_str("<section id=\"results\"><h2>Results</h2>");
     let _ = write!(
@@ -220,6 +285,7 @@ fn results(h: &mut String, model: &ReportModel) {
         "<p>Output in {}; K in output per °/s (least-squares line F = K·Ω + F0).</p>",
         escape(&model.conditions.output_unit)
     );
+    linearization_note(h, model);
     for m in &model.methods {
         method_results(h, m);
     }

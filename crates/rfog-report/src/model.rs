@@ -32,6 +32,9 @@ pub struct ReportModel {
     /// none.
     #[serde(default)]
     pub runs_compared: Vec<crate::compare::RunComparison>,
+    /// The compensation table applied to the output, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearization: Option<Linearization>,
 }
 
 /// Conditions of the test: what was tested, with what, and how to reproduce it.
@@ -172,6 +175,40 @@ pub struct FitResult {
     /// Asymmetry |K+ - K-| / K̄, a fraction.
     #[serde(default)]
     pub asymmetry_fraction: Option<f64>,
+    /// The same steps after the run's compensation table (`plan.linearize`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearized: Option<LinearizedFit>,
+}
+
+/// A group's fit after the compensation table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinearizedFit {
+    /// Scale factor K of the linearized output, output units per °/s.
+    pub scale_factor_per_deg_s: f64,
+    /// Its nonlinearity.
+    pub nonlinearity: Nonlinearity,
+}
+
+/// The compensation table a run's output was passed through.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Linearization {
+    /// The table file.
+    pub table: String,
+    /// Its curve, e.g. `polynomial, 5 degree`.
+    pub model: String,
+    /// Fixed-point word length, when the DSP's integer arithmetic was applied.
+    #[serde(default)]
+    pub word_bits: Option<u32>,
+    /// Temperature the table was made at, °C.
+    pub table_temperature_c: f64,
+    /// Temperature of the run, °C, if the plan gave it.
+    #[serde(default)]
+    pub run_temperature_c: Option<f64>,
+    /// A warning when the two differ beyond the table's tolerance (or the run's is unknown).
+    #[serde(default)]
+    pub warning: Option<String>,
 }
 
 /// Nonlinearity of one fit, in each convention.

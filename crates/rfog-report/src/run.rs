@@ -19,9 +19,9 @@ use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
 
 use crate::model::{
-    AllanPoint, Conditions, FitResult, GroupReport, Instrument, Limits, MethodDeviation,
-    MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau, ReportModel, SequenceStep,
-    StaticReading, Trace, TraceStep,
+    AllanPoint, Conditions, FitResult, GroupReport, Instrument, Limits, Linearization,
+    LinearizedFit, MethodDeviation, MethodReport, MethodSummary, NoiseTerms, Nonlinearity, Plateau,
+    ReportModel, SequenceStep, StaticReading, Trace, TraceStep,
 };
 use crate::render_html;
 
@@ -188,6 +188,14 @@ fn group_report(
             k_positive_per_deg_s: f.k_plus,
             k_negative_per_deg_s: f.k_minus,
             asymmetry_fraction: f.asymmetry,
+            linearized: g.linearized.as_ref().map(|l| LinearizedFit {
+                scale_factor_per_deg_s: l.scale_factor,
+                nonlinearity: Nonlinearity {
+                    paper_fraction: l.nonlinearity,
+                    full_scale_ppm: Some(l.nonlinearity_fit_full_scale_ppm),
+                    max_point_ppm: Some(l.nonlinearity_sf_ppm),
+                },
+            }),
         },
     }
 }
@@ -406,6 +414,14 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
         comparison,
         limits: limits(&plan.plan.limits),
         runs_compared: Vec::new(),
+        linearization: results.linearization.as_ref().map(|l| Linearization {
+            table: l.table.display().to_string(),
+            model: l.model.clone(),
+            word_bits: l.word_bits,
+            table_temperature_c: l.temperature.table_temperature_c,
+            run_temperature_c: l.temperature.data_temperature_c,
+            warning: l.temperature.warning.clone(),
+        }),
     })
 }
 

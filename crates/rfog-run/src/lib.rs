@@ -5,6 +5,7 @@
 //!   [`steps::step_list`] is the order the steps run in.
 //! - [`run_dir`]: the run directory ([`RunDir`]): the effective plan and its hash, the run
 //!   record, the append-only `samples.csv` and the `journal.jsonl` of step events.
+//! - [`linearize`]: compensation tables (`rfog linearize`) read, written and applied to a run.
 //! - [`stored`] and [`results`]: a run read back ([`stored_plan`], [`recorded_steps`]) and
 //!   analysed ([`analyse_run`], [`RunResults`]), with [`status::journal_status`] for how it ended.
 //!
@@ -24,6 +25,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod linearize;
 pub mod plan;
 pub mod results;
 pub mod run_dir;
@@ -31,7 +33,7 @@ pub mod status;
 pub mod steps;
 pub mod stored;
 
-pub use plan::{load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError};
+pub use plan::{load_plan, LoadedPlan, Method, PassLimits, Plan, PlanError, RateGrid};
 pub use results::{analyse_run, current_results, ReadError, RunResults};
 pub use run_dir::{GyroSample, JournalEvent, LinkStats, RunDir, RunDirError, RunRecord};
 pub use status::{journal_status, RunStatus};

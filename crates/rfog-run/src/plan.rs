@@ -71,6 +71,32 @@ pub struct PassLimits {
     pub max_method_deviation: Option<f64>,
 }
 
+/// A uniform grid of input rates, e.g. the dense calibration of an output linearization:
+/// `plan.rates_deg_s = { from_deg_s = -50, to_deg_s = 50, count = 101 }` (both directions when
+/// the range spans zero; `order = "up_down"` sweeps it both ways).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateGrid {
+    /// First rate, °/s.
+    pub from_deg_s: f64,
+    /// Last rate, °/s.
+    pub to_deg_s: f64,
+    /// Number of rates, ends included (3 to 10001).
+    pub count: usize,
+}
+
+impl RateGrid {
+    /// The rates, from `from_deg_s` to `to_deg_s` (exact ends, uniform steps).
+    pub fn rates_deg_s(&self) -> Vec<f64> {
+        let n = self.count.max(2);
+        (0..n)
+            .map(|i| {
+                self.from_deg_s + (self.to_deg_s - self.from_deg_s) * i as f64 / (n - 1) as f64
+            })
+            .collect()
+    }
+}
+
 /// A test plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -78,9 +104,19 @@ pub struct Plan {
     /// Methods, in the order they run.
     #[serde(default = "default_methods")]
     pub methods: Vec<Method>,
-    /// Input rates, °/s.
-    #[serde(default = "default_rates")]
+    /// Input rates, °/s: a list, or a uniform grid
+    /// `{ from_deg_s = -50, to_deg_s = 50, count = 101 }` (expanded when the plan is read, so
+    /// the run directory's plan lists the rates).
+    #[serde(default = "default_rates", deserialize_with = "rates_or_grid")]
     pub rates_deg_s: Vec<f64>,
+    /// Temperature of the gyro during the test, °C: recorded, and compared with the temperature
+    /// a linearization table was made at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
+    /// A compensation table (`rfog linearize`, TOML or JSON) applied to the run's output: the
+    /// results and the report show the nonlinearity before and after. Relative to the plan file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearize: Option<PathBuf>,
     /// Gyro time dropped at the start of each step, s.
     #[serde(default = "default_settle")]
     pub settle_s: f64,
@@ -121,6 +157,35 @@ pub struct Plan {
     /// (`rfog-station`), so that reading a run needs no instrument code. Empty: the simulated bench.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub bench: toml::Table,
+}
+
+/// `rates_deg_s` as written: a list or a grid.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RatesSpec {
+    List(Vec<f64>),
+    Grid(RateGrid),
+}
+
+fn rates_or_grid<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    match RatesSpec::deserialize(d)? {
+        RatesSpec::List(rates) => Ok(rates),
+        RatesSpec::Grid(grid) => {
+            let ok = grid.from_deg_s.is_finite()
+                && grid.to_deg_s.is_finite()
+                && grid.from_deg_s < grid.to_deg_s
+                && (3..=10_001).contains(&grid.count);
+            if ok {
+                Ok(grid.rates_deg_s())
+            } else {
+                Err(serde::de::Error::custom(format!(
+                    "rates_deg_s grid: from_deg_s = {}, to_deg_s = {}, count = {}: needs finite \
+                     from < to and 3 to 10001 rates",
+                    grid.from_deg_s, grid.to_deg_s, grid.count
+                )))
+            }
+        }
+    }
 }
 
 fn default_methods() -> Vec<Method> {
@@ -221,9 +286,13 @@ pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanEr
         })?;
     // Paths in a plan are relative to the plan file; kept absolute, so the run directory's copy
     // of the plan names the same files.
-    for p in [&mut plan.runs_dir, &mut plan.history_db]
-        .into_iter()
-        .flatten()
+    for p in [
+        &mut plan.runs_dir,
+        &mut plan.history_db,
+        &mut plan.linearize,
+    ]
+    .into_iter()
+    .flatten()
     {
         if p.is_relative() {
             let joined = base_dir.join(&*p);
@@ -325,6 +394,13 @@ impl LoadedPlan {
             if !(v.is_finite() && v > 0.0) {
                 return Err(self.invalid(key, format!("{v} must be positive")));
             }
+        }
+        if let Some(t) = p.temperature_c.filter(|t| !(-273.15..1000.0).contains(t)) {
+            return Err(self.invalid("temperature_c", format!("{t} °C is not a temperature")));
+        }
+        if let Some(table) = &p.linearize {
+            crate::linearize::read_table(table)
+                .map_err(|e| self.invalid("linearize", e.to_string()))?;
         }
         if p.groups == 0 {
             return Err(self.invalid("groups", "must be at least 1".into()));

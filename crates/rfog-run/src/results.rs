@@ -13,6 +13,9 @@ use rfog_analysis::{
 };
 use rfog_physics::units::earth_rate_vertical_deg_s;
 
+use rfog_analysis::linearize::CompensationTable;
+
+use crate::linearize::{linearized_fit, read_table, LinearizationApplied};
 use crate::plan::{LoadedPlan, Method};
 use crate::run_dir::{read_journal, JournalEvent, RunRecord, StepKind};
 use crate::stored::{recorded_steps, stored_plan, RecordedStep};
@@ -26,6 +29,9 @@ pub enum ReadError {
     /// The run's stored plan could not be loaded.
     #[error(transparent)]
     Plan(#[from] crate::plan::PlanError),
+    /// The plan's compensation table could not be read.
+    #[error(transparent)]
+    Linearize(#[from] crate::linearize::LinearizeError),
     /// The data do not allow the analysis.
     #[error("{method} group {group}: {source}")]
     Analysis {
@@ -53,6 +59,9 @@ pub struct GroupResults {
     pub plateaus: Vec<Plateau>,
     /// The full fit.
     pub fit: ScaleFactorResult,
+    /// The fit of the same steps after the plan's compensation table (`plan.linearize`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearized: Option<ScaleFactorResult>,
 }
 
 /// A static reading (no input) with its bias and noise.
@@ -91,6 +100,9 @@ pub struct MethodAverage {
     pub nonlinearity: f64,
     /// Mean asymmetry.
     pub asymmetry: Option<f64>,
+    /// Mean nonlinearity after the compensation table, when one was applied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nonlinearity_linearized: Option<f64>,
 }
 
 /// One method's results.
@@ -145,6 +157,9 @@ pub struct RunResults {
     pub methods: Vec<MethodResults>,
     /// Both methods compared, when both ran.
     pub comparison: Option<MethodComparison>,
+    /// The compensation table applied (`plan.linearize`), with its temperature check.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linearization: Option<LinearizationApplied>,
     /// Checks against the plan's limits.
     pub checks: Vec<LimitCheck>,
     /// Every check passed.
@@ -159,13 +174,24 @@ pub fn analyse_run(dir: &Path, plan: &LoadedPlan, run: RunRecord) -> Result<RunR
     let steps = recorded_steps(dir)?;
     let earth_rate_deg_s = earth_rate_vertical_deg_s(plan.config.turntable.latitude_deg);
     let rate_hz = run.sample_rate_hz;
+    let table = match &plan.plan.linearize {
+        Some(path) => Some((path, read_table(path)?)),
+        None => None,
+    };
+    let linearization = table.as_ref().map(|(path, t)| LinearizationApplied {
+        table: path.to_path_buf(),
+        model: t.model.clone(),
+        word_bits: t.fixed_point.as_ref().map(|f| f.word_bits),
+        temperature: t.check_temperature(plan.plan.temperature_c),
+    });
+    let table = table.as_ref().map(|(_, t)| t);
     let mut methods = Vec::new();
     for &method in &plan.plan.methods {
         let of_method: Vec<&RecordedStep> = steps.iter().filter(|s| s.method == method).collect();
         if of_method.is_empty() {
             continue;
         }
-        let results = analyse_method(method, &of_method, earth_rate_deg_s, rate_hz)?;
+        let results = analyse_method(method, &of_method, earth_rate_deg_s, rate_hz, table)?;
         // A method none of whose groups has enough points for a fit has no results to show.
         if !results.groups.is_empty() {
             methods.push(results);
@@ -189,6 +215,7 @@ pub fn analyse_run(dir: &Path, plan: &LoadedPlan, run: RunRecord) -> Result<RunR
         earth_rate_deg_s,
         methods,
         comparison,
+        linearization,
         checks,
         pass,
     })
@@ -199,6 +226,7 @@ fn analyse_method(
     steps: &[&RecordedStep],
     earth_rate_deg_s: f64,
     rate_hz: f64,
+    table: Option<&CompensationTable>,
 ) -> Result<MethodResults, ReadError> {
     let mut groups = Vec::new();
     let mut statics = Vec::new();
@@ -223,7 +251,17 @@ fn analyse_method(
             continue; // an interrupted group without enough points for a fit
         }
         let points: Vec<Point> = plateaus.iter().map(Point::from).collect();
-        let fit = scale_factor(&points, &FitOptions { earth_rate_deg_s }).map_err(err)?;
+        let fit_options = FitOptions { earth_rate_deg_s };
+        let fit = scale_factor(&points, &fit_options).map_err(err)?;
+        let rate_steps: Vec<&&RecordedStep> = in_group
+            .iter()
+            .copied()
+            .filter(|s| s.kind == StepKind::Rate)
+            .collect();
+        let linearized = table
+            .map(|t| linearized_fit(t, &rate_steps, &fit_options))
+            .transpose()
+            .map_err(err)?;
         for s in in_group.iter().filter(|s| s.kind != StepKind::Rate) {
             statics.push(static_reading(s, fit.scale_factor, rate_hz));
         }
@@ -234,6 +272,7 @@ fn analyse_method(
             asymmetry: fit.asymmetry,
             plateaus,
             fit,
+            linearized,
         });
     }
     let n = groups.len().max(1) as f64;
@@ -243,6 +282,14 @@ fn analyse_method(
         nonlinearity: groups.iter().map(|g| g.nonlinearity).sum::<f64>() / n,
         asymmetry: (!asymmetries.is_empty())
             .then(|| asymmetries.iter().sum::<f64>() / asymmetries.len() as f64),
+        nonlinearity_linearized: table.map(|_| {
+            groups
+                .iter()
+                .filter_map(|g| g.linearized.as_ref())
+                .map(|f| f.nonlinearity)
+                .sum::<f64>()
+                / n
+        }),
     };
     let fits: Vec<ScaleFactorResult> = groups.iter().map(|g| g.fit.clone()).collect();
     let repeatability = if fits.len() >= 2 {

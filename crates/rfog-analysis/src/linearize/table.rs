@@ -222,6 +222,16 @@ impl CompensationTable {
         self.scale_factor * self.rate_deg_s(output)
     }
 
+    /// The linearized output as the gyro's DSP computes it: with the fixed-point table when the
+    /// table has one (the output rounded to integer counts), else in floating point.
+    pub fn dsp_output(&self, output: f64) -> f64 {
+        let rate = match &self.fixed_point {
+            Some(f) => f.rate_deg_s(output),
+            None => self.rate_deg_s(output),
+        };
+        self.scale_factor * rate
+    }
+
     /// Adds the integer fixed-point version with `word_bits`-bit words (see
     /// [`FixedPointTable`]).
     pub fn with_fixed_point(mut self, word_bits: u32) -> Result<Self> {

@@ -141,6 +141,7 @@ fn method(index: usize, noise: &mut Noise, sequence: &mut Vec<SequenceStep>) -> 
                     k_positive_per_deg_s: Some(k * (1.0 + 1e-4)),
                     k_negative_per_deg_s: Some(k * (1.0 - 1e-4)),
                     asymmetry_fraction: Some(2e-4),
+                    linearized: None,
                 },
             }
         })
@@ -248,5 +249,6 @@ pub fn paper_model() -> ReportModel {
             max_bias_stability_deg_h: Some(1.0),
         },
         runs_compared: Vec::new(),
+        linearization: None,
     }
 }

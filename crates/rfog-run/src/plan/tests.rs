@@ -139,3 +139,50 @@ fn effective_toml_round_trips_and_hashes() {
         "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
     );
 }
+
+#[test]
+fn rates_as_a_grid_temperature_and_a_compensation_table() {
+    let p = load_plan(
+        &paper(),
+        &["plan.rates_deg_s={ from_deg_s = -50, to_deg_s = 50, count = 101 }".into()],
+    )
+    .unwrap();
+    assert_eq!(p.plan.rates_deg_s.len(), 101);
+    assert_eq!(p.plan.rates_deg_s[0], -50.0);
+    assert_eq!(p.plan.rates_deg_s[50], 0.0);
+    assert_eq!(p.plan.rates_deg_s[100], 50.0);
+    assert!((p.plan.rates_deg_s[37] - -13.0).abs() < 1e-12);
+    // The effective plan lists the rates, so the run directory's copy loads the same.
+    assert!(p.effective_toml().contains("rates_deg_s = [-50.0, -49.0"));
+    for bad in [
+        "plan.rates_deg_s={ from_deg_s = 50, to_deg_s = -50, count = 11 }",
+        "plan.rates_deg_s={ from_deg_s = -50, to_deg_s = 50, count = 2 }",
+        "plan.rates_deg_s={ from_deg_s = -50, to_deg_s = 50 }",
+    ] {
+        assert!(load_plan(&paper(), &[bad.into()]).is_err(), "{bad}");
+    }
+    let e = load_plan(&paper(), &["plan.temperature_c=-300".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.temperature_c"), "{e}");
+    let dir = tempdir("linearize");
+    let missing = dir.join("missing.toml");
+    let e = load_plan(
+        &paper(),
+        &[format!("plan.linearize=\"{}\"", missing.display())],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("plan.linearize") && e.contains("missing.toml"),
+        "{e}"
+    );
+    let junk = write(&dir, "junk.toml", "version = 1\n");
+    let e = load_plan(
+        &paper(),
+        &[format!("plan.linearize=\"{}\"", junk.display())],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("not a compensation table"), "{e}");
+}

@@ -1,0 +1,161 @@
+//! Compensation tables on disk and applied to runs: reading and writing them in the formats a
+//! DSP toolchain takes, the calibration points of a run, and the nonlinearity of a run's steps
+//! after the table.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use rfog_analysis::linearize::{
+    to_c_header, to_csv, CalibrationPoint, CompensationTable, TemperatureCheck,
+};
+use rfog_analysis::{
+    plateau, scale_factor, Clock, FitOptions, PlateauOptions, Point, ScaleFactorResult,
+};
+
+use crate::plan::Method;
+use crate::results::RunResults;
+use crate::stored::RecordedStep;
+
+/// What can go wrong with a table file or a calibration.
+#[derive(Debug, thiserror::Error)]
+pub enum LinearizeError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not a compensation table.
+    #[error("{path}: not a compensation table: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (with line and key).
+        message: String,
+    },
+    /// The table, or the calibration, is refused by the analysis.
+    #[error("{what}: {source}")]
+    Analysis {
+        /// The file or run concerned.
+        what: String,
+        /// Why.
+        source: rfog_analysis::AnalysisError,
+    },
+    /// The run has no plateaus of the method asked for.
+    #[error("{run}: no {method} plateaus to calibrate from")]
+    NoPoints {
+        /// The run.
+        run: String,
+        /// The method.
+        method: &'static str,
+    },
+}
+
+/// Formats a table is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableFormat {
+    /// TOML (readable back by `rfog analyze --linearize` and `plan.linearize`).
+    Toml,
+    /// JSON (readable back too).
+    Json,
+    /// CSV rows with `#` metadata lines.
+    Csv,
+    /// A C99 header with the arrays and the interpolation.
+    CHeader,
+}
+
+/// The table in `format`.
+pub fn render_table(table: &CompensationTable, format: TableFormat) -> String {
+    match format {
+        TableFormat::Toml => toml::to_string(table).expect("a table serializes"),
+        TableFormat::Json => {
+            serde_json::to_string_pretty(table).expect("a table serializes") + "\n"
+        }
+        TableFormat::Csv => to_csv(table),
+        TableFormat::CHeader => to_c_header(table),
+    }
+}
+
+/// Reads a table written as TOML or JSON (`.json` files as JSON, the rest as TOML) and checks it.
+pub fn read_table(path: &Path) -> Result<CompensationTable, LinearizeError> {
+    let text = std::fs::read_to_string(path).map_err(|source| LinearizeError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let parse_error = |message: String| LinearizeError::Parse {
+        path: path.to_owned(),
+        message,
+    };
+    let table: CompensationTable = if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text).map_err(|e| parse_error(e.to_string()))?
+    } else {
+        toml::from_str(&text).map_err(|e| parse_error(e.to_string().trim_end().to_owned()))?
+    };
+    table
+        .validate()
+        .map_err(|source| LinearizeError::Analysis {
+            what: path.display().to_string(),
+            source,
+        })?;
+    Ok(table)
+}
+
+/// The calibration points of a run: every plateau of `method`, all groups pooled.
+pub fn calibration_points(
+    results: &RunResults,
+    method: Method,
+) -> Result<Vec<CalibrationPoint>, LinearizeError> {
+    let points: Vec<CalibrationPoint> = results
+        .methods
+        .iter()
+        .filter(|m| m.method == method)
+        .flat_map(|m| &m.groups)
+        .flat_map(|g| &g.plateaus)
+        .map(|p| CalibrationPoint {
+            rate_deg_s: p.rate_deg_s,
+            output: p.mean,
+        })
+        .collect();
+    if points.is_empty() {
+        return Err(LinearizeError::NoPoints {
+            run: results.run.run_id.clone(),
+            method: method.name(),
+        });
+    }
+    Ok(points)
+}
+
+/// How a table was applied to a run (in `results.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LinearizationApplied {
+    /// The table file.
+    pub table: PathBuf,
+    /// Its curve.
+    pub model: String,
+    /// Its fixed-point word length, when the DSP's integer arithmetic was applied.
+    pub word_bits: Option<u32>,
+    /// The table's temperature against the run's (`plan.temperature_c`).
+    pub temperature: TemperatureCheck,
+}
+
+/// The scale-factor fit of a group's rate steps with every sample passed through the table
+/// (its fixed-point arithmetic when it has one), as the gyro's DSP would output them.
+pub(crate) fn linearized_fit(
+    table: &CompensationTable,
+    steps: &[&&RecordedStep],
+    fit: &FitOptions,
+) -> Result<ScaleFactorResult, rfog_analysis::AnalysisError> {
+    let options = PlateauOptions::default();
+    let points = steps
+        .iter()
+        .map(|s| {
+            let output: Vec<f64> = s.output.iter().map(|&f| table.dsp_output(f)).collect();
+            plateau(&output, Clock::Stamped(&s.time_s), s.rate_deg_s, &options)
+                .map(|p| Point::from(&p))
+        })
+        .collect::<Result<Vec<Point>, _>>()?;
+    scale_factor(&points, fit)
+}
