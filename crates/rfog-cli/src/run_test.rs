@@ -268,6 +268,22 @@ fn print_comparison(results: &RunResults) {
             100.0 * c.nonlinearity_turntable
         );
     }
+    if let Some(l) = &results.linearization {
+        for m in &results.methods {
+            if let Some(after) = m.average.nonlinearity_linearized {
+                println!(
+                    "{} nonlinearity after linearization ({}): {:.1} ppm (before {:.1} ppm)",
+                    m.method.name(),
+                    l.model,
+                    after * 1e6,
+                    m.average.nonlinearity * 1e6
+                );
+            }
+        }
+        if let Some(w) = &l.temperature.warning {
+            println!("warning: {w}");
+        }
+    }
     for check in results.checks.iter().filter(|c| !c.pass) {
         println!(
             "FAIL {}: {} is not {} {}",
