@@ -501,6 +501,19 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     {
         bail!("--latitude-deg {lat}: a latitude lies between -90 and 90 degrees");
     }
+    if let [file] = &args.files[..] {
+        if let Some(dir) = crate::analyze_run::run_dir_of(file) {
+            if args.linearize.is_some() {
+                bail!(
+                    "{}: --linearize applies to logs; a run applies a table through its plan \
+                     (plan.linearize = \"TABLE\"), and its results and report show the NL \
+                     before and after",
+                    file.display()
+                );
+            }
+            return crate::analyze_run::analyze(dir, args.format);
+        }
+    }
     let compensation = args
         .linearize
         .as_deref()
