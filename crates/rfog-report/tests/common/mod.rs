@@ -136,6 +136,7 @@ fn method(index: usize, noise: &mut Noise, sequence: &mut Vec<SequenceStep>) -> 
                     k_positive_per_deg_s: Some(k * (1.0 + 1e-4)),
                     k_negative_per_deg_s: Some(k * (1.0 - 1e-4)),
                     asymmetry_fraction: Some(2e-4),
+                    linearized: None,
                 },
             }
         })
@@ -256,5 +257,6 @@ pub fn paper_model() -> ReportModel {
         checks,
         pass: Some(true),
         runs_compared: Vec::new(),
+        linearization: None,
     }
 }
