@@ -238,17 +238,19 @@ fn instruments(addresses: &[String]) -> Vec<String> {
         .collect()
 }
 
-/// One turntable run behind emulators whose table drops out of rate mode at command line
-/// `line`; the run's journal and results.
-fn table_fault_run(line: u64) -> (Output, Vec<serde_json::Value>, Option<serde_json::Value>) {
-    let fault = format!("error-at={line}");
-    let (mut emulator, addresses) = emulate(&["--table-fault", &fault]);
+/// One run of `method` on the short plan behind `rfog emulate bench EMULATOR_ARGS`: its output,
+/// journal and results (when it wrote them).
+fn instruments_run(
+    emulator_args: &[&str],
+    method: &str,
+) -> (Output, Vec<serde_json::Value>, Option<serde_json::Value>) {
+    let (mut emulator, addresses) = emulate(emulator_args);
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
     let mut args = paper_test(tmp.path(), &db, &SHORT);
     args.extend([
         "--set".into(),
-        "plan.methods=[\"turntable\"]".into(),
+        format!("plan.methods=[\"{method}\"]"),
         "-q".into(),
     ]);
     args.extend(instruments(&addresses));
@@ -259,6 +261,12 @@ fn table_fault_run(line: u64) -> (Output, Vec<serde_json::Value>, Option<serde_j
     let results = dir.join("results.json");
     let results = results.is_file().then(|| json_file(&results));
     (out, journal(&dir), results)
+}
+
+/// One turntable run behind emulators whose table drops out of rate mode at command line
+/// `line`.
+fn table_fault_run(line: u64) -> (Output, Vec<serde_json::Value>, Option<serde_json::Value>) {
+    instruments_run(&["--table-fault", &format!("error-at={line}")], "turntable")
 }
 
 #[test]
@@ -313,26 +321,14 @@ fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
 
 #[test]
 fn a_link_that_loses_half_its_frames_fails_the_run_and_says_so() {
-    let (mut emulator, addresses) = emulate(&["--drop-every", "2"]);
-    let tmp = tempfile::tempdir().unwrap();
-    let db = tmp.path().join("h.sqlite");
-    let mut args = paper_test(tmp.path(), &db, &SHORT);
-    args.extend([
-        "--set".into(),
-        "plan.methods=[\"equivalent\"]".into(),
-        "-q".into(),
-    ]);
-    args.extend(instruments(&addresses));
-    let out = rfog().args(&args).output().unwrap();
-    let _ = emulator.kill();
-    let _ = emulator.wait();
+    let (out, _, results) = instruments_run(&["--drop-every", "2"], "equivalent");
     assert!(!out.status.success(), "{}", text(&out));
     let t = text(&out);
     assert!(
         t.contains("verdict: FAIL") && t.contains("samples lost"),
         "{t}"
     );
-    let r = json_file(&only_run_dir(tmp.path()).join("results.json"));
+    let r = results.expect("a failed verdict still has its results");
     assert_eq!(r["pass"], false);
     let quality = r["methods"][0]["groups"][0]["quality"].as_array().unwrap();
     for q in quality {
