@@ -19,6 +19,31 @@ pub const MIN_EDF: f64 = 10.0;
 /// Largest distance of a segment's log-log slope from ±1/2.
 pub const SLOPE_TOLERANCE: f64 = 0.2;
 
+/// Seconds per hour: a rate in °/s times this is °/h.
+pub const SECONDS_PER_HOUR: f64 = 3600.0;
+/// √(s/h): an angle random walk in °/√s times this is °/√h.
+pub const SQRT_SECONDS_PER_HOUR: f64 = 60.0;
+/// (s/h)^1.5: a rate random walk in °/s/√s times this is °/h/√h.
+pub const SECONDS_PER_HOUR_POW_1_5: f64 = 216_000.0;
+/// The flat part of σ(τ) that a bias instability B makes, as a multiple of B: √(2·ln2/π)
+/// (IEEE Std 952, Annex C).
+pub const BIAS_INSTABILITY_FACTOR: f64 = 0.664;
+
+/// σ(τ) of an angle random walk N (°/√h), °/h: N/√τ with τ in hours.
+pub fn arw_sigma_deg_h(n_deg_sqrt_h: f64, tau_s: f64) -> f64 {
+    SQRT_SECONDS_PER_HOUR * n_deg_sqrt_h / tau_s.sqrt()
+}
+
+/// σ(τ) of a bias instability B (°/h), °/h: the flat 0.664·B.
+pub fn bias_instability_sigma_deg_h(b_deg_h: f64) -> f64 {
+    BIAS_INSTABILITY_FACTOR * b_deg_h
+}
+
+/// σ(τ) of a rate random walk K (°/h/√h), °/h: K·√(τ/3) with τ in hours.
+pub fn rrw_sigma_deg_h(k_deg_h_sqrt_h: f64, tau_s: f64) -> f64 {
+    k_deg_h_sqrt_h * (tau_s / 3.0).sqrt() / SQRT_SECONDS_PER_HOUR
+}
+
 /// One term with the τ range it was read from.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Term {
@@ -95,7 +120,7 @@ pub fn noise_terms(curve: &AllanResult) -> Result<NoiseTerms> {
         let t = read_line(&taus, &sigma, a, b, -0.5, 1.0);
         // °/s at τ = 1 s is °/√s; ×60 gives °/√h.
         Term {
-            value: t.value * 60.0,
+            value: t.value * SQRT_SECONDS_PER_HOUR,
             ..t
         }
     });
@@ -103,7 +128,7 @@ pub fn noise_terms(curve: &AllanResult) -> Result<NoiseTerms> {
         let t = read_line(&taus, &sigma, a, b, 0.5, 3.0);
         // °/s/√s ×3600^1.5 gives °/h/√h.
         Term {
-            value: t.value * 216_000.0,
+            value: t.value * SECONDS_PER_HOUR_POW_1_5,
             ..t
         }
     });
@@ -113,7 +138,7 @@ pub fn noise_terms(curve: &AllanResult) -> Result<NoiseTerms> {
         .min_by(|a, b| a.1.total_cmp(b.1))
         .filter(|&(i, _)| i + 1 < sigma.len())
         .map(|(i, &s)| Term {
-            value: s / 0.664 * 3600.0,
+            value: s / BIAS_INSTABILITY_FACTOR * SECONDS_PER_HOUR,
             tau_from_s: taus[i],
             tau_to_s: taus[i],
         });
@@ -216,7 +241,7 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
                 "no τ^−1/2 region: σ(τ) falls as τ^{} over {span}{shape}",
                 format!("{slope:.1}").replace('-', "−")
             ),
-            upper_bound: Some(bound(&|t, s| s * t.sqrt() * 60.0)),
+            upper_bound: Some(bound(&|t, s| s * t.sqrt() * SQRT_SECONDS_PER_HOUR)),
         });
     let bias = terms.bias_instability_deg_h.is_none().then(|| AbsentTerm {
         reason: if still_falling {
@@ -224,7 +249,9 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
         } else {
             format!("no minimum of σ(τ) before the last usable τ over {span}")
         },
-        upper_bound: Some(bound(&|_, s| s / 0.664 * 3600.0)),
+        upper_bound: Some(bound(&|_, s| {
+            s / BIAS_INSTABILITY_FACTOR * SECONDS_PER_HOUR
+        })),
     });
     let rrw = terms
         .rate_random_walk_deg_h_sqrt_h
@@ -235,7 +262,9 @@ pub fn absent_terms(curve: &AllanResult, terms: &NoiseTerms) -> AbsentTerms {
             } else {
                 format!("no τ^+1/2 region after the minimum over {span}")
             },
-            upper_bound: Some(bound(&|t, s| s * (3.0 / t).sqrt() * 216_000.0)),
+            upper_bound: Some(bound(&|t, s| {
+                s * (3.0 / t).sqrt() * SECONDS_PER_HOUR_POW_1_5
+            })),
         });
     AbsentTerms {
         angle_random_walk: arw,
@@ -319,7 +348,14 @@ mod tests {
         let taus: Vec<f64> = (0..30).map(|i| 0.01 * 2f64.powi(i)).collect();
         let dev: Vec<f64> = taus
             .iter()
-            .map(|&t| (n * n / t + (0.664 * b).powi(2) + k * k * t / 3.0).sqrt())
+            .map(|&t| {
+                // The three terms in °/s (N in °/√s, B in °/s, K in °/s/√s).
+                let h = SECONDS_PER_HOUR;
+                let arw = arw_sigma_deg_h(n * SQRT_SECONDS_PER_HOUR, t) / h;
+                let bi = bias_instability_sigma_deg_h(b * h) / h;
+                let rrw = rrw_sigma_deg_h(k * SECONDS_PER_HOUR_POW_1_5, t) / h;
+                (arw * arw + bi * bi + rrw * rrw).sqrt()
+            })
             .collect();
         let len = taus.len();
         AllanResult {

@@ -7,6 +7,7 @@ use crate::chart::{Axis, Chart, ErrorBar, MarkerBand, Series, StepMarker, Style}
 use crate::format::{fixed, significant};
 use crate::model::{ReportModel, StaticReading};
 use crate::scale::ScaleKind;
+use rfog_analysis::noise_terms::{arw_sigma_deg_h, bias_instability_sigma_deg_h, rrw_sigma_deg_h};
 
 fn axis(label: String, kind: ScaleKind) -> Axis {
     Axis { label, kind }
@@ -223,15 +224,15 @@ pub fn allan_plot(model: &ReportModel) -> Option<Chart> {
         if lo < hi {
             if let Some(n) = noise.arw_deg_sqrt_h {
                 let name = format!("ARW N = {} °/√h (slope −1/2)", significant(n, 3));
-                all.push(slope(name, &|tau| 60.0 * n / tau.sqrt()));
+                all.push(slope(name, &|tau| arw_sigma_deg_h(n, tau)));
             }
             if let Some(b) = noise.bias_instability_deg_h {
                 let name = format!("bias instability B = {} °/h (0.664·B)", significant(b, 3));
-                all.push(slope(name, &|_| 0.664 * b));
+                all.push(slope(name, &|_| bias_instability_sigma_deg_h(b)));
             }
             if let Some(k) = noise.rrw_deg_h_sqrt_h {
                 let name = format!("RRW K = {} °/h/√h (slope +1/2)", significant(k, 3));
-                all.push(slope(name, &|tau| k * (tau / 3.0).sqrt() / 60.0));
+                all.push(slope(name, &|tau| rrw_sigma_deg_h(k, tau)));
             }
         }
     }

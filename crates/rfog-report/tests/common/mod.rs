@@ -2,6 +2,7 @@
 //! deterministically, shared by the report tests.
 #![allow(dead_code)] // each test file uses its part
 
+use rfog_analysis::noise_terms;
 use rfog_report::model::*;
 
 /// A small deterministic generator (xorshift64*), so the fixture is the same everywhere.
@@ -161,9 +162,9 @@ fn static_reading(label: &str, arw: f64, bi: f64, rrw: f64) -> StaticReading {
     let allan = (0..=16)
         .map(|i| {
             let tau_s = 0.1 * 10f64.powf(f64::from(i) / 4.0);
-            let white = 60.0 * arw / tau_s.sqrt();
-            let flat = 0.664 * bi;
-            let walk = rrw * (tau_s / 3.0).sqrt() / 60.0;
+            let white = noise_terms::arw_sigma_deg_h(arw, tau_s);
+            let flat = noise_terms::bias_instability_sigma_deg_h(bi);
+            let walk = noise_terms::rrw_sigma_deg_h(rrw, tau_s);
             let adev = (white * white + flat * flat + walk * walk).sqrt();
             let half_width = adev / (3600.0 / tau_s).sqrt();
             AllanPoint {
