@@ -13,7 +13,7 @@ use rfog_analysis::{
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::table::{check_value, is_npy, Npy, Table};
+use crate::log_table::{check_value, is_npy, Npy, Table};
 use rfog_physics::units::Shown;
 
 /// Deviation kinds on the command line.

@@ -17,7 +17,7 @@ use rfog_run::results::{scale_factor_significance, GroupResults, MIN_SCALE_FACTO
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::table::{check_value, Table};
+use crate::log_table::{check_value, Table};
 
 /// Arguments of `rfog analyze`.
 #[derive(Debug, Args)]

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rfog_history::{History, RunRecord, Trend};
+use rfog_history::{History, HistoryRun, Trend};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
@@ -35,7 +35,7 @@ pub struct HistoryArgs {
 #[derive(Debug, Serialize)]
 struct Output {
     db: PathBuf,
-    runs: Vec<RunRecord>,
+    runs: Vec<HistoryRun>,
     trends: Vec<Trend>,
 }
 
@@ -87,7 +87,7 @@ fn opt(x: Option<f64>, decimals: usize) -> String {
 
 /// One row per run and method (the method's result over its groups); a run without results
 /// gets one row with empty result cells.
-fn run_rows(runs: &[RunRecord]) -> Vec<Vec<String>> {
+fn run_rows(runs: &[HistoryRun]) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
     for r in runs {
         let head = vec![

@@ -14,11 +14,11 @@ mod compare;
 mod emulate;
 mod history;
 mod linearize;
+mod log_table;
 mod report;
 mod run_test;
 mod saw;
 mod simulate;
-mod table;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
 /// equivalent-rate method beside the rate table, on a digital twin or real instruments.

@@ -11,7 +11,7 @@ use clap::Args;
 use rfog_run::lock::{lock_run_dir, RunLock};
 use rfog_run::plan::LoadedPlan;
 use rfog_run::results::{write_results, MethodResults, RunResults};
-use rfog_run::run_dir::{Phase, StepKind};
+use rfog_run::run_dir::{StepKind, StepPhase};
 use rfog_run::{attempt_seed, next_attempt, read_journal, stored_plan, JournalEvent};
 use rfog_station::bench_spec::{BenchKind, BenchSpec};
 use rfog_station::runner::{new_run, resume_run, RunError};
@@ -107,9 +107,9 @@ impl Progress for ProgressPrinter {
             );
         } else if self.live {
             let phase = match p.phase {
-                Phase::Transition => "table",
-                Phase::Settle => "settle",
-                Phase::Dwell => "dwell",
+                StepPhase::Transition => "table",
+                StepPhase::Settle => "settle",
+                StepPhase::Dwell => "dwell",
             };
             eprint!(
                 "\r\x1b[2K{head}  {phase} {}/{}  mean {:.2}",

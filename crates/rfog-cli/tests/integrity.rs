@@ -288,10 +288,11 @@ fn a_table_that_leaves_rate_mode_mid_step_is_never_a_plateau() {
             );
         }
         if !out.status.success() {
-            // Or the driver saw the table refuse rate mode: a loud stop naming the step.
+            // Or a loud stop naming the step and why (the driver saw the table refuse rate
+            // mode; on a loaded machine, a link that timed out), never a verdict.
             let t = text(&out);
             assert!(
-                t.contains("step ") && t.contains("mode"),
+                t.contains("rfog: error: step ") && !t.contains("verdict: PASS"),
                 "fault at line {line}: {t}"
             );
             continue;

@@ -20,7 +20,7 @@ mod schema;
 mod trend;
 
 pub use from_run::{record_progress, record_run, result_rows, RecordError, Recorded};
-pub use records::{MethodResult, NewRun, Point, RunId, RunRecord};
+pub use records::{HistoryRun, MethodResult, NewRun, Point, RunId};
 pub use rfog_run::RunStatus;
 pub use schema::SCHEMA_VERSION;
 pub use trend::{Trend, TrendPoint};
@@ -314,7 +314,7 @@ impl History {
     }
 
     /// The runs, oldest first, of one gyro or (`None`) of all, with their results.
-    pub fn runs(&self, gyro_serial: Option<&str>) -> Result<Vec<RunRecord>> {
+    pub fn runs(&self, gyro_serial: Option<&str>) -> Result<Vec<HistoryRun>> {
         let rows = self
             .query_runs(gyro_serial)
             .map_err(self.sqlite("cannot list the runs"))?;
@@ -327,7 +327,7 @@ impl History {
                         message: format!("unknown status {status:?}"),
                     })?;
                 let results = self.results(record.id)?;
-                Ok(RunRecord {
+                Ok(HistoryRun {
                     status,
                     results,
                     ..record
@@ -337,7 +337,7 @@ impl History {
     }
 
     /// Rows of `runs` with the status still as text.
-    fn query_runs(&self, gyro_serial: Option<&str>) -> rusqlite::Result<Vec<(RunRecord, String)>> {
+    fn query_runs(&self, gyro_serial: Option<&str>) -> rusqlite::Result<Vec<(HistoryRun, String)>> {
         let mut stmt = self.conn.prepare(
             "SELECT id, run_uid, gyro_serial, plan_hash, config_hash, rfog_version, seed, bench,
                 run_dir, status, started_at, finished_at, message,
@@ -345,7 +345,7 @@ impl History {
              FROM runs WHERE ?1 IS NULL OR gyro_serial = ?1 ORDER BY id",
         )?;
         let rows = stmt.query_map([gyro_serial], |r| {
-            let record = RunRecord {
+            let record = HistoryRun {
                 id: RunId(r.get(0)?),
                 run: NewRun {
                     run_uid: r.get(1)?,

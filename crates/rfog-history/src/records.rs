@@ -84,7 +84,7 @@ pub struct MethodResult {
 
 /// A run as stored, with what it has recorded so far.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunRecord {
+pub struct HistoryRun {
     /// Row id.
     pub id: RunId,
     /// What was known when it began.

@@ -6,7 +6,7 @@ use numpy::IntoPyArray;
 use pyo3::exceptions::PyOSError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rfog_run::run_dir::{read_checked_plan, read_journal, read_samples, Phase, RunDirError};
+use rfog_run::run_dir::{read_checked_plan, read_journal, read_samples, RunDirError, StepPhase};
 use rfog_run::stored::stored_plan;
 use rfog_run::{current_results, journal_status, Method};
 
@@ -36,8 +36,8 @@ struct Samples {
 
 /// Method names by the codes of the `method` column.
 const METHODS: [Method; 2] = [Method::Equivalent, Method::Turntable];
-/// Phase names by the codes of the `phase` column.
-const PHASES: [Phase; 3] = [Phase::Transition, Phase::Settle, Phase::Dwell];
+/// StepPhase names by the codes of the `phase` column.
+const PHASES: [StepPhase; 3] = [StepPhase::Transition, StepPhase::Settle, StepPhase::Dwell];
 
 /// Everything in the run directory `path`, read without writing anything: the record, the
 /// stored plan (checked against its hash), the journal, how the run ended, the samples as

@@ -2,57 +2,9 @@
 //! method, the averages, and the deviation between the methods. Made from report models, so
 //! `rfog compare`, its JSON and the report's section across runs show the same numbers.
 
-use serde::{Deserialize, Serialize};
-
 use crate::format::{fixed, significant};
-use crate::model::{MethodDeviation, ReportModel};
-
-/// One run's column block of Table 2.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RunComparison {
-    /// The run, as its identifier (run directory name) or path.
-    pub run: String,
-    /// Serial number of the gyro.
-    pub gyro_serial: String,
-    /// How the run ended (`completed`, `incomplete`, ...), when known.
-    #[serde(default)]
-    pub status: Option<String>,
-    /// Each method.
-    pub methods: Vec<MethodComparison>,
-    /// Deviation of K between the methods.
-    #[serde(default)]
-    pub deviations: Vec<MethodDeviation>,
-}
-
-/// One method of one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MethodComparison {
-    /// `equivalent` or `turntable`.
-    pub method: String,
-    /// Each group.
-    pub groups: Vec<GroupComparison>,
-    /// Mean K over the groups, output units per °/s.
-    pub scale_factor_per_deg_s: f64,
-    /// Mean nonlinearity (paper eq. 10) over the groups, a fraction.
-    pub nonlinearity_fraction: f64,
-    /// Repeatability of K over the groups, ppm.
-    #[serde(default)]
-    pub repeatability_ppm: Option<f64>,
-}
-
-/// One group of one method.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GroupComparison {
-    /// Group number, from 1.
-    pub group: u32,
-    /// K, output units per °/s.
-    pub scale_factor_per_deg_s: f64,
-    /// Nonlinearity (paper eq. 10), a fraction.
-    pub nonlinearity_fraction: f64,
-}
+use crate::model::ReportModel;
+pub use crate::model::{GroupComparison, MethodComparison, RunComparison};
 
 impl RunComparison {
     /// Table 2 of the run that `model` reports, named `run`.

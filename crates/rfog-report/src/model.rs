@@ -1,5 +1,6 @@
-//! The plain data a report is made from. The caller (the station, from a run directory) fills
-//! it; nothing here is computed from samples except what the plots draw.
+//! The plain data a report is made from. [`crate::run`] fills it from a run directory (and
+//! [`crate::compare`] makes Table 2 from it); nothing here is computed from samples except what
+//! the plots draw.
 //!
 //! Output values are in the gyro's output unit ([`Conditions::output_unit`]); rates in °/s;
 //! noise in °/h and its IEEE 952 units.
@@ -35,7 +36,7 @@ pub struct ReportModel {
     /// Table 2 of this run beside other runs (the report's comparison across runs); empty for
     /// none.
     #[serde(default)]
-    pub runs_compared: Vec<crate::compare::RunComparison>,
+    pub runs_compared: Vec<RunComparison>,
     /// The compensation table applied to the output, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linearization: Option<Linearization>,
@@ -376,4 +377,51 @@ pub struct LinkQuality {
     pub resync_bytes: u64,
     /// Times the step was started over because the bench lost its input.
     pub retries: u32,
+}
+
+/// One run's column block of Table 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunComparison {
+    /// The run, as its identifier (run directory name) or path.
+    pub run: String,
+    /// Serial number of the gyro.
+    pub gyro_serial: String,
+    /// How the run ended (`completed`, `incomplete`, ...), when known.
+    #[serde(default)]
+    pub status: Option<String>,
+    /// Each method.
+    pub methods: Vec<MethodComparison>,
+    /// Deviation of K between the methods.
+    #[serde(default)]
+    pub deviations: Vec<MethodDeviation>,
+}
+
+/// One method of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodComparison {
+    /// `equivalent` or `turntable`.
+    pub method: String,
+    /// Each group.
+    pub groups: Vec<GroupComparison>,
+    /// Mean K over the groups, output units per °/s.
+    pub scale_factor_per_deg_s: f64,
+    /// Mean nonlinearity (paper eq. 10) over the groups, a fraction.
+    pub nonlinearity_fraction: f64,
+    /// Repeatability of K over the groups, ppm.
+    #[serde(default)]
+    pub repeatability_ppm: Option<f64>,
+}
+
+/// One group of one method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupComparison {
+    /// Group number, from 1.
+    pub group: u32,
+    /// K, output units per °/s.
+    pub scale_factor_per_deg_s: f64,
+    /// Nonlinearity (paper eq. 10), a fraction.
+    pub nonlinearity_fraction: f64,
 }

@@ -15,7 +15,7 @@ use rfog_physics::Ramp;
 use rfog_run::plan::{LoadedPlan, Method};
 use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
 use rfog_run::run_dir::{
-    read_journal, read_samples, JournalEvent, Phase, RunDirError, RunRecord, StepKind, RUN_FILE,
+    read_journal, read_samples, JournalEvent, RunDirError, RunRecord, StepKind, StepPhase, RUN_FILE,
 };
 use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
@@ -65,7 +65,7 @@ struct StepTrace {
     kind: Option<StepKind>,
     rate_deg_s: f64,
     /// `(gyro time s, output, phase)`.
-    samples: Vec<(f64, f64, Phase)>,
+    samples: Vec<(f64, f64, StepPhase)>,
 }
 
 /// Each step's samples, by step index.
@@ -128,7 +128,7 @@ fn method_trace(
         for &(time_s, output, phase) in &step.samples {
             let t = start_s + (time_s - first);
             trace.samples.push([t, output]);
-            if phase == Phase::Dwell {
+            if phase == StepPhase::Dwell {
                 let w = dwell.get_or_insert((t, t));
                 w.1 = t + sample_interval_s;
             }

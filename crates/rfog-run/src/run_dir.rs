@@ -143,7 +143,7 @@ pub enum StepKind {
 /// The sampling phase within a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Phase {
+pub enum StepPhase {
     /// Waiting for the table to reach the rate.
     Transition,
     /// Settling (dropped from the plateau).
@@ -152,19 +152,19 @@ pub enum Phase {
     Dwell,
 }
 
-impl Phase {
+impl StepPhase {
     /// Name as written in `samples.csv`.
     pub fn name(self) -> &'static str {
         match self {
-            Phase::Transition => "transition",
-            Phase::Settle => "settle",
-            Phase::Dwell => "dwell",
+            StepPhase::Transition => "transition",
+            StepPhase::Settle => "settle",
+            StepPhase::Dwell => "dwell",
         }
     }
 
     /// The phase of a name in `samples.csv`.
     pub fn from_name(name: &str) -> Option<Self> {
-        [Phase::Transition, Phase::Settle, Phase::Dwell]
+        [StepPhase::Transition, StepPhase::Settle, StepPhase::Dwell]
             .into_iter()
             .find(|p| p.name() == name)
     }
@@ -294,8 +294,8 @@ pub struct SampleTag {
     pub group: u32,
     /// Commanded rate, °/s.
     pub rate_deg_s: f64,
-    /// Phase.
-    pub phase: Phase,
+    /// StepPhase.
+    pub phase: StepPhase,
     /// Attempt (1 for the first run, +1 per resume).
     pub attempt: u32,
 }
@@ -533,7 +533,7 @@ impl SampleRow {
                     .ok_or_else(|| format!("bad method {method:?}"))?,
                 group: num("group", group)?,
                 rate_deg_s: num("rate_deg_s", rate_deg_s)?,
-                phase: Phase::from_name(phase).ok_or_else(|| format!("bad phase {phase:?}"))?,
+                phase: StepPhase::from_name(phase).ok_or_else(|| format!("bad phase {phase:?}"))?,
                 attempt: num("attempt", attempt)?,
             },
             counter: num("counter", counter)?,

@@ -5,8 +5,8 @@ use std::path::Path;
 
 use crate::plan::{load_plan, LoadedPlan, Method};
 use crate::run_dir::{
-    read_checked_plan, read_journal, read_samples, JournalEvent, LinkStats, Phase, RunDirError,
-    RunRecord, StepId, StepKind, PLAN_FILE,
+    read_checked_plan, read_journal, read_samples, JournalEvent, LinkStats, RunDirError, RunRecord,
+    StepId, StepKind, StepPhase, PLAN_FILE,
 };
 
 /// The plan stored in a run directory, after checking it against the recorded hash.
@@ -76,7 +76,7 @@ pub fn recorded_steps(dir: &Path) -> Result<Vec<RecordedStep>, RunDirError> {
         }
     }
     read_samples(dir, |row| {
-        if row.tag.phase != Phase::Dwell {
+        if row.tag.phase != StepPhase::Dwell {
             return;
         }
         if let Some((want, s)) = steps.get_mut(&row.tag.step) {
@@ -97,7 +97,7 @@ pub fn steps_from_samples(dir: &Path, plan: &LoadedPlan) -> Result<Vec<RecordedS
     let plan_steps = crate::steps::step_list(plan);
     let mut steps: HashMap<usize, (u32, RecordedStep)> = HashMap::new();
     read_samples(dir, |row| {
-        if row.tag.phase != Phase::Dwell {
+        if row.tag.phase != StepPhase::Dwell {
             return;
         }
         let Some(planned) = plan_steps.get(row.tag.step) else {

@@ -11,7 +11,8 @@ use crate::sg::RampSource;
 use crate::table::RateTable;
 use rfog_physics::SawtoothSetting;
 use rfog_run::run_dir::{
-    utc_now, Identities, JournalEvent, Phase, RunDir, RunDirError, SampleTag, StepKind, StepStats,
+    utc_now, Identities, JournalEvent, RunDir, RunDirError, SampleTag, StepKind, StepPhase,
+    StepStats,
 };
 use rfog_run::steps::{step_list, StepPlan};
 use rfog_run::{GyroSample, LoadedPlan, Method};
@@ -91,8 +92,8 @@ pub struct StepProgress<'a> {
     pub step: &'a StepPlan,
     /// Steps in the run.
     pub total_steps: usize,
-    /// Phase under way.
-    pub phase: Phase,
+    /// StepPhase under way.
+    pub phase: StepPhase,
     /// Samples of this phase so far.
     pub samples_done: usize,
     /// Samples this phase needs (for the transition: the timeout).
@@ -298,7 +299,7 @@ fn run_step(
         method: step.method,
         group: step.group,
         rate_deg_s: step.rate_deg_s,
-        phase: Phase::Transition,
+        phase: StepPhase::Transition,
         attempt,
     };
     let mut running = Running::default();
@@ -375,7 +376,7 @@ fn run_step(
             run.record(&tag, &mut buffer, rate_hz)?;
             waited += chunk;
             report(
-                Phase::Transition,
+                StepPhase::Transition,
                 waited,
                 limit,
                 running.stats(),
@@ -398,10 +399,13 @@ fn run_step(
     // read after every chunk (a table that left rate mode reads off its rate), the generator's
     // settings are read back at the start and the end of the dwell.
     let mut link_at_dwell = bench.gyro.link_stats();
-    for (phase, seconds) in [(Phase::Settle, step.settle_s), (Phase::Dwell, step.dwell_s)] {
+    for (phase, seconds) in [
+        (StepPhase::Settle, step.settle_s),
+        (StepPhase::Dwell, step.dwell_s),
+    ] {
         tag.phase = phase;
         let total = plan.samples_in(seconds);
-        if phase == Phase::Dwell {
+        if phase == StepPhase::Dwell {
             if let Some(lost) = confirm_input(bench, step, &setting, table_target_deg_s, ctx)? {
                 return Ok(StepEnd::InputLost(lost));
             }
@@ -414,7 +418,7 @@ fn run_step(
             buffer.clear();
             bench.gyro.read(&mut buffer, n).map_err(station)?;
             run.record(&tag, &mut buffer, rate_hz)?;
-            if phase == Phase::Dwell {
+            if phase == StepPhase::Dwell {
                 buffer.iter().for_each(|s| running.push(s));
             }
             got += n;
@@ -437,7 +441,14 @@ fn run_step(
         utc: utc_now(),
     })?;
     let total = plan.samples_in(step.dwell_s);
-    report(Phase::Dwell, total, total, running.stats(), true, progress);
+    report(
+        StepPhase::Dwell,
+        total,
+        total,
+        running.stats(),
+        true,
+        progress,
+    );
     progress.journaled(run.path());
     Ok(StepEnd::Done)
 }
