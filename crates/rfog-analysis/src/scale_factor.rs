@@ -102,6 +102,27 @@ pub struct ScaleFactorResult {
     pub points: Vec<PointResult>,
 }
 
+/// Smallest |K|/u(K) a fit must show to be a scale factor at all: below it the output does not
+/// follow the rate (a dead or frozen gyro, a stopped table), whatever the fit says.
+pub const MIN_SCALE_FACTOR_SIGNIFICANCE: f64 = 10.0;
+
+/// |K|/u(K): u(K) is the larger of the fit's standard error and the plateau noise's share of
+/// it (σ of the plateau means over the rate spread). NaN when both K and u(K) are 0 (a constant
+/// output); infinite for a noise-free linear output.
+pub fn scale_factor_significance(plateaus: &[Plateau], fit: &ScaleFactorResult) -> f64 {
+    let rates: Vec<f64> = plateaus.iter().map(|p| p.rate_deg_s).collect();
+    let mean_rate = rates.iter().sum::<f64>() / rates.len().max(1) as f64;
+    let sxx: f64 = rates.iter().map(|r| (r - mean_rate).powi(2)).sum();
+    let mean_variance = plateaus
+        .iter()
+        .map(|p| p.std.powi(2) / p.n.max(1) as f64)
+        .sum::<f64>()
+        / plateaus.len().max(1) as f64;
+    let u_noise = (mean_variance / sxx).sqrt();
+    let u_fit = fit.scale_factor_std.unwrap_or(0.0);
+    fit.scale_factor.abs() / u_fit.max(u_noise)
+}
+
 /// Fits F = K·Ω + F0 over the points and derives nonlinearity and asymmetry.
 pub fn scale_factor(points: &[Point], options: &FitOptions) -> Result<ScaleFactorResult> {
     if points.len() < 2 {

@@ -8,12 +8,12 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use rfog_analysis::linearize::{CalibrationPoint, CompensationTable, TemperatureCheck};
 use rfog_analysis::plateau::{detect, runs, DetectOptions};
+use rfog_analysis::scale_factor::{scale_factor_significance, MIN_SCALE_FACTOR_SIGNIFICANCE};
 use rfog_analysis::{
     plateau, repeatability, scale_factor, Clock, FitOptions, Plateau, PlateauOptions, Point,
     Repeatability, ScaleFactorResult,
 };
 use rfog_physics::units::{earth_rate_vertical_deg_s, Shown};
-use rfog_run::results::{scale_factor_significance, GroupResults, MIN_SCALE_FACTOR_SIGNIFICANCE};
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
@@ -341,17 +341,8 @@ fn refuse_constant_output(
     plateaus: &[(usize, Plateau)],
     fit: &ScaleFactorResult,
 ) -> Result<()> {
-    let group = GroupResults {
-        group: 1,
-        scale_factor: fit.scale_factor,
-        nonlinearity: fit.nonlinearity,
-        asymmetry: fit.asymmetry,
-        plateaus: plateaus.iter().map(|(_, p)| p.clone()).collect(),
-        fit: fit.clone(),
-        quality: Vec::new(),
-        linearized: None,
-    };
-    let significance = scale_factor_significance(&group);
+    let plateaus: Vec<Plateau> = plateaus.iter().map(|(_, p)| p.clone()).collect();
+    let significance = scale_factor_significance(&plateaus, fit);
     if significance >= MIN_SCALE_FACTOR_SIGNIFICANCE {
         return Ok(());
     }

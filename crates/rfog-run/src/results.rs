@@ -6,6 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use rfog_analysis::scale_factor::{scale_factor_significance, MIN_SCALE_FACTOR_SIGNIFICANCE};
 use rfog_analysis::{
     allan, bias_stability, noise_terms, plateau, relative_deviation, repeatability, scale_factor,
     AllanOptions, AllanResult, Clock, FitOptions, Kind, NoiseTerms, Plateau, PlateauOptions, Point,
@@ -96,28 +97,6 @@ impl PlateauQuality {
             1.0
         }
     }
-}
-
-/// Smallest |K|/u(K) a fit must show to be a scale factor at all: below it the output does not
-/// follow the rate (a dead or frozen gyro, a stopped table), whatever the fit says.
-pub const MIN_SCALE_FACTOR_SIGNIFICANCE: f64 = 10.0;
-
-/// |K|/u(K): u(K) is the larger of the fit's standard error and the plateau noise's share of
-/// it (σ of the plateau means over the rate spread). NaN when both K and u(K) are 0 (a constant
-/// output); infinite for a noise-free linear output.
-pub fn scale_factor_significance(group: &GroupResults) -> f64 {
-    let rates: Vec<f64> = group.plateaus.iter().map(|p| p.rate_deg_s).collect();
-    let mean_rate = rates.iter().sum::<f64>() / rates.len().max(1) as f64;
-    let sxx: f64 = rates.iter().map(|r| (r - mean_rate).powi(2)).sum();
-    let mean_variance = group
-        .plateaus
-        .iter()
-        .map(|p| p.std.powi(2) / p.n.max(1) as f64)
-        .sum::<f64>()
-        / group.plateaus.len().max(1) as f64;
-    let u_noise = (mean_variance / sxx).sqrt();
-    let u_fit = group.fit.scale_factor_std.unwrap_or(0.0);
-    group.scale_factor.abs() / u_fit.max(u_noise)
 }
 
 /// A static reading (no input) with its bias and noise.
@@ -471,7 +450,7 @@ fn limit_checks(
             // Sanity first: every run must pass these, limits or not.
             check(
                 format!("{what}: |K|/u(K), the output follows the rate"),
-                scale_factor_significance(g),
+                scale_factor_significance(&g.plateaus, &g.fit),
                 Bound::AtLeast,
                 MIN_SCALE_FACTOR_SIGNIFICANCE,
             );
