@@ -98,6 +98,8 @@ pub struct Gyro {
     lock_slope_per_hz: f64,
     lock_window_hz: f64,
     next_index: u64,
+    /// The input last applied.
+    input: Input,
 }
 
 /// One modulation period's results.
@@ -201,6 +203,7 @@ impl Gyro {
             lock_slope_per_hz,
             lock_window_hz: fwhm / 10.0,
             next_index: 0,
+            input: Input::None,
         };
         let warm_up = (config.simulation.warm_up_s / timing.period_s()).ceil() as u64;
         for i in 0..warm_up {
@@ -244,7 +247,13 @@ impl Gyro {
                 self.set_ramp(ramp, rate);
             }
         }
+        self.input = input;
         Ok(())
+    }
+
+    /// The input last applied (what the bench's instruments should read back).
+    pub fn input(&self) -> Input {
+        self.input
     }
 
     fn set_ramp(&mut self, ramp: Option<RampSignal>, rate_deg_s: f64) {

@@ -46,9 +46,24 @@ impl RampSource for SimGenerator {
             .map_err(StationError::Limit)
     }
 
-    /// The in-process generator is the twin's own input: it holds whatever was applied.
-    fn confirm(&mut self, _setting: &SawtoothSetting) -> Result<(), StationError> {
-        Ok(())
+    /// Reads the twin's input back: anything else driving the twin (a table command that
+    /// replaced the sawtooth) is caught as a generator that lost its setting.
+    fn confirm(&mut self, setting: &SawtoothSetting) -> Result<(), StationError> {
+        let want = match setting.ramp.symmetry_percent() {
+            Some(_) => TwinInput::Sawtooth(*setting),
+            None => TwinInput::None,
+        };
+        let found = lock(&self.twin).input();
+        if found == want {
+            Ok(())
+        } else {
+            Err(StationError::Readback {
+                address: "simulated signal generator".into(),
+                setting: "sawtooth".into(),
+                sent: format!("{want:?}"),
+                read: format!("{found:?}"),
+            })
+        }
     }
 }
 

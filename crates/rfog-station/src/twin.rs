@@ -30,6 +30,8 @@ pub trait Twin: Send {
     fn next_output(&mut self) -> f64;
     /// The table's present rate, °/s (0 when not on a table).
     fn table_rate_deg_s(&self) -> f64;
+    /// The input applied now (the simulated generator reads its setting back from it).
+    fn input(&self) -> TwinInput;
 }
 
 /// A twin shared by several instruments (generator, table, gyro output).
@@ -71,6 +73,14 @@ impl Twin for rfog_sim::Gyro {
 
     fn table_rate_deg_s(&self) -> f64 {
         rfog_sim::Gyro::table_rate_deg_s(self)
+    }
+
+    fn input(&self) -> TwinInput {
+        match rfog_sim::Gyro::input(self) {
+            rfog_sim::Input::None => TwinInput::None,
+            rfog_sim::Input::Turntable { rate_deg_s } => TwinInput::Turntable { rate_deg_s },
+            rfog_sim::Input::Sawtooth(s) => TwinInput::Sawtooth(s),
+        }
     }
 }
 

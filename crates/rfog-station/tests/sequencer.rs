@@ -220,3 +220,20 @@ fn reading_a_run_never_changes_it() {
     );
     assert_eq!(std::fs::read(dir.join("journal.jsonl")).unwrap(), journal);
 }
+
+#[test]
+fn the_simulated_generator_reads_its_setting_back_from_the_twin() {
+    use rfog_station::sg::RampSource;
+    use rfog_station::sim_bench::SimGenerator;
+    use rfog_station::twin::{drive, TwinInput};
+    let plan = short_plan(&[]);
+    let twin = LineTwin::shared();
+    let mut generator = SimGenerator::new(twin.clone(), plan.config.ramp_limits());
+    let setting = plan.sawtooth_for(20.0);
+    generator.apply(&setting).unwrap();
+    generator.confirm(&setting).unwrap();
+    // Something else drives the twin (a table command): the sawtooth is gone, and it shows.
+    drive(&twin, TwinInput::Turntable { rate_deg_s: 0.0 });
+    let lost = generator.confirm(&setting).unwrap_err().to_string();
+    assert!(lost.contains("sawtooth"), "{lost}");
+}

@@ -29,6 +29,10 @@ struct CubicGyro {
 }
 
 impl Twin for CubicGyro {
+    fn input(&self) -> TwinInput {
+        self.input
+    }
+
     fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
         self.input = input;
         Ok(())

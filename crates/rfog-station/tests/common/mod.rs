@@ -40,6 +40,10 @@ impl LineTwin {
 }
 
 impl Twin for LineTwin {
+    fn input(&self) -> TwinInput {
+        self.input
+    }
+
     fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
         self.input = input;
         Ok(())
