@@ -274,10 +274,10 @@ pub struct RunDir {
     path: PathBuf,
     samples: BufWriter<File>,
     journal: File,
-    /// The last gyro counter recorded, and what is added to the gyro's counters so that the
-    /// time axis continues across a resume (a restarted twin or a reconnected gyro counts from
-    /// wherever it is).
-    last_counter: Option<u64>,
+    /// The last gyro counter recorded before a resume, until the first sample after it; and
+    /// what is added to the gyro's counters so that the time axis continues across the resume
+    /// (a restarted twin or a reconnected gyro counts from wherever it is).
+    resume_after: Option<u64>,
     counter_offset: u64,
     /// One writer per run directory while it is open.
     _lock: crate::lock::RunLock,
@@ -334,7 +334,7 @@ impl RunDir {
         let mut last_counter = None;
         read_samples(path, |row| last_counter = Some(row.counter))?;
         let mut run = Self::open_files(path, lock)?;
-        run.last_counter = last_counter;
+        run.resume_after = last_counter;
         Ok((run, record, plan))
     }
 
@@ -354,7 +354,7 @@ impl RunDir {
             path: path.to_owned(),
             samples: BufWriter::with_capacity(1 << 16, samples),
             journal,
-            last_counter: None,
+            resume_after: None,
             counter_offset: 0,
             _lock: lock,
         })
@@ -365,9 +365,11 @@ impl RunDir {
         &self.path
     }
 
-    /// Appends samples (buffered; `flush` makes them durable). The first samples after a
-    /// resume whose counter does not follow the last one recorded are shifted (in place, so the
-    /// caller's statistics see the recorded counters) to continue the time axis.
+    /// Appends samples (buffered; `flush` makes them durable). When the first sample after a
+    /// resume does not follow the last one recorded, it and every later one are shifted (in
+    /// place, so the caller's statistics see the recorded counters) to continue the time axis.
+    /// Only there: a counter that runs backwards within an attempt (a gyro that rebooted) is
+    /// recorded as it came, and the analysis refuses the time that does not increase.
     pub fn record(
         &mut self,
         tag: &SampleTag,
@@ -376,14 +378,12 @@ impl RunDir {
     ) -> Result<(), RunDirError> {
         let path = self.path.join(SAMPLES_FILE);
         for s in samples.iter_mut() {
-            s.counter += self.counter_offset;
-            if let Some(last) = self.last_counter {
-                if s.counter <= last && self.counter_offset == 0 {
+            if let Some(last) = self.resume_after.take() {
+                if s.counter <= last {
                     self.counter_offset = last + 1 - s.counter;
-                    s.counter = last + 1;
                 }
             }
-            self.last_counter = Some(s.counter);
+            s.counter += self.counter_offset;
             writeln!(
                 self.samples,
                 "{},{},{},{},{},{},{},{},{}",
