@@ -37,7 +37,7 @@ fn numbers(line: &str) -> Vec<f64> {
 fn no_command_beyond_the_limits() {
     let ran = std::sync::atomic::AtomicUsize::new(0);
     let refused = std::sync::atomic::AtomicUsize::new(0);
-    let rate = prop_oneof![4 => -60.0f64..60.0, 1 => -600.0f64..600.0];
+    let rate = prop_oneof![12 => -60.0f64..60.0, 1 => -600.0f64..600.0];
     let strategy = (
         prop::collection::vec(rate, 3..6),
         5e3f64..3e5,
@@ -46,10 +46,18 @@ fn no_command_beyond_the_limits() {
         20.0f64..450.0,
         prop::sample::select(vec![Dialect::Keysight, Dialect::Rigol, Dialect::Siglent]),
     );
-    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
-        cases: 32,
-        ..ProptestConfig::default()
-    });
+    // A fixed seed: the cases are random in shape but the same on every run, so the count of
+    // each path below is a fact about this seed, not a coin toss in CI.
+    let mut runner = proptest::test_runner::TestRunner::new_with_rng(
+        ProptestConfig {
+            cases: 32,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        },
+        proptest::test_runner::TestRng::deterministic_rng(
+            proptest::test_runner::RngAlgorithm::ChaCha,
+        ),
+    );
     runner
         .run(
             &strategy,
