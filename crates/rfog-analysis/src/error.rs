@@ -55,6 +55,15 @@ pub enum AnalysisError {
         /// Why it is refused.
         reason: &'static str,
     },
+    /// A fit the data do not determine, or whose result is not what was asked for (a sweep
+    /// without a maximum).
+    #[error("{what}: {message}")]
+    Fit {
+        /// The fit, e.g. "peak fit".
+        what: &'static str,
+        /// What went wrong, with the data's range.
+        message: String,
+    },
     /// All rates of a fit are equal: no slope can be fitted.
     #[error("all {n} points have the same rate ({} °/s): no slope", Shown(*rate_deg_s))]
     DegenerateRates {

@@ -8,6 +8,7 @@ pub mod allan;
 mod error;
 pub mod linearize;
 pub mod noise_terms;
+pub mod peak;
 pub mod plateau;
 pub mod repeatability;
 pub mod scale_factor;
@@ -23,6 +24,7 @@ pub use noise_terms::{
     absent_terms, bias_stability, noise_terms, AbsentTerm, AbsentTerms, BiasStability, NoiseTerms,
     Term,
 };
+pub use peak::{peak, poly_fit, Peak, PolyFit};
 pub use plateau::{plateau, Clock, Plateau, PlateauOptions};
 pub use repeatability::{relative_deviation, repeatability, Repeatability};
 pub use scale_factor::{scale_factor, FitOptions, Point, PointResult, ScaleFactorResult};

@@ -28,6 +28,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod flyback;
 pub mod lock_loop;
 pub mod resonator;
 pub mod sagnac;

@@ -25,6 +25,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod calibration;
 pub mod linearize;
 pub mod lock;
 pub mod plan;

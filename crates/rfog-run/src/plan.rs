@@ -181,6 +181,13 @@ pub struct Plan {
     /// Pass/fail limits.
     #[serde(default)]
     pub limits: PassLimits,
+    /// Flyback pre-compensation of the ramp frequencies (`[plan.flyback]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flyback: Option<crate::calibration::FlybackCompensation>,
+    /// In-situ calibration of the sawtooth amplitude before the equivalent steps
+    /// (`[plan.calibration]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<crate::calibration::AmplitudeCalibration>,
     /// The bench (`[plan.bench]`): kept as TOML here and interpreted by the test station
     /// (`rfog-station`), so that reading a run needs no instrument code. Empty: the simulated bench.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
@@ -291,6 +298,10 @@ pub struct LoadedPlan {
     pub path: PathBuf,
     /// Directory that relative paths in the plan are taken from.
     pub base_dir: PathBuf,
+    /// Pre-compensated ramp frequencies computed so far, (ideal Hz, flyback s, set Hz): each
+    /// takes a serrodyne spectrum of thousands of orders, and the plan asks for the same few
+    /// many times.
+    flyback_frequencies: std::sync::Arc<std::sync::Mutex<Vec<(f64, f64, f64)>>>,
 }
 
 /// Reads a plan: `path` is a gyro file with `[plan]`, or a plan file with `gyro = "..."`.
@@ -354,6 +365,7 @@ pub fn load_plan(path: &Path, overrides: &[String]) -> Result<LoadedPlan, PlanEr
         plan,
         path: path.to_owned(),
         base_dir,
+        flyback_frequencies: Default::default(),
     };
     loaded.validate()?;
     Ok(loaded)
@@ -519,6 +531,7 @@ impl LoadedPlan {
                 ),
             ));
         }
+        self.validate_corrections()?;
         if p.methods.contains(&Method::Equivalent) {
             let limits = self.config.ramp_limits();
             for &rate in &p.rates_deg_s {
@@ -543,11 +556,178 @@ impl LoadedPlan {
         Ok(())
     }
 
-    /// The sawtooth that emulates `rate_deg_s` for this gyro.
+    /// The sawtooth that emulates `rate_deg_s` for this gyro, at the configured amplitude (the
+    /// measured V_2π once a calibration set it, see [`LoadedPlan::with_amplitude`]) and, with
+    /// `[plan.flyback]`, at the pre-compensated frequency. Every rate of a validated plan has one.
     pub fn sawtooth_for(&self, rate_deg_s: f64) -> SawtoothSetting {
-        self.config
+        self.sawtooth_at(rate_deg_s, self.config.sawtooth_amplitude_vpp())
+            .expect("validate() checked every rate's pre-compensation")
+    }
+
+    /// The sawtooth for `rate_deg_s` at `amplitude_vpp`, pre-compensated for the flyback when
+    /// the plan asks for it.
+    pub fn sawtooth_at(
+        &self,
+        rate_deg_s: f64,
+        amplitude_vpp: f64,
+    ) -> Result<SawtoothSetting, rfog_physics::flyback::FlybackError> {
+        let mut setting = self
+            .config
             .sawtooth()
-            .setting_for_rate(rate_deg_s, self.config.sawtooth_amplitude_vpp())
+            .setting_for_rate(rate_deg_s, amplitude_vpp);
+        if let Some(flyback_s) = self.compensated_flyback_s() {
+            let ideal_hz = setting.frequency_hz;
+            let cache = &self.flyback_frequencies;
+            let known = |c: &[(f64, f64, f64)]| {
+                c.iter()
+                    .find(|(i, t, _)| *i == ideal_hz && *t == flyback_s)
+                    .map(|p| p.2)
+            };
+            if let Some(set_hz) = known(&cache.lock().unwrap_or_else(|e| e.into_inner())) {
+                setting.frequency_hz = set_hz;
+                return Ok(setting);
+            }
+            // The nominal gyro's discriminant (the periodic steady state of the triangle's
+            // square-wave FM, sampled per round trip): what the test engineer knows of the ring.
+            let ring = self.config.resonator();
+            let deviation_hz = self.config.modulator.triangle_deviation_hz;
+            let half_period_round_trips =
+                (0.5 * ring.fsr_hz / self.config.modulator.triangle_frequency_hz).round() as u32;
+            setting.frequency_hz = rfog_physics::flyback::precompensated_frequency_hz(
+                setting.frequency_hz,
+                flyback_s,
+                ring.fsr_hz,
+                |x| ring.square_fm_demod_periodic(x, deviation_hz, half_period_round_trips.max(1)),
+            )?;
+            cache.lock().unwrap_or_else(|e| e.into_inner()).push((
+                ideal_hz,
+                flyback_s,
+                setting.frequency_hz,
+            ));
+        }
+        Ok(setting)
+    }
+
+    /// The flyback time the plan pre-compensates, s (`None` without `[plan.flyback]`).
+    pub fn compensated_flyback_s(&self) -> Option<f64> {
+        self.plan.flyback.map(|f| {
+            f.flyback_s
+                .unwrap_or(self.config.signal_generator.flyback_s)
+        })
+    }
+
+    /// This plan with the sawtooth amplitude set to `amplitude_vpp` (a measured V_2π): what the
+    /// sequencer runs after a calibration, and what a stored run is read back with.
+    pub fn with_amplitude(&self, amplitude_vpp: f64) -> LoadedPlan {
+        let mut plan = self.clone();
+        plan.config.signal_generator.amplitude_vpp = Some(amplitude_vpp);
+        plan
+    }
+
+    /// The ramp frequency's rate of the amplitude calibration, °/s: the configured one, else the
+    /// plan's largest |rate| (positive: a rising ramp).
+    pub fn calibration_rate_deg_s(&self) -> Option<f64> {
+        self.plan.calibration.map(|c| {
+            c.rate_deg_s.unwrap_or_else(|| {
+                self.plan
+                    .rates_deg_s
+                    .iter()
+                    .fold(0.0_f64, |m, r| m.max(r.abs()))
+            })
+        })
+    }
+
+    /// `[plan.flyback]` and `[plan.calibration]` against the gyro and the generator's limits.
+    fn validate_corrections(&self) -> Result<(), PlanError> {
+        let p = &self.plan;
+        if let Some(flyback_s) = self.compensated_flyback_s() {
+            if !(flyback_s.is_finite() && flyback_s >= 0.0) {
+                return Err(self.invalid(
+                    "flyback.flyback_s",
+                    format!("{flyback_s} must be zero or positive"),
+                ));
+            }
+            let on_sensing = self.config.drive() == rfog_physics::Drive::Single
+                && self.config.modulator.single_ramp_direction == rfog_physics::Direction::Ccw;
+            if !on_sensing {
+                return Err(self.invalid(
+                    "flyback",
+                    "pre-compensation models the ramp on the open-loop (sensing) direction: it \
+                     needs modulator.drive = \"single\" with single_ramp_direction = \"ccw\""
+                        .into(),
+                ));
+            }
+            for &rate in &p.rates_deg_s {
+                self.sawtooth_at(rate, self.config.sawtooth_amplitude_vpp())
+                    .map_err(|e| self.invalid("flyback", format!("{rate} °/s: {e}")))?;
+            }
+        }
+        let Some(c) = p.calibration else {
+            return Ok(());
+        };
+        if !p.methods.contains(&Method::Equivalent) {
+            return Err(self.invalid(
+                "calibration",
+                "calibrates the sawtooth: the plan has no equivalent method".into(),
+            ));
+        }
+        if !(c.span.is_finite() && c.span > 0.0 && c.span <= 0.3) {
+            return Err(self.invalid(
+                "calibration.span",
+                format!("{} must be above 0 and at most 0.3", c.span),
+            ));
+        }
+        if !(5..=101).contains(&c.points) {
+            return Err(self.invalid(
+                "calibration.points",
+                format!(
+                    "{} must be from 5 to 101 (a cubic needs more than 4)",
+                    c.points
+                ),
+            ));
+        }
+        if !(1..=4).contains(&c.passes) {
+            return Err(self.invalid(
+                "calibration.passes",
+                format!("{} must be from 1 to 4", c.passes),
+            ));
+        }
+        for (key, v) in [("settle_s", c.settle_s), ("dwell_s", c.dwell_s)] {
+            if let Some(v) = v {
+                if !(0.0..=1e4).contains(&v) {
+                    return Err(self.invalid(
+                        &format!("calibration.{key}"),
+                        format!("{v} must be from 0 to 10000 s"),
+                    ));
+                }
+            }
+        }
+        if self.samples_in(c.dwell_s.unwrap_or(p.dwell_s)) < 2 {
+            return Err(self.invalid("calibration.dwell_s", "holds fewer than two samples".into()));
+        }
+        let rate = self.calibration_rate_deg_s().unwrap_or(0.0);
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(self.invalid(
+                "calibration.rate_deg_s",
+                format!("{rate} must be positive (a rising ramp)"),
+            ));
+        }
+        // The widest amplitude any pass may set: the first pass's top, and later passes
+        // centred within the earlier sweeps.
+        let nominal = self.config.sawtooth_amplitude_vpp();
+        let widest = nominal * (1.0 + c.span).powi(c.passes as i32);
+        let s = self
+            .sawtooth_at(rate, widest)
+            .map_err(|e| self.invalid("calibration.rate_deg_s", e.to_string()))?;
+        self.config.ramp_limits().check(&s).map_err(|e| {
+            self.invalid(
+                "calibration",
+                format!(
+                    "the sweep up to {widest:.3} Vpp at {rate} °/s: {e} (signal_generator.max_*)"
+                ),
+            )
+        })?;
+        Ok(())
     }
 
     /// The rates of one group, in plan order.

@@ -186,3 +186,42 @@ fn rates_as_a_grid_temperature_and_a_compensation_table() {
     .to_string();
     assert!(e.contains("not a compensation table"), "{e}");
 }
+
+#[test]
+fn flyback_compensation_raises_the_frequency_on_the_sensing_direction_only() {
+    let ideal = load_plan(&paper(), &[]).unwrap();
+    let p = load_plan(&paper(), &["plan.flyback.flyback_s=1e-7".into()]).unwrap();
+    assert_eq!(p.compensated_flyback_s(), Some(1e-7));
+    let (f0, f1) = (
+        ideal.sawtooth_for(50.0).frequency_hz,
+        p.sawtooth_for(50.0).frequency_hz,
+    );
+    // About 2·t_f·f higher (0.8 % at 41 kHz), a little less (the swept light's pull).
+    let raise = f1 / f0 - 1.0;
+    assert!((0.0070..0.0082).contains(&raise), "{raise}");
+    assert_eq!(p.sawtooth_for(-50.0).frequency_hz, f1, "both directions");
+    // From the configuration's flyback when the plan names none.
+    let q = load_plan(
+        &paper(),
+        &[
+            "plan.flyback={}".into(),
+            "signal_generator.flyback_s=1e-7".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(q.sawtooth_for(50.0).frequency_hz, f1);
+    let e = load_plan(
+        &paper(),
+        &[
+            "plan.flyback.flyback_s=1e-7".into(),
+            "modulator.drive=\"push_pull\"".into(),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("plan.flyback") && e.contains("sensing"), "{e}");
+    let e = load_plan(&paper(), &["plan.flyback.flyback_s=1e-5".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plan.flyback") && e.contains("50 °/s"), "{e}");
+}

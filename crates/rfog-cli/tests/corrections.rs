@@ -1,0 +1,150 @@
+//! Corrections of the equivalent input on the twin, through the binary: flyback
+//! pre-compensation, the in-situ V_2π calibration and the transfer calibration between the
+//! methods. Each compares a corrected run with the run the correction should reproduce, at
+//! rates and seeds of its own (none was used to derive the corrections).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A short equivalent-input run of the paper gyro on the simulated bench; `extra` are `--set`
+/// overrides and other arguments. Returns the run directory.
+fn run_test(runs: &Path, extra: &[&str]) -> PathBuf {
+    let before: Vec<PathBuf> = list(runs);
+    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
+    c.current_dir(repo())
+        .env("XDG_DATA_HOME", runs.join("xdg"))
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs);
+    for s in [
+        "plan.groups=1",
+        "plan.settle_s=0.2",
+        "plan.dwell_s=1.0",
+        "plan.static_before_s=0",
+        // Uncorrected runs are meant to be off: judged here, not by the plan's limits.
+        "plan.limits.max_nonlinearity=0.05",
+        "plan.limits.max_method_deviation=0.05",
+    ] {
+        c.args(["--set", s]);
+    }
+    c.arg("--set").arg(format!(
+        "plan.history_db=\"{}\"",
+        runs.join("history.db").display()
+    ));
+    c.args(extra);
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{extra:?}\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let after = list(runs);
+    let new: Vec<PathBuf> = after.into_iter().filter(|d| !before.contains(d)).collect();
+    assert_eq!(new.len(), 1, "{new:?}");
+    new[0].clone()
+}
+
+fn list(runs: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(runs)
+        .map(|d| {
+            d.map(|e| e.unwrap().path())
+                .filter(|p| p.join("run.json").exists())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// (K, NL) of the run's method `method`, group average.
+fn k_nl(dir: &Path, method: &str) -> (f64, f64) {
+    let r = json(&dir.join("results.json"));
+    let m = r["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["method"] == method)
+        .unwrap();
+    (
+        m["average"]["scale_factor"].as_f64().unwrap(),
+        m["groups"][0]["nonlinearity"].as_f64().unwrap(),
+    )
+}
+
+/// Runs every `args` list at once (independent processes, each in its own runs directory).
+fn run_all(runs: &Path, args: &[Vec<String>]) -> Vec<PathBuf> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = args
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                s.spawn(move || {
+                    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+                    run_test(&runs.join(format!("run-{i}")), &a)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+fn sets(items: &[&str]) -> Vec<String> {
+    items
+        .iter()
+        .flat_map(|s| ["--set".to_owned(), (*s).to_owned()])
+        .collect()
+}
+
+#[test]
+fn flyback_precompensation_restores_the_ideal_scale_factor_and_nonlinearity() {
+    let runs = tempfile::tempdir().unwrap();
+    let common = [
+        "plan.methods=[\"equivalent\"]",
+        "plan.rates_deg_s=[-47, -33, -18, -6, 0, 9, 21, 38, 49]",
+        "plan.bench.engine=\"field\"",
+        "simulation.seed=5",
+    ];
+    let with = |more: &[&str]| sets(&[&common[..], more].concat());
+    let dirs = run_all(
+        runs.path(),
+        &[
+            with(&[]),
+            with(&["truth.flyback_s=1e-7"]),
+            with(&["truth.flyback_s=1e-7", "plan.flyback.flyback_s=1e-7"]),
+            with(&["truth.flyback_s=3e-7"]),
+            with(&["truth.flyback_s=3e-7", "plan.flyback.flyback_s=3e-7"]),
+        ],
+    );
+    let (k0, nl0) = k_nl(&dirs[0], "equivalent");
+    for (tf_us, raw, fixed) in [(0.1, &dirs[1], &dirs[2]), (0.3, &dirs[3], &dirs[4])] {
+        let (k_raw, nl_raw) = k_nl(raw, "equivalent");
+        let (k_fix, nl_fix) = k_nl(fixed, "equivalent");
+        let ppm = |k: f64| (k / k0 - 1.0) * 1e6;
+        println!(
+            "flyback {tf_us} µs: K {:+.0} ppm, NL {:.4} % uncompensated; K {:+.1} ppm, NL {:.4} % \
+             compensated (ideal K {k0:.1}, NL {:.4} %)",
+            ppm(k_raw),
+            100.0 * nl_raw,
+            ppm(k_fix),
+            100.0 * nl_fix,
+            100.0 * nl0
+        );
+        // Uncompensated: the shift falls by about 2·t_f·f_saw (thousands of ppm).
+        assert!(
+            ppm(k_raw) < -0.5 * 2.0 * tf_us * 1e-6 * 35_000.0 * 1e6,
+            "{tf_us}"
+        );
+        assert!(nl_raw - nl0 > 5e-4, "{tf_us}: {nl_raw} vs {nl0}");
+        assert!(ppm(k_fix).abs() < 100.0, "{tf_us}: {} ppm", ppm(k_fix));
+        assert!((nl_fix - nl0).abs() < 100e-6, "{tf_us}: {nl_fix} vs {nl0}");
+    }
+    // The frequencies set are recorded: the plan in the run directory names the compensation.
+    let plan = std::fs::read_to_string(dirs[4].join("plan.toml")).unwrap();
+    assert!(plan.contains("[plan.flyback]"), "{plan}");
+}
