@@ -110,6 +110,7 @@ impl Progress for ProgressPrinter {
                 StepPhase::Transition => "table",
                 StepPhase::Settle => "settle",
                 StepPhase::Dwell => "dwell",
+                StepPhase::Calibration => "calibration",
             };
             eprint!(
                 "\r\x1b[2K{head}  {phase} {}/{}  mean {:.2}",
@@ -198,6 +199,12 @@ pub fn run(args: &TestArgs) -> Result<()> {
 /// Whatever the outcome: analyse what was recorded, write the report, record the run in the
 /// history. A failure here is reported but never hides the run's own outcome.
 fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
+    if let Ok(Some(c)) = rfog_run::run_dir::read_record(dir).map(|r| r.calibration) {
+        println!(
+            "sawtooth amplitude calibrated: V_2π = {:.4} ± {:.4} Vpp (nominal {:.2} Vpp, swept at              {:.1} Hz)",
+            c.v_2pi_vpp, c.u_v_2pi_vpp, c.nominal_vpp, c.frequency_hz
+        );
+    }
     let results = match write_results(dir) {
         Ok(results) => {
             print_comparison(&results);

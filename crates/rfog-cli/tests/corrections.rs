@@ -148,3 +148,111 @@ fn flyback_precompensation_restores_the_ideal_scale_factor_and_nonlinearity() {
     let plan = std::fs::read_to_string(dirs[4].join("plan.toml")).unwrap();
     assert!(plan.contains("[plan.flyback]"), "{plan}");
 }
+
+/// Statistical standard uncertainty of the group's K from its plateaus' scatter alone (standard
+/// error std/√n of each mean, propagated through the least-squares slope): what the noise of a
+/// run moves K by, without the nonlinearity that the fit residual also holds.
+fn u_k_statistical(dir: &Path, method: &str) -> f64 {
+    let r = json(&dir.join("results.json"));
+    let m = r["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["method"] == method)
+        .unwrap();
+    let plateaus = m["groups"][0]["plateaus"].as_array().unwrap();
+    let x: Vec<f64> = plateaus
+        .iter()
+        .map(|p| p["rate_deg_s"].as_f64().unwrap())
+        .collect();
+    let se: Vec<f64> = plateaus
+        .iter()
+        .map(|p| p["std"].as_f64().unwrap() / p["n"].as_f64().unwrap().sqrt())
+        .collect();
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let sxx: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+    x.iter()
+        .zip(&se)
+        .map(|(v, s)| ((v - mean) * s / sxx).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn v_2pi_calibration_recovers_the_scale_factor_of_a_correct_v_pi() {
+    let runs = tempfile::tempdir().unwrap();
+    let true_v_pi_v = 6.84 * 1.04;
+    let common = [
+        "plan.methods=[\"equivalent\"]",
+        "plan.rates_deg_s=[-45, -28, -12, 0, 7, 23, 41]",
+        "plan.dwell_s=2.0",
+        "plan.bench.engine=\"field\"",
+        "simulation.seed=9",
+    ];
+    let with = |more: &[&str]| sets(&[&common[..], more].concat());
+    let truth = format!("truth.v_pi_v={true_v_pi_v}");
+    let calibration = [
+        "plan.calibration.points=9",
+        "plan.calibration.dwell_s=0.5",
+        "plan.calibration.settle_s=0.2",
+    ];
+    // The reference knows the true V_π; the others have the datasheet's 6.84 V.
+    let dirs = run_all(
+        runs.path(),
+        &[
+            with(&[&format!("modulator.v_pi_v={true_v_pi_v}")]),
+            with(&[&truth]),
+            with(&[&[truth.as_str()][..], &calibration[..]].concat()),
+        ],
+    );
+    let (k_ref, _) = k_nl(&dirs[0], "equivalent");
+    let (k_raw, _) = k_nl(&dirs[1], "equivalent");
+    let (k_cal, _) = k_nl(&dirs[2], "equivalent");
+    let run = json(&dirs[2].join("run.json"));
+    let c = &run["calibration"];
+    let v_2pi = c["v_2pi_vpp"].as_f64().unwrap();
+    let u_v_2pi = c["u_v_2pi_vpp"].as_f64().unwrap();
+    let curvature = c["curvature_per_unit2"].as_f64().unwrap();
+    // The stated uncertainty of the calibrated K: its noise, and what the residual amplitude
+    // error (|δ| up to 2u) can lower the shift by at the sweep's rate, curvature·δ².
+    let u_amplitude = curvature * (2.0 * u_v_2pi / v_2pi).powi(2);
+    let u_cal = (u_k_statistical(&dirs[2], "equivalent").powi(2) / k_cal.powi(2)
+        + u_amplitude.powi(2))
+    .sqrt();
+    let u_ref = u_k_statistical(&dirs[0], "equivalent") / k_ref;
+    let u_diff = (u_cal * u_cal + u_ref * u_ref).sqrt();
+    let ppm = |k: f64| (k / k_ref - 1.0) * 1e6;
+    println!(
+        "V_2π {v_2pi:.4} ± {u_v_2pi:.4} Vpp (true {:.4}, nominal 13.68); K vs correct V_π: \
+         uncalibrated {:+.0} ppm, calibrated {:+.0} ppm, stated u of the difference {:.0} ppm",
+        2.0 * true_v_pi_v,
+        ppm(k_raw),
+        ppm(k_cal),
+        u_diff * 1e6
+    );
+    assert!(
+        (v_2pi - 2.0 * true_v_pi_v).abs() < 3.0 * u_v_2pi,
+        "{v_2pi} ± {u_v_2pi}"
+    );
+    assert!(u_v_2pi < 0.01 * v_2pi, "a useful calibration: {u_v_2pi}");
+    assert!(
+        ppm(k_cal).abs() * 1e-6 < 2.0 * u_diff,
+        "calibrated: within k = 2"
+    );
+    assert!(
+        ppm(k_raw).abs() * 1e-6 > 3.0 * u_diff,
+        "uncalibrated: outside k = 3"
+    );
+    // The sweep is in the journal and the samples; the run used the measured amplitude.
+    let journal = std::fs::read_to_string(dirs[2].join("journal.jsonl")).unwrap();
+    assert_eq!(journal.matches("\"calibration_point\"").count(), 2 * 9);
+    assert_eq!(journal.matches("\"calibration_fit\"").count(), 2);
+    let samples = std::fs::read_to_string(dirs[2].join("samples.csv")).unwrap();
+    let swept = samples
+        .lines()
+        .filter(|l| l.contains(",calibration,"))
+        .count();
+    assert_eq!(swept, 2 * 9 * 70, "settle and dwell of every amplitude");
+    assert_eq!(c["points"].as_array().unwrap().len(), 18);
+    assert!(c["nominal_vpp"].as_f64().unwrap() == 13.68);
+}

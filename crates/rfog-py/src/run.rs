@@ -37,7 +37,12 @@ struct Samples {
 /// Method names by the codes of the `method` column.
 const METHODS: [Method; 2] = [Method::Equivalent, Method::Turntable];
 /// StepPhase names by the codes of the `phase` column.
-const PHASES: [StepPhase; 3] = [StepPhase::Transition, StepPhase::Settle, StepPhase::Dwell];
+const PHASES: [StepPhase; 4] = [
+    StepPhase::Transition,
+    StepPhase::Settle,
+    StepPhase::Dwell,
+    StepPhase::Calibration,
+];
 
 /// Everything in the run directory `path`, read without writing anything: the record, the
 /// stored plan (checked against its hash), the journal, how the run ended, the samples as

@@ -420,7 +420,12 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
             dir: dir.to_owned(),
         });
     }
-    let (plan, _) = stored_plan(dir)?;
+    let (plan, record) = stored_plan(dir)?;
+    // The settings as the run set them: at the calibrated amplitude, if it measured one.
+    let plan = match &record.calibration {
+        Some(c) => plan.with_amplitude(c.v_2pi_vpp),
+        None => plan,
+    };
     let results: RunResults = current_results(dir)?;
     let events = read_journal(dir)?;
     let steps = step_traces(dir, &events)?;

@@ -126,6 +126,10 @@ pub struct RunRecord {
     pub sample_rate_hz: f64,
     /// Instrument identities.
     pub instruments: Identities,
+    /// What the plan's amplitude calibration (`[plan.calibration]`) measured: the run's V_2π
+    /// with its uncertainty and the sweep. Written once it is done.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<crate::calibration::AmplitudeResult>,
 }
 
 /// What a step is.
@@ -150,6 +154,9 @@ pub enum StepPhase {
     Settle,
     /// Recorded for the plateau.
     Dwell,
+    /// The amplitude calibration's sweep before the equivalent steps (`[plan.calibration]`),
+    /// tagged with the first equivalent step.
+    Calibration,
 }
 
 impl StepPhase {
@@ -159,14 +166,20 @@ impl StepPhase {
             StepPhase::Transition => "transition",
             StepPhase::Settle => "settle",
             StepPhase::Dwell => "dwell",
+            StepPhase::Calibration => "calibration",
         }
     }
 
     /// The phase of a name in `samples.csv`.
     pub fn from_name(name: &str) -> Option<Self> {
-        [StepPhase::Transition, StepPhase::Settle, StepPhase::Dwell]
-            .into_iter()
-            .find(|p| p.name() == name)
+        [
+            StepPhase::Transition,
+            StepPhase::Settle,
+            StepPhase::Dwell,
+            StepPhase::Calibration,
+        ]
+        .into_iter()
+        .find(|p| p.name() == name)
     }
 }
 
@@ -245,6 +258,21 @@ pub enum JournalEvent {
         outputs_off: bool,
         utc: String,
     },
+    /// One amplitude of the calibration sweep was recorded (`[plan.calibration]`).
+    CalibrationPoint {
+        #[serde(flatten)]
+        point: crate::calibration::SweepPoint,
+        attempt: u32,
+        utc: String,
+    },
+    /// A calibration pass's fit: the amplitude of the largest output and its uncertainty. After
+    /// the last pass it is the run's V_2π (also in `run.json`).
+    CalibrationFit {
+        pass: u32,
+        v_2pi_vpp: f64,
+        u_v_2pi_vpp: f64,
+        utc: String,
+    },
     /// Every step is done.
     Completed { utc: String },
 }
@@ -257,7 +285,8 @@ pub fn next_attempt(events: &[JournalEvent]) -> u32 {
             JournalEvent::RunStarted { attempt, .. }
             | JournalEvent::StepStarted { attempt, .. }
             | JournalEvent::StepDone { attempt, .. }
-            | JournalEvent::StepRetried { attempt, .. } => Some(*attempt),
+            | JournalEvent::StepRetried { attempt, .. }
+            | JournalEvent::CalibrationPoint { attempt, .. } => Some(*attempt),
             _ => None,
         })
         .max()
@@ -400,6 +429,18 @@ impl RunDir {
             .map_err(io(&path))?;
         }
         Ok(())
+    }
+
+    /// Rewrites `run.json` with `record` (a calibration's result added): written beside and
+    /// renamed over, so a crash leaves the old record or the new one.
+    pub fn update_record(&mut self, record: &RunRecord) -> Result<(), RunDirError> {
+        let path = self.path.join(RUN_FILE);
+        let temporary = self.path.join(format!("{RUN_FILE}.new"));
+        write_file(
+            &temporary,
+            &serde_json::to_string_pretty(record).expect("record serializes"),
+        )?;
+        std::fs::rename(&temporary, &path).map_err(io(&path))
     }
 
     /// Writes buffered samples to the file.

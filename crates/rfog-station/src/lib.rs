@@ -5,6 +5,7 @@
 
 pub mod bench_setup;
 pub mod bench_spec;
+pub mod calibration;
 pub mod emulator;
 pub mod error;
 pub mod frame;

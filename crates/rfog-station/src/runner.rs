@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
+use crate::calibration::calibrate_amplitude;
 use crate::error::StationError;
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 use rfog_run::plan::{sha256_hex, PlanError};
@@ -58,7 +59,7 @@ pub fn new_run(
         })
         .collect();
     let dir = claim_run_dir(runs_dir, &format!("{safe_serial}-{stamp}"))?;
-    let record = RunRecord {
+    let mut record = RunRecord {
         run_id: dir
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -71,6 +72,7 @@ pub fn new_run(
         bench: bench.spec.kind.name().to_owned(),
         sample_rate_hz: bench.gyro.sample_rate_hz(),
         instruments,
+        calibration: None,
     };
     let mut run = RunDir::create(&dir, &plan_toml, &record)?;
     run.journal(&JournalEvent::RunStarted {
@@ -78,13 +80,52 @@ pub fn new_run(
         utc: utc_now(),
     })?;
     progress.journaled(&dir);
-    run_steps(plan, bench, &mut run, 1, &[], progress, interrupt).map_err(|source| {
-        RunError::Stopped {
-            dir: dir.clone(),
-            source: Box::new(source),
-        }
-    })?;
+    let stopped = |source| RunError::Stopped {
+        dir: dir.clone(),
+        source: Box::new(source),
+    };
+    let plan = calibrated(plan, bench, &mut run, &mut record, 1, interrupt).map_err(stopped)?;
+    run_steps(&plan, bench, &mut run, 1, &[], progress, interrupt).map_err(stopped)?;
     Ok(dir)
+}
+
+/// The plan the steps run: with `[plan.calibration]`, the sawtooth amplitude measured now (or
+/// already in the run's record, on a resume). A calibration that fails is journaled as the
+/// run's abort, with the outputs off.
+fn calibrated(
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    run: &mut RunDir,
+    record: &mut RunRecord,
+    attempt: u32,
+    interrupt: &AtomicBool,
+) -> Result<LoadedPlan, SequenceError> {
+    if let Some(done) = &record.calibration {
+        return Ok(plan.with_amplitude(done.v_2pi_vpp));
+    }
+    if plan.plan.calibration.is_none() {
+        return Ok(plan.clone());
+    }
+    match calibrate_amplitude(plan, bench, run, record, attempt, interrupt) {
+        Ok(result) => Ok(plan.with_amplitude(result.v_2pi_vpp)),
+        Err(e) => {
+            let outputs_off = bench.safe_off();
+            let step = match &e {
+                SequenceError::Station { step, .. }
+                | SequenceError::Calibration { step, .. }
+                | SequenceError::Interrupted { step }
+                | SequenceError::InputLost { step, .. } => Some(*step),
+                SequenceError::RunDir(_) | SequenceError::NotSafe => None,
+            };
+            run.journal(&JournalEvent::Aborted {
+                step,
+                reason: e.to_string(),
+                outputs_off,
+                utc: utc_now(),
+            })?;
+            Err(e)
+        }
+    }
 }
 
 /// Creates a new, empty run directory `NAME` (or `NAME-2`, `NAME-3`, ...) under `runs_dir`.
@@ -118,7 +159,7 @@ pub fn resume_run(
     progress: &mut dyn Progress,
     interrupt: &AtomicBool,
 ) -> Result<(), RunError> {
-    let (mut run, record, _) = RunDir::reopen(dir)?;
+    let (mut run, mut record, _) = RunDir::reopen(dir)?;
     let events = read_journal(dir)?;
     if events
         .iter()
@@ -152,10 +193,11 @@ pub fn resume_run(
         utc: utc_now(),
     })?;
     progress.journaled(dir);
-    run_steps(plan, bench, &mut run, attempt, &done, progress, interrupt).map_err(|source| {
-        RunError::Stopped {
-            dir: dir.to_owned(),
-            source: Box::new(source),
-        }
-    })
+    let stopped = |source| RunError::Stopped {
+        dir: dir.to_owned(),
+        source: Box::new(source),
+    };
+    let plan =
+        calibrated(plan, bench, &mut run, &mut record, attempt, interrupt).map_err(stopped)?;
+    run_steps(&plan, bench, &mut run, attempt, &done, progress, interrupt).map_err(stopped)
 }

@@ -128,6 +128,9 @@ pub enum SequenceError {
         reason: String,
         tries: u32,
     },
+    /// The amplitude calibration (`[plan.calibration]`) found no V_2π.
+    #[error("step {step}: calibration of the sawtooth amplitude: {reason}")]
+    Calibration { step: usize, reason: String },
     /// The run directory could not be written.
     #[error(transparent)]
     RunDir(#[from] RunDirError),
@@ -509,7 +512,11 @@ fn confirm_input(
     Ok(None)
 }
 
-fn check_interrupt(interrupt: &AtomicBool, step: &StepPlan) -> Result<(), SequenceError> {
+/// The interrupt request as the error that stops `step`.
+pub(crate) fn check_interrupt(
+    interrupt: &AtomicBool,
+    step: &StepPlan,
+) -> Result<(), SequenceError> {
     if interrupt.load(Ordering::SeqCst) {
         Err(SequenceError::Interrupted { step: step.index })
     } else {

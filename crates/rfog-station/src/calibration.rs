@@ -1,0 +1,170 @@
+//! The in-situ calibration of the sawtooth amplitude (`[plan.calibration]`), run before the
+//! equivalent steps with the generator and the gyro's output only: at a fixed ramp frequency,
+//! sweep the amplitude, fit the output's maximum (the equivalent shift is largest at a full 2π
+//! ramp) and use that amplitude as the run's V_2π.
+//!
+//! Every sweep sample goes to `samples.csv` (phase `calibration`, tagged with the first
+//! equivalent step), every amplitude's statistics and every pass's fit to the journal, and the
+//! result to `run.json`, so nothing is lost on a fault; a resumed run whose calibration did not
+//! finish sweeps again.
+
+use std::sync::atomic::AtomicBool;
+
+use rfog_run::calibration::{AmplitudeResult, SweepPoint};
+use rfog_run::run_dir::{utc_now, JournalEvent, RunDir, RunRecord, SampleTag, StepPhase};
+use rfog_run::steps::step_list;
+use rfog_run::{LoadedPlan, Method};
+
+use crate::sequencer::{check_interrupt, Bench, SequenceError};
+use crate::sg::RampSource;
+
+/// Sweeps, fits and records the amplitude calibration of `plan` (which must have
+/// `[plan.calibration]`); returns what it measured, also written into `record` and `run.json`.
+/// The generator is left off.
+pub fn calibrate_amplitude(
+    plan: &LoadedPlan,
+    bench: &mut Bench,
+    run: &mut RunDir,
+    record: &mut RunRecord,
+    attempt: u32,
+    interrupt: &AtomicBool,
+) -> Result<AmplitudeResult, SequenceError> {
+    let c = plan
+        .plan
+        .calibration
+        .expect("calibrate_amplitude is called for plans with [plan.calibration]");
+    // The sweep belongs to the first equivalent step (validated: there is one).
+    let step = step_list(plan)
+        .into_iter()
+        .find(|s| s.method == Method::Equivalent)
+        .expect("validated: the plan has equivalent steps");
+    let station = |source| SequenceError::Station {
+        step: step.index,
+        source,
+    };
+    let fault = |reason: String| SequenceError::Calibration {
+        step: step.index,
+        reason,
+    };
+    let rate_deg_s = plan
+        .calibration_rate_deg_s()
+        .expect("the plan has [plan.calibration]");
+    let settle = plan.samples_in(c.settle_s.unwrap_or(plan.plan.settle_s));
+    let dwell = plan.samples_in(c.dwell_s.unwrap_or(plan.plan.dwell_s));
+    let rate_hz = bench.gyro.sample_rate_hz();
+    let chunk = plan.samples_in(0.1).max(1);
+    let nominal_vpp = plan.config.sawtooth_amplitude_vpp();
+    let tag = SampleTag {
+        step: step.index,
+        method: Method::Equivalent,
+        group: step.group,
+        rate_deg_s,
+        phase: StepPhase::Calibration,
+        attempt,
+    };
+    let mut buffer = Vec::with_capacity(chunk);
+    let mut points: Vec<SweepPoint> = Vec::new();
+    let mut centre_vpp = nominal_vpp;
+    let mut frequency_hz = 0.0;
+    let mut last = None;
+    for pass in 1..=c.passes {
+        let n = c.points;
+        let amplitudes: Vec<f64> = (0..n)
+            .map(|i| centre_vpp * (1.0 + c.span * (2.0 * i as f64 / (n - 1) as f64 - 1.0)))
+            .collect();
+        for &amplitude_vpp in &amplitudes {
+            check_interrupt(interrupt, &step)?;
+            let setting = plan
+                .sawtooth_at(rate_deg_s, amplitude_vpp)
+                .map_err(|e| fault(e.to_string()))?;
+            plan.config
+                .ramp_limits()
+                .check(&setting)
+                .map_err(|e| fault(format!("{amplitude_vpp:.3} Vpp: {e}")))?;
+            frequency_hz = setting.frequency_hz;
+            generator(bench, step.index)?
+                .apply(&setting)
+                .map_err(station)?;
+            let mut stale = Vec::new();
+            bench.gyro.drain(&mut stale).map_err(station)?;
+            run.record(&tag, &mut stale, rate_hz)?;
+            let mut stats = rfog_analysis::RunningStats::default();
+            for (total, keep) in [(settle, false), (dwell, true)] {
+                let mut got = 0;
+                while got < total {
+                    check_interrupt(interrupt, &step)?;
+                    let k = chunk.min(total - got);
+                    buffer.clear();
+                    bench.gyro.read(&mut buffer, k).map_err(station)?;
+                    if keep {
+                        buffer.iter().for_each(|s| stats.push(s.output));
+                    }
+                    run.record(&tag, &mut buffer, rate_hz)?;
+                    got += k;
+                }
+            }
+            // The amplitude must have held through the dwell.
+            generator(bench, step.index)?
+                .confirm(&setting)
+                .map_err(station)?;
+            let point = SweepPoint {
+                pass,
+                amplitude_vpp,
+                mean: stats.mean(),
+                std: stats.std(),
+                n: stats.count(),
+            };
+            run.journal(&JournalEvent::CalibrationPoint {
+                point,
+                attempt,
+                utc: utc_now(),
+            })?;
+            points.push(point);
+        }
+        let this: Vec<&SweepPoint> = points.iter().filter(|p| p.pass == pass).collect();
+        let x: Vec<f64> = this.iter().map(|p| p.amplitude_vpp).collect();
+        let y: Vec<f64> = this.iter().map(|p| p.mean).collect();
+        let peak = rfog_analysis::peak(&x, &y, 3).map_err(|e| {
+            fault(format!(
+                "amplitude sweep {:.3} to {:.3} Vpp at {frequency_hz:.1} Hz: {e}",
+                x[0],
+                x[x.len() - 1]
+            ))
+        })?;
+        run.journal(&JournalEvent::CalibrationFit {
+            pass,
+            v_2pi_vpp: peak.x,
+            u_v_2pi_vpp: peak.u_x,
+            utc: utc_now(),
+        })?;
+        centre_vpp = peak.x;
+        last = Some(peak);
+    }
+    generator(bench, step.index)?
+        .output_off()
+        .map_err(station)?;
+    let peak = last.expect("at least one pass");
+    let result = AmplitudeResult {
+        v_2pi_vpp: peak.x,
+        u_v_2pi_vpp: peak.u_x,
+        nominal_vpp,
+        frequency_hz,
+        rate_deg_s,
+        curvature_per_unit2: -peak.curvature * peak.x * peak.x / (2.0 * peak.y),
+        points,
+    };
+    record.calibration = Some(result.clone());
+    run.update_record(record)?;
+    Ok(result)
+}
+
+/// The bench's generator, or the fault that it has none.
+fn generator(bench: &mut Bench, step: usize) -> Result<&mut Box<dyn RampSource>, SequenceError> {
+    bench
+        .generator
+        .as_mut()
+        .ok_or_else(|| SequenceError::Calibration {
+            step,
+            reason: "the bench has no signal generator".into(),
+        })
+}
