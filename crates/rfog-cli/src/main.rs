@@ -19,6 +19,7 @@ mod report;
 mod run_test;
 mod saw;
 mod simulate;
+mod transfer;
 
 /// Scale-factor test system for resonator fiber optic gyros (RFOG): the biased-sawtooth
 /// equivalent-rate method beside the rate table, on a digital twin or real instruments.

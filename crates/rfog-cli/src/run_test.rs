@@ -47,6 +47,11 @@ pub struct TestArgs {
     /// $XDG_DATA_HOME/rfog/history.sqlite or ~/.local/share/rfog/history.sqlite).
     #[arg(long, value_name = "PATH")]
     db: Option<PathBuf>,
+    /// Correct the equivalent input's K by the transfer coefficient K_turntable/K_equivalent
+    /// of an earlier both-methods run of this gyro: `auto` (the newest in the history) or that
+    /// run's directory name or history id.
+    #[arg(long, value_name = "auto|RUN_ID", conflicts_with = "resume")]
+    transfer: Option<String>,
     /// Print only the results.
     #[arg(long, short)]
     quiet: bool,
@@ -146,6 +151,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
         history: None,
         lock: None,
     };
+    let mut transfer = None;
     let outcome = match &args.resume {
         Some(dir) => {
             // One writer per run, and the whole journal must read, before anything else.
@@ -174,6 +180,14 @@ pub fn run(args: &TestArgs) -> Result<()> {
             // The station's loader: the plan with its bench checked and a frame_file read in.
             let (plan, _) = rfog_station::bench_spec::load_plan(path, &args.overrides)?;
             progress.history = history_db(&plan, args.db.as_deref());
+            if let Some(source) = &args.transfer {
+                transfer = Some(crate::transfer::look_up(
+                    source,
+                    progress.history.as_deref(),
+                    &plan.config.gyro.serial,
+                    &plan.plan.methods,
+                )?);
+            }
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
             let mut bench = bench_for(&plan, 1)?;
             new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
@@ -189,6 +203,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         .as_deref()
         .and_then(|d| finish(d, progress.history.as_deref()));
     outcome?;
+    if let (Some(t), Some(r), Some(d)) = (&transfer, &results, &dir) {
+        crate::transfer::apply(d, r, t)?;
+    }
     match results {
         Some(r) if r.pass => Ok(()),
         Some(_) => bail!("the run completed but did not pass its limits (see FAIL above)"),

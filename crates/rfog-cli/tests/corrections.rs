@@ -256,3 +256,111 @@ fn v_2pi_calibration_recovers_the_scale_factor_of_a_correct_v_pi() {
     assert_eq!(c["points"].as_array().unwrap().len(), 18);
     assert!(c["nominal_vpp"].as_f64().unwrap() == 13.68);
 }
+
+#[test]
+fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
+    // The paper preset's [truth] has the winding-geometry error (Sagnac diameter 0.84 % above
+    // the spool's): the equivalent input misses the table's K by about that (less the table's
+    // vibration error). A precision table (rate noise 3e-5 per √Hz, vibration as the preset) and
+    // 100 s per rate (the fast engine) keep each K's noise near 25 ppm, so that 100 ppm is a
+    // statement about the transfer, not about the noise.
+    let runs = tempfile::tempdir().unwrap();
+    let db = runs.path().join("history.db");
+    let common = [
+        "plan.rates_deg_s=[-50, -25, 0, 25, 50]",
+        "plan.dwell_s=100",
+        "plan.bench.engine=\"fast\"",
+        "turntable.rate_noise_per_rthz=3e-5",
+    ];
+    let db_set = format!("plan.history_db=\"{}\"", db.display());
+    let with = |more: &[&str]| sets(&[&common[..], &[db_set.as_str()], more].concat());
+    let shared = runs.path().join("runs");
+    let both = run_test(&shared, &with_strs(&with(&["simulation.seed=31"])));
+    // Later, another seed: the equivalent input corrected by the transfer, and (to judge it) the
+    // table itself.
+    let mut corrected_args = with(&["simulation.seed=32", "plan.methods=[\"equivalent\"]"]);
+    corrected_args.extend(["--transfer".to_owned(), "auto".to_owned()]);
+    let dirs = run_all(
+        runs.path(),
+        &[
+            corrected_args,
+            with(&["simulation.seed=32", "plan.methods=[\"turntable\"]"]),
+        ],
+    );
+    let correction = json(&dirs[0].join("transfer.json"));
+    let k_corr = correction["k_corrected"].as_f64().unwrap();
+    let u_corr = correction["u_k_corrected"].as_f64().unwrap();
+    let k_eq = correction["k_equivalent"].as_f64().unwrap();
+    let (k_table, _) = k_nl(&dirs[1], "turntable");
+    let u_table = u_k_statistical(&dirs[1], "turntable");
+    let ppm = |k: f64| (k / k_table - 1.0) * 1e6;
+    println!(
+        "K vs the table's {k_table:.1}: equivalent {:+.0} ppm, transfer-corrected {:+.1} ppm \
+         (u {:.0} ppm corrected, {:.0} ppm table; c = {:.6} ± {:.6})",
+        ppm(k_eq),
+        ppm(k_corr),
+        u_corr / k_corr * 1e6,
+        u_table / k_table * 1e6,
+        correction["transfer"]["coefficient"].as_f64().unwrap(),
+        correction["transfer"]["coefficient_uncertainty"]
+            .as_f64()
+            .unwrap(),
+    );
+    assert!(
+        ppm(k_eq) < -3000.0,
+        "the winding error shows: {}",
+        ppm(k_eq)
+    );
+    assert!(ppm(k_corr).abs() < 100.0, "{} ppm", ppm(k_corr));
+    let u_diff = (u_corr * u_corr + u_table * u_table).sqrt();
+    assert!(
+        (k_corr - k_table).abs() < 3.0 * u_diff,
+        "within its uncertainty"
+    );
+    assert!(
+        u_corr / k_corr < 100e-6,
+        "a stated uncertainty that can back 100 ppm"
+    );
+    let source = &correction["transfer"]["run_name"];
+    assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
+    assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);
+}
+
+fn with_strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn transfer_errors_name_what_is_missing_before_anything_runs() {
+    let runs = tempfile::tempdir().unwrap();
+    let db = runs.path().join("history.db");
+    let attempt = |transfer: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+            .current_dir(repo())
+            .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+            .arg(runs.path().join("runs"))
+            .arg("--db")
+            .arg(&db)
+            .args([
+                "--set",
+                "plan.methods=[\"equivalent\"]",
+                "--transfer",
+                transfer,
+            ])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = attempt("auto");
+    assert!(
+        e.contains("no transfer coefficient for gyro \"LEI2020-PROTO\""),
+        "{e}"
+    );
+    let e = attempt("LEI2020-PROTO-19990101T000000");
+    assert!(
+        e.contains("no run \"LEI2020-PROTO-19990101T000000\""),
+        "{e}"
+    );
+    assert!(!runs.path().join("runs").exists(), "nothing ran");
+}

@@ -190,8 +190,14 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let events = read_journal(run_dir)?;
     let (mut status, mut message) = journal_status(&events);
     let points = journal_points(&events);
+    let mut transfer = None;
     let results = match current_results(run_dir) {
-        Ok(r) => result_rows(&r),
+        Ok(r) => {
+            if status == RunStatus::Completed {
+                transfer = crate::transfer_of_results(&r);
+            }
+            result_rows(&r)
+        }
         Err(e) => {
             let why = format!("no results: {e}");
             message = Some(match message {
@@ -208,6 +214,7 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let run_id = history.upsert_run(&new_run(&record, run_dir))?;
     history.add_points(run_id, &points)?;
     history.finish_run(run_id, status, message.as_deref(), &results)?;
+    history.set_transfer(run_id, transfer)?;
     Ok(Recorded {
         db: history.path().to_owned(),
         run_id,

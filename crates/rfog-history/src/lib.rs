@@ -17,12 +17,17 @@ use rusqlite::{params, Connection, OptionalExtension, TransactionBehavior};
 mod from_run;
 mod records;
 mod schema;
+mod transfer;
 mod trend;
 
 pub use from_run::{record_progress, record_run, result_rows, RecordError, Recorded};
 pub use records::{HistoryRun, MethodResult, NewRun, Point, RunId};
 pub use rfog_run::RunStatus;
 pub use schema::SCHEMA_VERSION;
+pub use transfer::{
+    age_text, correct, find_transfer, scale_factor_estimate, transfer_of_results,
+    ScaleFactorEstimate, Transfer, TransferCorrection, TransferSource,
+};
 pub use trend::{Trend, TrendPoint};
 
 /// How long a writer waits for another to release the database before giving up.
@@ -78,6 +83,22 @@ pub enum HistoryError {
         path: PathBuf,
         /// The id asked for.
         run: RunId,
+    },
+    /// A run name or id that is not in the database.
+    #[error("{path}: no run {run:?} in the history")]
+    UnknownRunName {
+        /// The database file.
+        path: PathBuf,
+        /// The name or id asked for.
+        run: String,
+    },
+    /// No transfer coefficient for what was asked.
+    #[error("{path}: {message}")]
+    NoTransfer {
+        /// The database file.
+        path: PathBuf,
+        /// What is missing.
+        message: String,
     },
     /// A stored value that this build cannot read.
     #[error("{path}: run {run}: {message}")]

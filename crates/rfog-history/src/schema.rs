@@ -50,6 +50,16 @@ const MIGRATIONS: &[&str] = &[
         repeatability_ppm REAL
     );
     CREATE UNIQUE INDEX results_key ON results (run_id, method, ifnull(group_index, -1));",
+    // 2: the transfer coefficient c = K_turntable/K_equivalent of a run with both methods.
+    "CREATE TABLE transfers (
+        run_id INTEGER PRIMARY KEY REFERENCES runs (id) ON DELETE CASCADE,
+        coefficient REAL NOT NULL,
+        coefficient_uncertainty REAL NOT NULL,
+        k_turntable REAL NOT NULL,
+        u_k_turntable REAL NOT NULL,
+        k_equivalent REAL NOT NULL,
+        u_k_equivalent REAL NOT NULL
+    );",
 ];
 
 /// The schema version this build writes.

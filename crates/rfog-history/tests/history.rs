@@ -174,3 +174,58 @@ fn a_run_recorded_again_is_updated_not_duplicated() {
     assert_eq!(runs[0].point_count, 2);
     assert_eq!(runs[0].results.len(), 1);
 }
+
+#[test]
+fn transfers_per_serial_and_a_version_1_database_still_reads() {
+    use rfog_history::{find_transfer, ScaleFactorEstimate, TransferSource};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("history.sqlite");
+    let mut db = History::open(&path).unwrap();
+    let estimate = |k: f64, u_k: f64| ScaleFactorEstimate { k, u_k };
+    let mut both = |uid: &str, serial: &str, c: f64| {
+        let id = db.begin_run(&new_run(uid, serial)).unwrap();
+        db.finish_run(id, RunStatus::Completed, None, &[]).unwrap();
+        let (t, e) = (estimate(142_000.0 * c, 10.0), estimate(142_000.0, 5.0));
+        db.set_transfer(id, Some((c, 1e-4, t, e))).unwrap();
+        id
+    };
+    let first = both("r1@2026-12-01T00:00:00Z", "SN-7", 1.0084);
+    both("r2@2026-12-02T00:00:00Z", "SN-7", 1.0080);
+    both("r3@2026-12-03T00:00:00Z", "SN-8", 1.0200);
+    drop(db);
+    let latest = find_transfer(&path, "SN-7", &TransferSource::Auto).unwrap();
+    assert_eq!(
+        (latest.run_name.as_str(), latest.coefficient),
+        ("r2", 1.0080)
+    );
+    let named = find_transfer(&path, "SN-7", &TransferSource::Run("r1".into())).unwrap();
+    assert_eq!((named.run_id, named.coefficient), (first, 1.0084));
+    let by_id = find_transfer(&path, "SN-7", &TransferSource::Run(first.0.to_string())).unwrap();
+    assert_eq!(by_id, named);
+    let e = find_transfer(&path, "SN-7", &TransferSource::Run("r3".into()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("of gyro \"SN-8\""), "{e}");
+    let e = find_transfer(&path, "SN-9", &TransferSource::Auto)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no transfer coefficient for gyro \"SN-9\""),
+        "{e}"
+    );
+
+    // A database as version 1 wrote it (no transfers table): opened, migrated, its runs kept.
+    let conn = rusqlite::Connection::open(&path).unwrap();
+    conn.execute_batch("DROP TABLE transfers; UPDATE schema_version SET version = 1;")
+        .unwrap();
+    drop(conn);
+    let db = History::open(&path).unwrap();
+    assert_eq!(db.runs(Some("SN-7")).unwrap().len(), 2);
+    assert!(db.latest_transfer("SN-7").unwrap().is_none());
+    let conn = rusqlite::Connection::open(&path).unwrap();
+    let version: i64 = conn
+        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(version, SCHEMA_VERSION);
+    assert_eq!(SCHEMA_VERSION, 2);
+}

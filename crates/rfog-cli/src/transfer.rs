@@ -1,0 +1,63 @@
+//! `--transfer auto|RUN_ID`: an equivalent-input run's K corrected by the transfer coefficient
+//! c = K_turntable/K_equivalent of an earlier both-methods run of the same gyro (the history's).
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use rfog_history::{age_text, correct, find_transfer, scale_factor_estimate, Transfer};
+use rfog_run::{Method, RunResults};
+
+/// File in the run directory with the correction.
+pub const TRANSFER_FILE: &str = "transfer.json";
+
+/// The transfer `source` names for the plan's gyro, found before the run starts so that a
+/// missing one stops nothing.
+pub fn look_up(
+    source: &str,
+    db: Option<&Path>,
+    serial: &str,
+    methods: &[Method],
+) -> Result<Transfer> {
+    if !methods.contains(&Method::Equivalent) {
+        bail!("--transfer corrects the equivalent input's K: the plan has no equivalent method");
+    }
+    let Some(db) = db else {
+        bail!("--transfer needs the history (set --db, plan.history_db or HOME)");
+    };
+    Ok(find_transfer(
+        db,
+        serial,
+        &rfog_history::TransferSource::parse(source),
+    )?)
+}
+
+/// Corrects the run's equivalent K by `transfer`, prints it and writes `transfer.json`.
+pub fn apply(dir: &Path, results: &RunResults, transfer: &Transfer) -> Result<()> {
+    let Some(estimate) = results
+        .methods
+        .iter()
+        .find(|m| m.method == Method::Equivalent)
+        .and_then(scale_factor_estimate)
+    else {
+        bail!("--transfer: the run has no equivalent-input scale factor to correct");
+    };
+    let record = rfog_run::run_dir::read_record(dir)?;
+    let c = correct(estimate, transfer, &record.started_utc);
+    println!(
+        "transfer-corrected K: {:.1} ± {:.1} per °/s (equivalent {:.1} ± {:.1}, × c = {:.6} ± \
+         {:.6} from run {} of {}, {})",
+        c.k_corrected,
+        c.u_k_corrected,
+        c.k_equivalent,
+        c.u_k_equivalent,
+        transfer.coefficient,
+        transfer.coefficient_uncertainty,
+        transfer.run_name,
+        transfer.started_at,
+        age_text(c.transfer_age_s)
+    );
+    let path = dir.join(TRANSFER_FILE);
+    std::fs::write(&path, serde_json::to_string_pretty(&c)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
