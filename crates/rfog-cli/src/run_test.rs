@@ -245,8 +245,8 @@ fn print_comparison(results: &RunResults) {
     }
     let cell = |m: &MethodResults, g: usize| match m.groups.get(g) {
         Some(r) => [
-            format!("{:.1}", r.scale_factor),
-            format!("{:.3}", 100.0 * r.nonlinearity),
+            format!("{:.1}", r.fit.scale_factor),
+            format!("{:.3}", 100.0 * r.fit.nonlinearity),
         ],
         None => [String::new(), String::new()],
     };

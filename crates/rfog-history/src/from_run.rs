@@ -112,13 +112,13 @@ fn method_rows(m: &MethodResults) -> Vec<MethodResult> {
     let groups = m.groups.iter().map(|g| MethodResult {
         method: method.clone(),
         group_index: Some(g.group),
-        scale_factor_per_deg_s: g.scale_factor,
+        scale_factor_per_deg_s: g.fit.scale_factor,
         scale_factor_uncertainty_per_deg_s: g.fit.scale_factor_std,
         bias_output: Some(g.fit.bias),
         bias_deg_h: Some(g.fit.bias_rate_deg_s * 3600.0),
-        nonlinearity_fraction: g.nonlinearity,
+        nonlinearity_fraction: g.fit.nonlinearity,
         nonlinearity_full_scale_ppm: Some(g.fit.nonlinearity_fit_full_scale_ppm),
-        asymmetry_fraction: g.asymmetry,
+        asymmetry_fraction: g.fit.asymmetry,
         repeatability_ppm: None,
     });
     let mut rows = Vec::new();

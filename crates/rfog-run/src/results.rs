@@ -50,15 +50,9 @@ pub const BIAS_STABILITY_AVERAGING_S: f64 = 1.0;
 pub struct GroupResults {
     /// Group (1-based).
     pub group: u32,
-    /// Scale factor K, output per °/s (copied from the fit for quick reading).
-    pub scale_factor: f64,
-    /// Nonlinearity, paper eq. (10), fraction.
-    pub nonlinearity: f64,
-    /// Asymmetry |K+ - K-|/K, fraction.
-    pub asymmetry: Option<f64>,
     /// The plateaus, in step order.
     pub plateaus: Vec<Plateau>,
-    /// The full fit.
+    /// The fit (paper eq. 9/10): scale factor K, nonlinearity, asymmetry and their statistics.
     pub fit: ScaleFactorResult,
     /// The fit of the same steps after the plan's compensation table (`plan.linearize`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -361,9 +355,6 @@ fn analyse_method(
         }
         groups.push(GroupResults {
             group,
-            scale_factor: fit.scale_factor,
-            nonlinearity: fit.nonlinearity,
-            asymmetry: fit.asymmetry,
             plateaus,
             fit,
             linearized,
@@ -371,10 +362,10 @@ fn analyse_method(
         });
     }
     let n = groups.len().max(1) as f64;
-    let asymmetries: Vec<f64> = groups.iter().filter_map(|g| g.asymmetry).collect();
+    let asymmetries: Vec<f64> = groups.iter().filter_map(|g| g.fit.asymmetry).collect();
     let average = MethodAverage {
-        scale_factor: groups.iter().map(|g| g.scale_factor).sum::<f64>() / n,
-        nonlinearity: groups.iter().map(|g| g.nonlinearity).sum::<f64>() / n,
+        scale_factor: groups.iter().map(|g| g.fit.scale_factor).sum::<f64>() / n,
+        nonlinearity: groups.iter().map(|g| g.fit.nonlinearity).sum::<f64>() / n,
         asymmetry: (!asymmetries.is_empty())
             .then(|| asymmetries.iter().sum::<f64>() / asymmetries.len() as f64),
         nonlinearity_linearized: table.map(|_| {
@@ -479,7 +470,7 @@ fn limit_checks(
             if let Some(limit) = l.max_nonlinearity {
                 check(
                     format!("{what}: nonlinearity (eq. 10)"),
-                    g.nonlinearity,
+                    g.fit.nonlinearity,
                     Bound::AtMost,
                     limit,
                 );
@@ -487,7 +478,7 @@ fn limit_checks(
             if let Some(limit) = l.max_asymmetry {
                 check(
                     format!("{what}: asymmetry"),
-                    g.asymmetry.unwrap_or(f64::NAN),
+                    g.fit.asymmetry.unwrap_or(f64::NAN),
                     Bound::AtMost,
                     limit,
                 );

@@ -175,11 +175,11 @@ fn results_of_a_run() {
         for g in &m.groups {
             // The analytic twin's slope, both for the sawtooth and the table.
             assert!(
-                (g.scale_factor / 141_500.0 - 1.0).abs() < 1e-4,
+                (g.fit.scale_factor / 141_500.0 - 1.0).abs() < 1e-4,
                 "{}",
-                g.scale_factor
+                g.fit.scale_factor
             );
-            assert!(g.nonlinearity < 1e-4, "{}", g.nonlinearity);
+            assert!(g.fit.nonlinearity < 1e-4, "{}", g.fit.nonlinearity);
             assert_eq!(g.plateaus.len(), 5);
         }
         assert!(m.repeatability.is_some());
@@ -190,7 +190,7 @@ fn results_of_a_run() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
     assert!(
-        json["methods"][0]["groups"][0]["scale_factor"]
+        json["methods"][0]["groups"][0]["fit"]["scale_factor"]
             .as_f64()
             .unwrap()
             > 0.0
