@@ -19,12 +19,7 @@ pub const MIN_EDF: f64 = 10.0;
 /// Largest distance of a segment's log-log slope from ±1/2.
 pub const SLOPE_TOLERANCE: f64 = 0.2;
 
-/// Seconds per hour: a rate in °/s times this is °/h.
-pub const SECONDS_PER_HOUR: f64 = 3600.0;
-/// √(s/h): an angle random walk in °/√s times this is °/√h.
-pub const SQRT_SECONDS_PER_HOUR: f64 = 60.0;
-/// (s/h)^1.5: a rate random walk in °/s/√s times this is °/h/√h.
-pub const SECONDS_PER_HOUR_POW_1_5: f64 = 216_000.0;
+pub use rfog_physics::units::{SECONDS_PER_HOUR, SECONDS_PER_HOUR_POW_1_5, SQRT_SECONDS_PER_HOUR};
 /// The flat part of σ(τ) that a bias instability B makes, as a multiple of B: √(2·ln2/π)
 /// (IEEE Std 952, Annex C).
 pub const BIAS_INSTABILITY_FACTOR: f64 = 0.664;

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
 use crate::log_table::{check_value, is_npy, Npy, Table};
-use rfog_physics::units::Shown;
+use rfog_physics::units::{Shown, SECONDS_PER_HOUR};
 
 /// Deviation kinds on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -134,7 +134,7 @@ fn parse_taus(spec: &str) -> Result<Taus> {
 fn to_deg_s(args: &AllanArgs) -> Result<f64> {
     Ok(match (args.units, args.scale_factor) {
         (Units::DegS, _) => 1.0,
-        (Units::DegH, _) => 1.0 / 3600.0,
+        (Units::DegH, _) => 1.0 / SECONDS_PER_HOUR,
         (Units::Counts, Some(k)) if k.is_finite() && k != 0.0 => 1.0 / k,
         (Units::Counts, Some(k)) => bail!("--scale-factor {}: must be a nonzero number", Shown(k)),
         (Units::Counts, None) => bail!("--units counts needs --scale-factor (counts per °/s)"),

@@ -9,6 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use rfog_physics::units::deg_s_to_deg_h;
 use rfog_run::results::{current_results, MethodResults, RunResults};
 use rfog_run::run_dir::{
     read_journal, read_record, JournalEvent, RunDirError, RunRecord, StepId, StepKind,
@@ -99,7 +100,11 @@ fn method_rows(m: &MethodResults) -> Vec<MethodResult> {
         scale_factor_per_deg_s: m.average.scale_factor,
         scale_factor_uncertainty_per_deg_s: m.repeatability.as_ref().map(|r| r.scale_factor_std),
         bias_output: mean(m.groups.iter().map(|g| g.fit.bias)),
-        bias_deg_h: mean(m.groups.iter().map(|g| g.fit.bias_rate_deg_s * 3600.0)),
+        bias_deg_h: mean(
+            m.groups
+                .iter()
+                .map(|g| deg_s_to_deg_h(g.fit.bias_rate_deg_s)),
+        ),
         nonlinearity_fraction: m.average.nonlinearity,
         nonlinearity_full_scale_ppm: mean(
             m.groups
@@ -115,7 +120,7 @@ fn method_rows(m: &MethodResults) -> Vec<MethodResult> {
         scale_factor_per_deg_s: g.fit.scale_factor,
         scale_factor_uncertainty_per_deg_s: g.fit.scale_factor_std,
         bias_output: Some(g.fit.bias),
-        bias_deg_h: Some(g.fit.bias_rate_deg_s * 3600.0),
+        bias_deg_h: Some(deg_s_to_deg_h(g.fit.bias_rate_deg_s)),
         nonlinearity_fraction: g.fit.nonlinearity,
         nonlinearity_full_scale_ppm: Some(g.fit.nonlinearity_fit_full_scale_ppm),
         asymmetry_fraction: g.fit.asymmetry,

@@ -6,6 +6,18 @@ pub const SPEED_OF_LIGHT_M_S: f64 = 299_792_458.0;
 /// Earth's rotation rate, rad/s (sidereal day).
 pub const EARTH_RATE_RAD_S: f64 = 7.292_115e-5;
 
+/// Seconds per hour: a rate in °/s times this is °/h.
+pub const SECONDS_PER_HOUR: f64 = 3600.0;
+/// √(s/h): an angle random walk in °/√s times this is °/√h.
+pub const SQRT_SECONDS_PER_HOUR: f64 = 60.0;
+/// (s/h)^1.5: a rate random walk in °/s/√s times this is °/h/√h.
+pub const SECONDS_PER_HOUR_POW_1_5: f64 = 216_000.0;
+
+/// Degrees per second to degrees per hour.
+pub fn deg_s_to_deg_h(rate_deg_s: f64) -> f64 {
+    rate_deg_s * SECONDS_PER_HOUR
+}
+
 /// Degrees per second to radians per second.
 pub fn deg_s_to_rad_s(rate_deg_s: f64) -> f64 {
     rate_deg_s.to_radians()

@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rfog_physics::units::Shown;
+use rfog_physics::units::{deg_s_to_deg_h, Shown};
 use rfog_physics::Ramp;
 use rfog_run::plan::{LoadedPlan, Method};
 use rfog_run::results::{current_results, GroupResults, MethodResults, RunResults};
@@ -289,9 +289,9 @@ fn static_readings(m: &MethodResults) -> Vec<StaticReading> {
                 (0..a.taus_s.len())
                     .map(|i| AllanPoint {
                         tau_s: a.taus_s[i],
-                        adev_deg_h: a.deviation[i] * 3600.0,
-                        ci_low_deg_h: a.ci_low[i] * 3600.0,
-                        ci_high_deg_h: a.ci_high[i] * 3600.0,
+                        adev_deg_h: deg_s_to_deg_h(a.deviation[i]),
+                        ci_low_deg_h: deg_s_to_deg_h(a.ci_low[i]),
+                        ci_high_deg_h: deg_s_to_deg_h(a.ci_high[i]),
                     })
                     .collect()
             });

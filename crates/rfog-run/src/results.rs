@@ -12,7 +12,7 @@ use rfog_analysis::{
     AllanOptions, AllanResult, Clock, FitOptions, Kind, NoiseTerms, Plateau, PlateauOptions, Point,
     Repeatability, ScaleFactorResult,
 };
-use rfog_physics::units::earth_rate_vertical_deg_s;
+use rfog_physics::units::{deg_s_to_deg_h, earth_rate_vertical_deg_s};
 
 use rfog_analysis::linearize::CompensationTable;
 
@@ -407,8 +407,8 @@ fn static_reading(step: &RecordedStep, scale_factor: f64, rate_hz: f64) -> Stati
         kind: step.kind,
         duration_s: step.output.len() as f64 / rate_hz,
         bias_output,
-        bias_deg_h: bias_output / scale_factor * 3600.0,
-        bias_stability_deg_h: stability.map(|b| b.value * 3600.0),
+        bias_deg_h: deg_s_to_deg_h(bias_output / scale_factor),
+        bias_stability_deg_h: stability.map(|b| deg_s_to_deg_h(b.value)),
         bias_stability_averaging_s: stability.map(|b| b.averaging_s),
         allan,
         noise,
