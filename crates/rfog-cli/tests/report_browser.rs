@@ -4,12 +4,10 @@
 //! out. The report and its screenshot are left in the test's target directory.
 
 mod common;
-#[path = "../../rfog-report/tests/webdriver/mod.rs"]
-mod webdriver;
 
 use common::bench::{make_run, short_plan};
 use common::{rfog, scratch};
-use webdriver::{browser, Session};
+use rfog_test_support::webdriver::{browser, Session};
 
 #[test]
 fn the_report_of_a_run_renders_in_chromium() {

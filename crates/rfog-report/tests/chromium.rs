@@ -4,9 +4,8 @@
 //! `RFOG_SKIP_BROWSER_TESTS=1` opts out. The screenshot is left in the test's target directory.
 
 mod common;
-mod webdriver;
 
-use webdriver::{browser, Session};
+use rfog_test_support::webdriver::{browser, Session};
 
 #[test]
 fn the_report_renders_in_chromium() {

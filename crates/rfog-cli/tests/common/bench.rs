@@ -3,77 +3,18 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
-use rfog_physics::Ramp;
 use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_station::bench_setup::simulated_bench;
 use rfog_station::runner::{new_run, RunError};
 use rfog_station::sequencer::{Progress, StepProgress};
-use rfog_station::twin::{Twin, TwinInput};
+use rfog_test_support::twin::{AnalyticGyro, Disturbance};
 
 /// Counts per °/s of the equivalent input.
 pub const K_EQUIVALENT: f64 = 141_000.0;
 /// The turntable's scale factor is this much larger (a fraction), so the methods differ.
 pub const TURNTABLE_EXCESS: f64 = 0.004;
-
-/// Output = K·Ω·(1 + c·Ω²) + bias + uniform noise; the table is at its rate at once. A dead
-/// gyro's output is its bias alone, whatever the input.
-struct CubicGyro {
-    /// Sawtooth frequency per °/s of the plan's gyro, Hz.
-    hz_per_deg_s: f64,
-    rate_hz: f64,
-    input: TwinInput,
-    noise: u64,
-    dead: bool,
-}
-
-impl Twin for CubicGyro {
-    fn input(&self) -> TwinInput {
-        self.input
-    }
-
-    fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
-        self.input = input;
-        Ok(())
-    }
-
-    fn output_rate_hz(&self) -> f64 {
-        self.rate_hz
-    }
-
-    fn next_output(&mut self) -> f64 {
-        if self.dead {
-            return 500.0;
-        }
-        let (rate, k) = match self.input {
-            TwinInput::None => (0.0, K_EQUIVALENT),
-            TwinInput::Turntable { rate_deg_s } => {
-                (rate_deg_s, K_EQUIVALENT * (1.0 + TURNTABLE_EXCESS))
-            }
-            TwinInput::Sawtooth(s) => {
-                let sign = match s.ramp {
-                    Ramp::Rising => 1.0,
-                    Ramp::Falling => -1.0,
-                    Ramp::Off => 0.0,
-                };
-                (sign * s.frequency_hz / self.hz_per_deg_s, K_EQUIVALENT)
-            }
-        };
-        self.noise ^= self.noise << 13;
-        self.noise ^= self.noise >> 7;
-        self.noise ^= self.noise << 17;
-        let uniform = (self.noise >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-        k * rate * (1.0 + 2e-7 * rate * rate) + 500.0 + 400.0 * uniform
-    }
-
-    fn table_rate_deg_s(&self) -> f64 {
-        match self.input {
-            TwinInput::Turntable { rate_deg_s } => rate_deg_s,
-            _ => 0.0,
-        }
-    }
-}
 
 /// Raises the interrupt flag after a number of finished steps.
 struct StopAfter {
@@ -127,17 +68,24 @@ fn run_gyro(
     stop_after: Option<usize>,
     dead: bool,
 ) -> PathBuf {
-    let twin = CubicGyro {
-        hz_per_deg_s: plan.sawtooth_for(1.0).frequency_hz,
-        rate_hz: plan.config.output.rate_hz,
-        input: TwinInput::None,
-        noise: seed.max(1),
-        dead,
+    // Output = K·Ω·(1 + 2e-7·Ω²) + 500 + uniform noise of 400 counts peak to peak.
+    let mut twin = AnalyticGyro::new(
+        K_EQUIVALENT,
+        plan.sawtooth_for(1.0).frequency_hz,
+        plan.config.output.rate_hz,
+    );
+    twin.cubic_per_deg2_s2 = 2e-7;
+    twin.turntable_excess = TURNTABLE_EXCESS;
+    twin.bias = 500.0;
+    twin.disturbance = Disturbance::Uniform {
+        amplitude: 400.0,
+        state: seed.max(1),
     };
+    twin.dead = dead;
     let mut bench = simulated_bench(
         plan,
         &rfog_station::bench_spec::BenchSpec::default(),
-        Arc::new(Mutex::new(twin)),
+        twin.shared(),
     );
     let flag = Arc::new(AtomicBool::new(false));
     let mut progress = StopAfter {

@@ -1,80 +1,30 @@
-//! A deterministic analytic twin for testing the sequencing logic (journal, resume, faults,
-//! transports) quickly; the physics is tested with the real digital twin elsewhere.
+//! What the station's tests share: the analytic gyro they run on (fast and exact; the physics
+//! is tested with the real digital twin elsewhere), short plans, and emulator addresses.
 
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
-use rfog_physics::Ramp;
 use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_run::run_dir::StepStats;
 use rfog_station::emulator::bench::RunningBench;
 use rfog_station::sequencer::{Progress, StepProgress};
 use rfog_station::sg::Dialect;
-use rfog_station::twin::{SharedTwin, Twin, TwinInput};
+use rfog_station::twin::SharedTwin;
+use rfog_test_support::twin::{AnalyticGyro, Disturbance};
 
-/// Output = K·(rate) + bias + a deterministic ripple; the table slews at 100 °/s².
-pub struct LineTwin {
-    pub counts_per_deg_s: f64,
-    pub bias: f64,
-    pub hz_per_deg_s: f64,
-    pub rate_hz: f64,
-    input: TwinInput,
-    table_deg_s: f64,
-    n: u64,
-}
+/// The analytic gyro of these tests: K = 141 500 counts per °/s for both inputs, a bias of 1000,
+/// a ripple of ±150 counts, a table that slews at 100 °/s².
+pub struct LineTwin;
 
 impl LineTwin {
     pub fn shared() -> SharedTwin {
-        Arc::new(Mutex::new(LineTwin {
-            counts_per_deg_s: 141_500.0,
-            bias: 1_000.0,
-            hz_per_deg_s: 815.893,
-            rate_hz: 100.0,
-            input: TwinInput::None,
-            table_deg_s: 0.0,
-            n: 0,
-        }))
-    }
-}
-
-impl Twin for LineTwin {
-    fn input(&self) -> TwinInput {
-        self.input
-    }
-
-    fn set_input(&mut self, input: TwinInput) -> Result<(), String> {
-        self.input = input;
-        Ok(())
-    }
-
-    fn output_rate_hz(&self) -> f64 {
-        self.rate_hz
-    }
-
-    fn next_output(&mut self) -> f64 {
-        self.n += 1;
-        let target = match self.input {
-            TwinInput::Turntable { rate_deg_s } => rate_deg_s,
-            _ => 0.0,
-        };
-        let step = 100.0 / self.rate_hz;
-        self.table_deg_s += (target - self.table_deg_s).clamp(-step, step);
-        let rate = match self.input {
-            TwinInput::Sawtooth(s) => match s.ramp {
-                Ramp::Rising => s.frequency_hz / self.hz_per_deg_s,
-                Ramp::Falling => -s.frequency_hz / self.hz_per_deg_s,
-                Ramp::Off => 0.0,
-            },
-            _ => self.table_deg_s,
-        };
-        let ripple = 50.0 * ((self.n % 7) as f64 - 3.0);
-        self.counts_per_deg_s * rate + self.bias + ripple
-    }
-
-    fn table_rate_deg_s(&self) -> f64 {
-        self.table_deg_s
+        let mut gyro = AnalyticGyro::new(141_500.0, 815.893, 100.0);
+        gyro.bias = 1_000.0;
+        gyro.table_acceleration_deg_s2 = 100.0;
+        gyro.disturbance = Disturbance::Ripple { amplitude: 50.0 };
+        gyro.shared()
     }
 }
 

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 /// Checks every plot of a page as a reader sees it (see the script).
-const CHECK_PLOTS: &str = include_str!("../check_plots.js");
+const CHECK_PLOTS: &str = include_str!("check_plots.js");
 
 /// Opt-out: set to 1 to skip the browser tests on a machine without Chromium.
 pub const SKIP_VAR: &str = "RFOG_SKIP_BROWSER_TESTS";
