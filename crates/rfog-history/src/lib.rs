@@ -6,6 +6,27 @@
 //! commits the run as `running`, [`History::add_points`] commits each batch of plateaus as they
 //! complete, and [`History::finish_run`] commits the final status with the results. A writer
 //! killed at any moment leaves every committed row intact (the WAL is replayed on next open).
+//!
+//! [`record_run`] records a whole run directory; [`History::runs`], [`History::results`] and
+//! [`History::trend`] read it back per serial.
+//!
+//! ```
+//! use rfog_history::{History, NewRun, RunStatus};
+//!
+//! let dir = tempfile::tempdir().unwrap();
+//! let mut history = History::open(dir.path().join("history.sqlite")).unwrap();
+//! let run = history
+//!     .begin_run(&NewRun {
+//!         run_uid: "SN-0001-20261215T000000".into(),
+//!         gyro_serial: "SN-0001".into(),
+//!         ..Default::default()
+//!     })
+//!     .unwrap();
+//! history.finish_run(run, RunStatus::Failed, Some("table stopped"), &[]).unwrap();
+//! let runs = history.runs(Some("SN-0001")).unwrap();
+//! assert_eq!(runs.len(), 1);
+//! assert_eq!(runs[0].status, RunStatus::Failed);
+//! ```
 
 #![forbid(unsafe_code)]
 

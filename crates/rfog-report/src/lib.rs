@@ -3,6 +3,29 @@
 //!
 //! Everything but [`run`] is free of I/O: it returns the text it made. [`run`] reads a run
 //! directory into a [`ReportModel`] and writes `report.html`.
+//!
+//! ```
+//! use rfog_report::model::Conditions;
+//! use rfog_report::{render_html, ReportModel};
+//!
+//! let model = ReportModel {
+//!     title: "Scale-factor test of RFOG <SN-0001>".into(),
+//!     conditions: Conditions {
+//!         gyro_serial: "SN-0001".into(),
+//!         ..Default::default()
+//!     },
+//!     sequence: vec![],
+//!     methods: vec![],
+//!     comparison: vec![],
+//!     static_readings: vec![],
+//!     checks: vec![],
+//!     pass: None,
+//!     runs_compared: vec![],
+//!     linearization: None,
+//! };
+//! let html = render_html(&model);
+//! assert!(html.contains("RFOG &lt;SN-0001&gt;"), "the title is escaped");
+//! ```
 
 #![forbid(unsafe_code)]
 

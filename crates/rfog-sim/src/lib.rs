@@ -7,13 +7,25 @@
 //! Two engines: [`Engine::Field`] resolves every round trip (the reference), [`Engine::Fast`]
 //! advances one modulation period at a time from a table the field engine computes.
 //!
-//! ```no_run
-//! # use rfog_config::GyroConfig;
-//! # use rfog_sim::{Engine, Gyro, Input};
-//! let config = GyroConfig::load("examples/paper.toml".as_ref(), &[]).unwrap();
-//! let mut gyro = Gyro::new(&config, Engine::Field, config.simulation.seed).unwrap();
-//! gyro.set_input(Input::Turntable { rate_deg_s: 10.0 }).unwrap();
-//! let sample = gyro.next_sample();
+//! ```
+//! use rfog_config::GyroConfig;
+//! use rfog_sim::{Engine, Gyro, Input};
+//!
+//! let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml");
+//! let config = GyroConfig::load(&paper, &[]).unwrap();
+//! let mut gyro = Gyro::new(&config, Engine::Fast, config.simulation.seed).unwrap();
+//! // The mean output over 0.1 s at +10 °/s and at -10 °/s, once the table has reached its
+//! // rate: the open-loop scale factor.
+//! let mut mean_at = |rate_deg_s: f64| {
+//!     gyro.set_input(Input::Turntable { rate_deg_s }).unwrap();
+//!     while (gyro.next_sample().true_rate_deg_s - rate_deg_s).abs() > 0.01 {}
+//!     let n = (0.1 * config.output.rate_hz) as usize;
+//!     let samples: Vec<_> = (0..n).map(|_| gyro.next_sample()).collect();
+//!     assert!(samples.iter().all(|s| s.locked));
+//!     samples.iter().map(|s| s.output_counts).sum::<f64>() / n as f64
+//! };
+//! let k = (mean_at(10.0) - mean_at(-10.0)) / 20.0;
+//! assert!((k / 142_000.0 - 1.0).abs() < 0.02, "K = {k} counts per °/s");
 //! ```
 
 mod detector;

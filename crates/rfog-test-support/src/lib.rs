@@ -2,7 +2,7 @@
 //!
 //! - [`webdriver`]: a minimal W3C WebDriver client that opens a page in headless Chromium
 //!   (the report's browser tests, in rfog-report and rfog-cli).
-//! - [`twin::AnalyticGyro`] (feature `twin`): a gyro without physics, a line with an optional
+//! - `twin::AnalyticGyro` (feature `twin`): a gyro without physics, a line with an optional
 //!   cubic term and a deterministic disturbance, for tests of the sequencer, the run format and
 //!   the CLI that must be fast and exact (in rfog-station and rfog-cli).
 
