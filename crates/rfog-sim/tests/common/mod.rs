@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use rfog_analysis::{scale_factor, FitOptions, Point};
 use rfog_config::GyroConfig;
 use rfog_sim::fast::DiscriminantTable;
 use rfog_sim::{Engine, Gyro, Input};
@@ -97,23 +98,21 @@ pub fn field(config: &GyroConfig) -> Gyro {
     Gyro::new(config, Engine::Field, 1).unwrap()
 }
 
-/// Least-squares line through (x, y): (slope, intercept), and the paper's eq. (9)/(10)
-/// nonlinearity max|fit - y| / max(|y_first|, |y_last|).
+/// The paper's least-squares line (eq. 9) and nonlinearity (eq. 10) of outputs `y` at rates
+/// `x`, °/s, by the analysis crate: (K, bias, nonlinearity as a fraction).
 pub fn fit_and_nonlinearity(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
-    let n = x.len() as f64;
-    let mx = x.iter().sum::<f64>() / n;
-    let my = y.iter().sum::<f64>() / n;
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-    let k = sxy / sxx;
-    let b = my - k * mx;
-    let fm = y[0].abs().max(y[y.len() - 1].abs());
-    let nl = x
+    let points: Vec<Point> = x
         .iter()
         .zip(y)
-        .map(|(a, v)| ((k * a + b - v) / fm).abs())
-        .fold(0.0, f64::max);
-    (k, b, nl)
+        .map(|(&rate_deg_s, &mean)| Point {
+            rate_deg_s,
+            mean,
+            std: 0.0,
+            n: 1,
+        })
+        .collect();
+    let fit = scale_factor(&points, &FitOptions::default()).unwrap();
+    (fit.scale_factor, fit.bias, fit.nonlinearity)
 }
 
 /// The paper's rates, -50..50 °/s in steps of 10.
