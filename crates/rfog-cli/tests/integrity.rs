@@ -4,55 +4,22 @@
 mod common;
 
 use std::collections::HashSet;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use common::bench::{make_dead_run, make_run, short_plan};
-use common::repo;
+use common::runs::{
+    emulate_bench, journal, json_file, only_run_dir, paper_test, rfog_with_history, run_to_end,
+    signal, text, wait_for_stderr, SHORT,
+};
 
 fn rfog() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
-    c.current_dir(repo()).env(
-        "XDG_DATA_HOME",
-        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("xdg-integrity"),
-    );
-    c
+    rfog_with_history("xdg-integrity")
 }
 
-fn run(args: &[&str]) -> Output {
-    rfog().args(args).output().unwrap()
-}
-
-fn text(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
-fn only_run_dir(runs: &Path) -> PathBuf {
-    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(dirs.len(), 1, "{dirs:?}");
-    dirs[0].clone()
-}
-
-fn json_file(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn journal(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("journal.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
+fn run<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    run_to_end(rfog(), args)
 }
 
 /// `samples.csv` rows as (step, attempt, counter, phase, output).
@@ -75,65 +42,23 @@ fn sample_rows(dir: &Path) -> Vec<(usize, u32, u64, String, f64)> {
         .collect()
 }
 
-/// A short plan on the fast engine.
-const SHORT: [&str; 10] = [
-    "--set",
-    "plan.groups=1",
-    "--set",
-    "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
-    "--set",
-    "plan.dwell_s=1.0",
-    "--set",
-    "plan.static_before_s=1.0",
-    "--set",
-    "plan.bench.engine=\"fast\"",
-];
-
-fn paper_test(runs: &Path, db: &Path, extra: &[&str]) -> Vec<String> {
-    let mut args: Vec<String> = [
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    args.extend(extra.iter().map(|s| s.to_string()));
+/// `rfog test` of the paper's gyro into `runs`, its history in `db`, with `extra`.
+fn paper_test_db<'a>(runs: &'a Path, db: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = paper_test(runs, extra);
+    args.extend(["--db", db.to_str().unwrap()]);
     args
 }
 
-/// Starts `rfog ARGS` and waits until its stderr shows `needle`; stderr keeps draining.
-fn spawn_until(args: &[String], needle: &str) -> Child {
+/// Starts `rfog ARGS` and waits until its stderr shows `needle`.
+fn spawn_until(args: &[&str], needle: &str) -> Child {
     let mut child = rfog()
         .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let stderr = child.stderr.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let needle = needle.to_owned();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains(&needle) {
-                let _ = tx.send(());
-            }
-        }
-    });
-    rx.recv_timeout(Duration::from_secs(120))
-        .expect("the run never got there");
+    wait_for_stderr(&mut child, needle);
     child
-}
-
-fn signal(child: &Child, name: &str) {
-    let ok = Command::new("kill")
-        .args([name, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(ok.success());
 }
 
 /// The field engine: slow enough to act on a run while it goes.
@@ -147,7 +72,7 @@ fn slow() -> Vec<&'static str> {
 fn a_second_writer_of_a_run_directory_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
-    let mut first = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  2/");
+    let mut first = spawn_until(&paper_test_db(tmp.path(), &db, &slow()), "[  2/");
     let dir = only_run_dir(tmp.path());
     // Two resumes at once, while the first writer is still running.
     let seconds: Vec<Output> = (0..2)
@@ -192,36 +117,16 @@ fn a_second_writer_of_a_run_directory_is_refused() {
 
 /// `rfog emulate bench` with `extra` arguments; returns it with the three addresses it printed.
 fn emulate(extra: &[&str]) -> (Child, Vec<String>) {
-    let mut child = rfog()
-        .args([
-            "emulate",
-            "bench",
-            "-c",
-            "examples/paper.toml",
-            "--engine",
-            "fast",
-            "--sg",
-            "127.0.0.1:0",
-            "--table",
-            "127.0.0.1:0",
-            "--listen-gyro",
-            "127.0.0.1:0",
-            "--speed",
-            "100",
-        ])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let addresses = (0..3)
-        .map(|_| {
-            let line = lines.next().unwrap().unwrap();
-            line.rsplit(' ').next().unwrap().to_owned()
-        })
-        .collect();
-    (child, addresses)
+    let mut args = vec![
+        "--sg",
+        "127.0.0.1:0",
+        "--table",
+        "127.0.0.1:0",
+        "--listen-gyro",
+        "127.0.0.1:0",
+    ];
+    args.extend(extra);
+    emulate_bench(rfog(), &args, 3)
 }
 
 fn instruments(addresses: &[String]) -> Vec<String> {
@@ -247,14 +152,14 @@ fn instruments_run(
     let (mut emulator, addresses) = emulate(emulator_args);
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
-    let mut args = paper_test(tmp.path(), &db, &SHORT);
-    args.extend([
-        "--set".into(),
-        format!("plan.methods=[\"{method}\"]"),
-        "-q".into(),
-    ]);
-    args.extend(instruments(&addresses));
-    let out = rfog().args(&args).output().unwrap();
+    let methods = format!("plan.methods=[\"{method}\"]");
+    let mut args = paper_test_db(tmp.path(), &db, &SHORT);
+    args.extend(["--set", &methods, "-q"]);
+    let out = rfog()
+        .args(&args)
+        .args(instruments(&addresses))
+        .output()
+        .unwrap();
     let _ = emulator.kill();
     let _ = emulator.wait();
     let dir = only_run_dir(tmp.path());
@@ -372,7 +277,7 @@ fn history(db: &Path) -> serde_json::Value {
 fn history_is_written_as_the_run_goes_and_a_killed_run_is_in_it() {
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
-    let mut child = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  3/");
+    let mut child = spawn_until(&paper_test_db(tmp.path(), &db, &slow()), "[  3/");
     let h = history(&db);
     signal(&child, "-KILL");
     let _ = child.wait();
@@ -437,7 +342,7 @@ fn resume_of_a_run_killed_after_its_last_step_finishes_its_end() {
 fn a_resumed_run_continues_time_draws_fresh_noise_and_analyses_as_its_results() {
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("h.sqlite");
-    let child = spawn_until(&paper_test(tmp.path(), &db, &slow()), "[  3/");
+    let child = spawn_until(&paper_test_db(tmp.path(), &db, &slow()), "[  3/");
     signal(&child, "-INT");
     let mut child = child;
     assert!(!child.wait().unwrap().success());
@@ -513,10 +418,7 @@ fn impossible_plans_are_refused_before_anything_is_allocated_or_sent() {
         ("plan.step_retries=1000", "plan.step_retries"),
     ] {
         let started = Instant::now();
-        let out = run(&paper_test(tmp.path(), &db, &["--set", set])
-            .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>());
+        let out = run(&paper_test_db(tmp.path(), &db, &["--set", set]));
         assert!(!out.status.success(), "{set}");
         assert!(text(&out).contains(key), "{set}: {}", text(&out));
         assert!(

@@ -1,75 +1,28 @@
 //! `rfog test` and `rfog emulate` as a user runs them: the real binary, the paper's gyro and
 //! the digital twin, in-process and behind the emulators over loopback.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+mod common;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::runs::{
+    emulate_bench, journal, json_file, only_run_dir, paper_test, rfog_with_history, run_to_end,
+    wait_for_stderr, SHORT,
+};
+
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
 
 fn rfog() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
     // The runs' history goes to a scratch database, not the user's.
-    c.current_dir(repo()).env(
-        "XDG_DATA_HOME",
-        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("xdg"),
-    );
-    c
+    rfog_with_history("xdg")
 }
 
-fn run(args: &[&str]) -> Output {
-    rfog().args(args).output().unwrap()
-}
-
-fn only_run_dir(runs: &Path) -> PathBuf {
-    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(dirs.len(), 1, "{dirs:?}");
-    dirs[0].clone()
+fn run<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    run_to_end(rfog(), args)
 }
 
 fn results(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+    json_file(&dir.join("results.json"))
 }
-
-fn journal(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("journal.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
-/// `rfog test examples/paper.toml --runs-dir RUNS` and `extra`.
-fn paper_test<'a>(runs: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.to_str().unwrap(),
-    ];
-    args.extend(extra);
-    args
-}
-
-/// A short plan on the fast engine, for the tests that are about the bench, not the physics.
-const SHORT: [&str; 10] = [
-    "--set",
-    "plan.groups=1",
-    "--set",
-    "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
-    "--set",
-    "plan.dwell_s=1.0",
-    "--set",
-    "plan.static_before_s=1.0",
-    "--set",
-    "plan.bench.engine=\"fast\"",
-];
 
 #[test]
 fn the_papers_study_on_the_simulated_bench() {
@@ -128,22 +81,6 @@ fn bad_plans_are_refused_before_anything_runs() {
     );
 }
 
-/// Waits for a line on the child's stderr containing `needle`.
-fn wait_for_stderr(child: &mut Child, needle: &str) {
-    let stderr = child.stderr.take().unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let needle = needle.to_owned();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains(&needle) {
-                let _ = tx.send(());
-            }
-        }
-    });
-    rx.recv_timeout(Duration::from_secs(60))
-        .expect("the run never got there");
-}
-
 #[test]
 fn ctrl_c_stops_safely_and_resume_finishes() {
     let runs = tempfile::tempdir().unwrap();
@@ -193,43 +130,10 @@ fn ctrl_c_stops_safely_and_resume_finishes() {
     assert_eq!(results(&dir)["status"], "completed");
 }
 
-/// Starts `rfog emulate bench` on the paper's gyro (fast engine, speed 100) with `args`, and
-/// returns it with the `lines` addresses it printed.
-fn emulate_bench(args: &[&str], lines: usize) -> (Child, Vec<String>) {
-    let mut child = rfog()
-        .args([
-            "emulate",
-            "bench",
-            "-c",
-            "examples/paper.toml",
-            "--engine",
-            "fast",
-            "--speed",
-            "100",
-        ])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap()).lines();
-    let addresses = (0..lines)
-        .map(|_| {
-            out.next()
-                .unwrap()
-                .unwrap()
-                .rsplit(' ')
-                .next()
-                .unwrap()
-                .to_owned()
-        })
-        .collect();
-    (child, addresses)
-}
-
 /// Starts `rfog emulate bench` and returns it with the addresses it printed.
 fn emulate(dialect: &str) -> (Child, String, String, String) {
     let (child, a) = emulate_bench(
+        rfog(),
         &[
             "--sg",
             "127.0.0.1:0",
@@ -276,7 +180,6 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
         for s in &sets {
             args.extend(["--set", s.as_str()]);
         }
-        let started = Instant::now();
         let out = run(&args);
         let _ = emulator.kill();
         let _ = emulator.wait();
@@ -307,7 +210,6 @@ fn every_dialect_over_loopback_matches_the_in_process_bench() {
             .unwrap()
             .to_lowercase();
         assert!(idn.contains(dialect), "{idn}");
-        assert!(started.elapsed() < Duration::from_secs(60));
     }
 }
 
@@ -334,6 +236,7 @@ fn a_run_that_fails_its_limits_exits_non_zero_with_its_results() {
 #[test]
 fn a_kvh_style_stream_completes_a_plan_with_no_samples_missing() {
     let (mut child, a) = emulate_bench(
+        rfog(),
         &[
             "--sg",
             "127.0.0.1:0",

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 pub mod bench;
+pub mod runs;
 
 /// The repository root.
 pub fn repo() -> PathBuf {
