@@ -49,6 +49,19 @@ fn paper_test_db<'a>(runs: &'a Path, db: &'a Path, extra: &[&'a str]) -> Vec<&'a
     args
 }
 
+/// `rfog test --resume DIR --db DB` and `extra`, to its end.
+fn resume(dir: &Path, db: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "test",
+        "--resume",
+        dir.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    run(&args)
+}
+
 /// Starts `rfog ARGS` and waits until its stderr shows `needle`.
 fn spawn_until(args: &[&str], needle: &str) -> Child {
     let mut child = rfog()
@@ -75,17 +88,7 @@ fn a_second_writer_of_a_run_directory_is_refused() {
     let mut first = spawn_until(&paper_test_db(tmp.path(), &db, &slow()), "[  2/");
     let dir = only_run_dir(tmp.path());
     // Two resumes at once, while the first writer is still running.
-    let seconds: Vec<Output> = (0..2)
-        .map(|_| {
-            run(&[
-                "test",
-                "--resume",
-                dir.to_str().unwrap(),
-                "--db",
-                db.to_str().unwrap(),
-            ])
-        })
-        .collect();
+    let seconds: Vec<Output> = (0..2).map(|_| resume(&dir, &db, &[])).collect();
     for out in &seconds {
         assert!(!out.status.success());
         let t = text(out);
@@ -104,14 +107,7 @@ fn a_second_writer_of_a_run_directory_is_refused() {
         .count();
     assert_eq!(completed, 1);
     // Once the writer is gone, its lock is gone with it: the run can be finished again.
-    let again = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-        "-q",
-    ]);
+    let again = resume(&dir, &db, &["-q"]);
     assert!(again.status.success(), "{}", text(&again));
 }
 
@@ -250,13 +246,7 @@ fn a_dead_gyro_never_passes() {
     let runs = tempfile::tempdir().unwrap();
     let dir = make_dead_run(&short_plan(&[]), runs.path());
     let db = runs.path().join("h.sqlite");
-    let out = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let out = resume(&dir, &db, &[]);
     assert!(!out.status.success());
     let t = text(&out);
     assert!(
@@ -295,14 +285,7 @@ fn history_is_written_as_the_run_goes_and_a_killed_run_is_in_it() {
         text.contains(&started[..19]),
         "started_at is the run's start: {text}"
     );
-    let out = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-        "-q",
-    ]);
+    let out = resume(&dir, &db, &["-q"]);
     assert!(out.status.success(), "{}", self::text(&out));
     let text = history(&db).to_string();
     assert!(text.contains("\"completed\""), "{text}");
@@ -315,25 +298,13 @@ fn resume_of_a_run_killed_after_its_last_step_finishes_its_end() {
     // As a kill right after the journal's `completed`: no results, no report, no history row.
     assert!(!dir.join("results.json").exists());
     let db = runs.path().join("h.sqlite");
-    let out = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let out = resume(&dir, &db, &[]);
     assert!(out.status.success(), "{}", text(&out));
     assert!(text(&out).contains("finishing its results"));
     assert!(dir.join("results.json").is_file() && dir.join("report.html").is_file());
     assert!(history(&db).to_string().contains("\"completed\""));
     // Idempotent: once more changes nothing but the files it rewrites.
-    let again = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let again = resume(&dir, &db, &[]);
     assert!(again.status.success(), "{}", text(&again));
     assert_eq!(history(&db)["runs"].as_array().map(Vec::len), Some(1));
 }
@@ -347,14 +318,7 @@ fn a_resumed_run_continues_time_draws_fresh_noise_and_analyses_as_its_results() 
     let mut child = child;
     assert!(!child.wait().unwrap().success());
     let dir = only_run_dir(tmp.path());
-    let out = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-        "-q",
-    ]);
+    let out = resume(&dir, &db, &["-q"]);
     assert!(out.status.success(), "{}", text(&out));
 
     let rows = sample_rows(&dir);
@@ -445,13 +409,7 @@ fn a_garbage_journal_line_stops_a_resume_before_any_step() {
     std::fs::write(&journal_path, &text_before).unwrap();
     let samples_before = std::fs::read(dir.join("samples.csv")).unwrap();
     let db = runs.path().join("h.sqlite");
-    let out = run(&[
-        "test",
-        "--resume",
-        dir.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-    ]);
+    let out = resume(&dir, &db, &[]);
     assert!(!out.status.success());
     assert!(text(&out).contains("journal.jsonl:"), "{}", text(&out));
     assert_eq!(
