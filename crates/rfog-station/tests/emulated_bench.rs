@@ -4,7 +4,7 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use common::{instrument_overrides, short_plan, tempdir, LineTwin, Recorder};
+use common::{instrument_overrides, run_on_instruments, short_plan, tempdir, LineTwin, Recorder};
 use rfog_physics::signal_generator::RampLimits;
 use rfog_run::plan::LoadedPlan;
 use rfog_run::run_dir::{read_journal, JournalEvent};
@@ -125,19 +125,8 @@ fn every_dialect_and_link_gives_the_in_process_results() {
                 ..Setup::default()
             },
         );
-        let mut bench = instrument_bench(
-            &plan,
-            &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-        )
-        .unwrap();
-        let dir = new_run(
-            &plan,
-            &mut bench,
-            &tempdir("e2e"),
-            &mut Recorder::default(),
-            &AtomicBool::new(false),
-        )
-        .unwrap_or_else(|e| panic!("{dialect:?} over {link}: {e}"));
+        let dir = run_on_instruments(&plan, &tempdir("e2e"))
+            .unwrap_or_else(|e| panic!("{dialect:?} over {link}: {e}"));
         let got = means(&dir);
         assert_eq!(got.len(), reference.len());
         for ((rate, m), (_, want)) in got.iter().zip(&reference) {
@@ -161,19 +150,7 @@ fn every_dialect_and_link_gives_the_in_process_results() {
 /// resumes to completion.
 fn fault_then_resume(setup: Setup, expect: &str) {
     let (running, plan) = emulate(LineTwin::shared(), &setup);
-    let mut bench = instrument_bench(
-        &plan,
-        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-    )
-    .unwrap();
-    let err = new_run(
-        &plan,
-        &mut bench,
-        &tempdir("fault"),
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap_err();
+    let err = run_on_instruments(&plan, &tempdir("fault")).unwrap_err();
     let RunError::Stopped { dir, .. } = &err else {
         panic!("{err}")
     };
@@ -198,7 +175,6 @@ fn fault_then_resume(setup: Setup, expect: &str) {
         .unwrap();
     assert!(last_output.contains("OFF"), "{last_output}");
     let done_before = recorded_steps(dir).unwrap().len();
-    drop(bench);
 
     let (stored, _) = stored_plan(dir).unwrap();
     let mut bench = instrument_bench(
@@ -289,19 +265,7 @@ fn corrupt_and_missing_gyro_frames_are_counted_and_survived() {
         ..Setup::default()
     };
     let (_running, plan) = emulate(twin, &setup);
-    let mut bench = instrument_bench(
-        &plan,
-        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-    )
-    .unwrap();
-    let dir = new_run(
-        &plan,
-        &mut bench,
-        &tempdir("frames"),
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let dir = run_on_instruments(&plan, &tempdir("frames")).unwrap();
     let journal = read_journal(&dir).unwrap();
     let link = journal
         .iter()
@@ -334,19 +298,7 @@ fn gyro_link_lost_mid_run_aborts_safely_keeping_its_samples() {
         ..Setup::default()
     };
     let (_running, plan) = emulate(LineTwin::shared(), &setup);
-    let mut bench = instrument_bench(
-        &plan,
-        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-    )
-    .unwrap();
-    let err = new_run(
-        &plan,
-        &mut bench,
-        &tempdir("gyro-lost"),
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap_err();
+    let err = run_on_instruments(&plan, &tempdir("gyro-lost")).unwrap_err();
     let RunError::Stopped { dir, .. } = &err else {
         panic!("{err}")
     };
@@ -404,19 +356,7 @@ fn a_repeated_rate_keeps_its_sawtooth() {
         .map(String::from),
     );
     let plan = rfog_run::plan::load_plan(&common::paper(), &overrides).unwrap();
-    let mut bench = instrument_bench(
-        &plan,
-        &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-    )
-    .unwrap();
-    let dir = new_run(
-        &plan,
-        &mut bench,
-        &tempdir("repeat"),
-        &mut Recorder::default(),
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let dir = run_on_instruments(&plan, &tempdir("repeat")).unwrap();
     for (rate, m) in means(&dir) {
         let want = 141_500.0 * rate + 1_000.0;
         assert!((m - want).abs() < 2_000.0, "{rate}: {m} vs {want}");

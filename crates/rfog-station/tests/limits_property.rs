@@ -4,19 +4,15 @@
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
-
-use common::{instrument_overrides, tempdir, LineTwin, Recorder};
+use common::{instrument_overrides, run_on_instruments, tempdir, LineTwin};
 use proptest::prelude::*;
 use rfog_physics::signal_generator::RampLimits;
 use rfog_run::plan::load_plan;
-use rfog_station::bench_setup::instrument_bench;
 use rfog_station::emulator::bench::{start_bench, BenchEmulator, GyroEmulator, GyroLink};
 use rfog_station::emulator::gyro::StreamFaults;
 use rfog_station::emulator::table::TableDialect;
 use rfog_station::emulator::Faults;
 use rfog_station::frame::FrameSpec;
-use rfog_station::runner::new_run;
 use rfog_station::sg::Dialect;
 
 /// The emulated instruments accept far more than the configured limits, so only the
@@ -159,20 +155,8 @@ fn check_one(
             }
         };
         ran.fetch_add(1, Relaxed);
-        let mut bench = instrument_bench(
-            &plan,
-            &rfog_station::bench_spec::BenchSpec::of(&plan).unwrap(),
-        )
-        .unwrap();
         // The run may still fail (a table too slow for the timeout); limits must hold regardless.
-        let _ = new_run(
-            &plan,
-            &mut bench,
-            &tempdir("limits"),
-            &mut Recorder::default(),
-            &AtomicBool::new(false),
-        );
-        drop(bench);
+        let _ = run_on_instruments(&plan, &tempdir("limits"));
         for line in running.signal_generator.as_ref().unwrap().received() {
             let upper = line.to_ascii_uppercase();
             let (freqs, amps): (Vec<f64>, Vec<f64>) = if upper.starts_with("FREQ ") {

@@ -8,7 +8,10 @@ use std::sync::Arc;
 
 use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_run::run_dir::StepStats;
+use rfog_station::bench_setup::instrument_bench;
+use rfog_station::bench_spec::BenchSpec;
 use rfog_station::emulator::bench::RunningBench;
+use rfog_station::runner::{new_run, RunError};
 use rfog_station::sequencer::{Progress, StepProgress};
 use rfog_station::sg::Dialect;
 use rfog_station::twin::SharedTwin;
@@ -110,6 +113,18 @@ pub fn instrument_overrides(
 }
 
 /// A completed run of `plan` on the in-process bench around a fresh analytic twin.
+/// A new run of `plan` on the instruments its `[plan.bench]` names, under `runs`.
+pub fn run_on_instruments(plan: &LoadedPlan, runs: &Path) -> Result<PathBuf, RunError> {
+    let mut bench = instrument_bench(plan, &BenchSpec::of(plan).unwrap()).unwrap();
+    new_run(
+        plan,
+        &mut bench,
+        runs,
+        &mut Recorder::default(),
+        &std::sync::atomic::AtomicBool::new(false),
+    )
+}
+
 pub fn completed_run(plan: &LoadedPlan, tag: &str) -> PathBuf {
     let mut bench = rfog_station::bench_setup::simulated_bench(
         plan,
