@@ -118,7 +118,9 @@ pub fn instrument_bench(plan: &LoadedPlan, spec: &BenchSpec) -> Result<Bench, St
             )?)
         }
         GyroTransport::Serial => {
-            let port = serialport::new(&link.address, link.baud_rate)
+            let port = link
+                .serial_settings()
+                .builder(&link.address, poll)
                 .open_native()
                 .map_err(|e| connect_err(std::io::Error::other(e.to_string())))?;
             Box::new(FramedGyro::new(

@@ -12,6 +12,7 @@ use crate::error::StationError;
 use crate::frame::FrameSpec;
 use crate::sg::Dialect;
 use crate::table::TableProtocol;
+use crate::transport::resource::{FlowControl, Parity};
 use crate::transport::{LineSettings, SerialSettings};
 
 /// What the sequencer drives.
@@ -128,6 +129,18 @@ pub struct GyroLinkSpec {
     /// Serial baud rate.
     #[serde(default = "default_baud")]
     pub baud_rate: u32,
+    /// Serial data bits, 5..=8 (the gyro's interface control document says which).
+    #[serde(default = "default_data_bits")]
+    pub data_bits: u8,
+    /// Serial parity.
+    #[serde(default)]
+    pub parity: Parity,
+    /// Serial stop bits, 1 or 2.
+    #[serde(default = "default_stop_bits")]
+    pub stop_bits: u8,
+    /// Serial flow control.
+    #[serde(default)]
+    pub flow_control: FlowControl,
     /// Frame format; default: the rfog emulator's frame.
     #[serde(default)]
     pub frame: Option<FrameSpec>,
@@ -152,6 +165,17 @@ impl GyroLinkSpec {
         Ok(())
     }
 
+    /// The serial line settings (used when `transport = "serial"`).
+    pub fn serial_settings(&self) -> SerialSettings {
+        SerialSettings {
+            baud_rate: self.baud_rate,
+            data_bits: self.data_bits,
+            parity: self.parity,
+            stop_bits: self.stop_bits,
+            flow_control: self.flow_control,
+        }
+    }
+
     /// The frame format: `frame`, or the rfog emulator's frame; validated.
     pub fn frame_spec(&self) -> Result<FrameSpec, StationError> {
         let spec = self.frame.clone().unwrap_or_else(FrameSpec::rfog_default);
@@ -162,6 +186,12 @@ impl GyroLinkSpec {
 
 fn default_baud() -> u32 {
     921_600
+}
+fn default_data_bits() -> u8 {
+    8
+}
+fn default_stop_bits() -> u8 {
+    1
 }
 
 /// The bench of a plan.
@@ -214,14 +244,18 @@ impl BenchSpec {
             key: key.to_owned(),
             message,
         };
+        // serde_path_to_error names the key a bad value is at (`bench.gyro.parity`), which
+        // toml's own deserializer of a table leaves out.
         let spec: BenchSpec =
-            plan.plan
-                .bench
-                .clone()
-                .try_into()
-                .map_err(|e: toml::de::Error| PlanError::File {
-                    path: plan.path.clone(),
-                    message: format!("[plan.bench]: {}", e.message()),
+            serde_path_to_error::deserialize(toml::Value::Table(plan.plan.bench.clone()))
+                .map_err(|e| {
+                    let at = e.path().to_string();
+                    let key = if at == "." {
+                        "bench".to_owned()
+                    } else {
+                        format!("bench.{at}")
+                    };
+                    invalid(&key, e.into_inner().message().to_owned())
                 })?;
         if !(spec.timeout_s.is_finite() && spec.timeout_s > 0.0 && spec.timeout_s <= 3_600.0) {
             return Err(invalid(
@@ -265,6 +299,9 @@ impl BenchSpec {
             if let Some(gyro) = &self.gyro {
                 gyro.frame_spec()
                     .map_err(|e| invalid("bench.gyro.frame", e.to_string()))?;
+                gyro.serial_settings()
+                    .validate()
+                    .map_err(|e| invalid("bench.gyro", e))?;
             }
             let lines = [
                 (

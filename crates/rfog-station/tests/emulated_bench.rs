@@ -33,6 +33,8 @@ struct Setup {
     link: &'static str,
     sg_faults: Faults,
     gyro_faults: StreamFaults,
+    /// More `--set` overrides of the plan.
+    overrides: &'static [&'static str],
 }
 
 impl Default for Setup {
@@ -42,6 +44,7 @@ impl Default for Setup {
             link: "tcp",
             sg_faults: Faults::default(),
             gyro_faults: StreamFaults::default(),
+            overrides: &[],
         }
     }
 }
@@ -75,7 +78,11 @@ fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
     let transport = if s.link == "pty" { "serial" } else { s.link };
     let mut overrides = instrument_overrides(&running, s.dialect, transport);
     overrides.push("plan.bench.timeout_s=1.0".into());
-    let overrides: Vec<&str> = overrides.iter().map(String::as_str).collect();
+    let overrides: Vec<&str> = overrides
+        .iter()
+        .map(String::as_str)
+        .chain(s.overrides.iter().copied())
+        .collect();
     let plan = short_plan(&overrides);
     (running, plan)
 }
@@ -360,5 +367,61 @@ fn a_repeated_rate_keeps_its_sawtooth() {
     for (rate, m) in means(&dir) {
         let want = 141_500.0 * rate + 1_000.0;
         assert!((m - want).abs() < 2_000.0, "{rate}: {m} vs {want}");
+    }
+}
+
+#[test]
+fn a_serial_gyro_link_takes_the_line_settings_of_the_plan() {
+    let (running, plan) = emulate(
+        LineTwin::shared(),
+        &Setup {
+            link: "pty",
+            overrides: &[
+                "plan.bench.gyro.baud_rate=460800",
+                "plan.bench.gyro.parity=\"even\"",
+                "plan.bench.gyro.stop_bits=2",
+            ],
+            ..Setup::default()
+        },
+    );
+    let gyro = rfog_station::bench_spec::BenchSpec::of(&plan)
+        .unwrap()
+        .gyro
+        .unwrap();
+    assert_eq!(gyro.baud_rate, 460_800);
+    assert_eq!(gyro.serial_settings().stop_bits, 2);
+    let dir = run_on_instruments(&plan, &tempdir("serial-settings")).unwrap();
+    assert_eq!(means(&dir).len(), rfog_run::step_list(&plan).len());
+    // The pty kept the settings the station set: read them back from the kernel. (Linux ptys
+    // force 8 data bits without parity, and serialport sets the baud rate through termios2,
+    // so the stop bits are what a pty shows of the settings.)
+    use std::os::fd::AsRawFd;
+    let tty = std::fs::File::open(running.gyro_address.as_ref().unwrap()).unwrap();
+    // SAFETY: termios is plain data; tcgetattr fills it for a valid descriptor.
+    let mut t: libc::termios = unsafe { std::mem::zeroed() };
+    assert_eq!(unsafe { libc::tcgetattr(tty.as_raw_fd(), &mut t) }, 0);
+    assert_ne!(t.c_cflag & libc::CSTOPB, 0, "two stop bits");
+}
+
+#[test]
+fn impossible_serial_settings_of_the_gyro_are_refused_naming_the_key() {
+    for (set, says) in [
+        ("plan.bench.gyro.stop_bits=3", "stop_bits = 3"),
+        ("plan.bench.gyro.data_bits=9", "data_bits = 9"),
+        ("plan.bench.gyro.parity=\"mark\"", "parity"),
+    ] {
+        let plan = short_plan(&[
+            "plan.bench.kind=\"instruments\"",
+            "plan.bench.signal_generator.address=\"127.0.0.1:1\"",
+            "plan.bench.turntable.address=\"127.0.0.1:2\"",
+            "plan.bench.turntable.protocol=\"acutronic\"",
+            "plan.bench.gyro.transport=\"serial\"",
+            "plan.bench.gyro.address=\"/dev/ttyUSB0\"",
+            set,
+        ]);
+        let e = rfog_station::bench_spec::BenchSpec::of(&plan)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bench.gyro") && e.contains(says), "{set}: {e}");
     }
 }
