@@ -3,21 +3,20 @@
 //! methods. Each compares a corrected run with the run the correction should reproduce, at
 //! rates and seeds of its own (none was used to derive the corrections).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::repo;
+use common::runs::{json_file as json, only_run_dir, rfog_with_history, text};
 
-/// A short equivalent-input run of the paper gyro on the simulated bench; `extra` are `--set`
-/// overrides and other arguments. Returns the run directory.
+/// A short equivalent-input run of the paper gyro on the simulated bench in its own runs
+/// directory `runs`; `extra` are `--set` overrides and other arguments. Returns the run
+/// directory.
 fn run_test(runs: &Path, extra: &[&str]) -> PathBuf {
-    let before: Vec<PathBuf> = list(runs);
-    let mut c = Command::new(env!("CARGO_BIN_EXE_rfog"));
-    c.current_dir(repo())
-        .env("XDG_DATA_HOME", runs.join("xdg"))
-        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+    let mut c = rfog_with_history("xdg-corrections");
+    c.args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
         .arg(runs);
     for s in [
         "plan.groups=1",
@@ -36,30 +35,8 @@ fn run_test(runs: &Path, extra: &[&str]) -> PathBuf {
     ));
     c.args(extra);
     let out = c.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{extra:?}\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let after = list(runs);
-    let new: Vec<PathBuf> = after.into_iter().filter(|d| !before.contains(d)).collect();
-    assert_eq!(new.len(), 1, "{new:?}");
-    new[0].clone()
-}
-
-fn list(runs: &Path) -> Vec<PathBuf> {
-    std::fs::read_dir(runs)
-        .map(|d| {
-            d.map(|e| e.unwrap().path())
-                .filter(|p| p.join("run.json").exists())
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    assert!(out.status.success(), "{extra:?}\n{}", text(&out));
+    only_run_dir(runs)
 }
 
 /// (K, NL) of the run's method `method`, group average.
@@ -73,7 +50,7 @@ fn k_nl(dir: &Path, method: &str) -> (f64, f64) {
         .unwrap();
     (
         m["average"]["scale_factor"].as_f64().unwrap(),
-        m["groups"][0]["nonlinearity"].as_f64().unwrap(),
+        m["groups"][0]["fit"]["nonlinearity"].as_f64().unwrap(),
     )
 }
 

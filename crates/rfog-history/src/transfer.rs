@@ -76,7 +76,7 @@ pub fn scale_factor_estimate(m: &MethodResults) -> Option<ScaleFactorEstimate> {
         return None;
     }
     let g = groups as f64;
-    let k = m.groups.iter().map(|r| r.scale_factor).sum::<f64>() / g;
+    let k = m.groups.iter().map(|r| r.fit.scale_factor).sum::<f64>() / g;
     let propagated = m
         .groups
         .iter()
@@ -88,7 +88,7 @@ pub fn scale_factor_estimate(m: &MethodResults) -> Option<ScaleFactorEstimate> {
         let s2 = m
             .groups
             .iter()
-            .map(|r| (r.scale_factor - k).powi(2))
+            .map(|r| (r.fit.scale_factor - k).powi(2))
             .sum::<f64>()
             / (g - 1.0);
         (s2 / g).sqrt()
