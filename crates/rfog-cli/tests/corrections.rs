@@ -39,15 +39,21 @@ fn run_test(runs: &Path, extra: &[&str]) -> PathBuf {
     only_run_dir(runs)
 }
 
-/// (K, NL) of the run's method `method`, group average.
-fn k_nl(dir: &Path, method: &str) -> (f64, f64) {
+/// The results of the run's method `method` (`results.json`).
+fn method_results(dir: &Path, method: &str) -> serde_json::Value {
     let r = json(&dir.join("results.json"));
-    let m = r["methods"]
+    r["methods"]
         .as_array()
         .unwrap()
         .iter()
         .find(|m| m["method"] == method)
-        .unwrap();
+        .unwrap()
+        .clone()
+}
+
+/// (K, NL) of the run's method `method`, group average.
+fn k_nl(dir: &Path, method: &str) -> (f64, f64) {
+    let m = method_results(dir, method);
     (
         m["average"]["scale_factor"].as_f64().unwrap(),
         m["groups"][0]["fit"]["nonlinearity"].as_f64().unwrap(),
@@ -130,13 +136,7 @@ fn flyback_precompensation_restores_the_ideal_scale_factor_and_nonlinearity() {
 /// error std/√n of each mean, propagated through the least-squares slope): what the noise of a
 /// run moves K by, without the nonlinearity that the fit residual also holds.
 fn u_k_statistical(dir: &Path, method: &str) -> f64 {
-    let r = json(&dir.join("results.json"));
-    let m = r["methods"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|m| m["method"] == method)
-        .unwrap();
+    let m = method_results(dir, method);
     let plateaus = m["groups"][0]["plateaus"].as_array().unwrap();
     let x: Vec<f64> = plateaus
         .iter()
@@ -340,4 +340,56 @@ fn transfer_errors_name_what_is_missing_before_anything_runs() {
         "{e}"
     );
     assert!(!runs.path().join("runs").exists(), "nothing ran");
+}
+
+#[test]
+fn a_calibration_that_finds_no_maximum_stops_the_run_and_keeps_the_sweep() {
+    // The true V_π 50 % above the datasheet's: a ±5 % sweep around 13.68 Vpp only climbs.
+    let runs = tempfile::tempdir().unwrap();
+    let mut c = rfog_with_history("xdg-corrections");
+    let out = c
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs.path())
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "plan.bench.engine=\"fast\"",
+            "plan.groups=1",
+            "plan.static_before_s=0",
+            "truth.v_pi_v=10.26",
+            "plan.calibration.span=0.05",
+            "plan.calibration.passes=1",
+            "plan.calibration.points=7",
+            "plan.calibration.dwell_s=0.3",
+            "plan.calibration.settle_s=0.1",
+        ]))
+        .arg("--set")
+        .arg(format!(
+            "plan.history_db=\"{}\"",
+            runs.path().join("history.db").display()
+        ))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let all = text(&out);
+    assert!(
+        all.contains("calibration of the sawtooth amplitude") && all.contains("no maximum"),
+        "{all}"
+    );
+    let dir = only_run_dir(runs.path());
+    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    assert_eq!(journal.matches("\"calibration_point\"").count(), 7);
+    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
+    assert!(
+        !journal.contains("\"step_started\""),
+        "no step ran on a failed calibration"
+    );
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    assert_eq!(
+        samples
+            .lines()
+            .filter(|l| l.contains(",calibration,"))
+            .count(),
+        7 * 40
+    );
+    assert!(json(&dir.join("run.json")).get("calibration").is_none());
 }
