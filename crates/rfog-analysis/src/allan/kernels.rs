@@ -65,26 +65,12 @@ impl Kind {
     }
 }
 
-/// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`: the hot loop of the Allan
-/// deviation, bound by floating-point throughput once the data are in cache. On x86-64 CPUs
-/// with AVX2 and FMA the same code is compiled for 4-wide vectors with fused multiply-adds
-/// (chosen at run time); the eight accumulator lanes are the same on every path, and the
-/// fused path differs from the plain one only by the rounding of the fused operations.
+/// Sum over i of (x[i+2m] - 2x[i+m] + x[i])² for i in `from..to`: a chain of one factor
+/// (see [`chain_sums`]).
 #[inline]
 fn second_difference_sum(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU supports AVX2 and FMA, checked just above; the function has no
-        // other precondition.
-        return unsafe { second_difference_sum_fma(x, m, from, to) };
-    }
-    second_difference_sum_lanes::<false>(x, m, from, to)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn second_difference_sum_fma(x: &[f64], m: usize, from: usize, to: usize) -> f64 {
-    second_difference_sum_lanes::<true>(x, m, from, to)
+    let [s] = chain_sums_dispatch::<1, 8>(x, m, from, to);
+    s
 }
 
 /// One term's square added to `acc`: fused (two roundings fewer) only where FMA is an
@@ -100,31 +86,91 @@ fn add_square<const FUSED: bool>(acc: f64, a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-#[inline(always)]
-fn second_difference_sum_lanes<const FUSED: bool>(
+/// Longest octave chain m, 2m, 4m, ... summed in one pass by [`chain_sums`].
+const MAX_CHAIN: usize = 8;
+
+/// For the octave chain m·2^j, j < `k` (1 ≤ k ≤ [`MAX_CHAIN`]): adds to `out[j]` the sum over
+/// i in `from..to` of (x[i + 2^(j+1) m] - 2x[i + 2^j m] + x[i])². One pass reads k + 2
+/// streams of x (the value at i and at each multiple 2^j m, shared between neighbouring m)
+/// instead of 3k. The hot loop of the Allan deviation, bound by floating-point throughput once
+/// the data are in cache: on x86-64 CPUs with AVX2 and FMA the same code is compiled for
+/// 4-wide vectors with fused multiply-adds (chosen at run time); the accumulator lanes are
+/// the same on every path, and the fused path differs from the plain one only by the
+/// rounding of the fused operations.
+fn chain_sums(x: &[f64], m: usize, k: usize, from: usize, to: usize, out: &mut [f64]) {
+    macro_rules! dispatch {
+        ($($k:literal => $w:literal),*) => {
+            match k {
+                $($k => {
+                    let s: [f64; $k] = chain_sums_dispatch::<$k, $w>(x, m, from, to);
+                    out.iter_mut().zip(s).for_each(|(o, v)| *o += v);
+                })*
+                _ => unreachable!("octave chains are 1..={MAX_CHAIN} long"),
+            }
+        };
+    }
+    // Two or more vectors of lanes per accumulator where the chain is short, so each pass has
+    // enough independent additions to hide the latency of the fused multiply-add.
+    dispatch!(1 => 8, 2 => 8, 3 => 4, 4 => 4, 5 => 4, 6 => 4, 7 => 4, 8 => 4);
+}
+
+/// [`chain_sums`] of a chain of `K` factors in `W` lanes, on the fastest path of this CPU.
+#[inline]
+fn chain_sums_dispatch<const K: usize, const W: usize>(
     x: &[f64],
     m: usize,
     from: usize,
     to: usize,
-) -> f64 {
-    let a = &x[from..to];
-    let b = &x[from + m..to + m];
-    let c = &x[from + 2 * m..to + 2 * m];
-    const W: usize = 8;
-    let mut acc = [0.0f64; W];
-    let (ac, bc, cc) = (a.chunks_exact(W), b.chunks_exact(W), c.chunks_exact(W));
-    let tail = ac.remainder().len();
-    for ((a, b), c) in ac.zip(bc).zip(cc) {
-        for k in 0..W {
-            acc[k] = add_square::<FUSED>(acc[k], a[k], b[k], c[k]);
+) -> [f64; K] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports AVX2 and FMA, checked just above; the function has no
+        // other precondition.
+        return unsafe { chain_sums_fma::<K, W>(x, m, from, to) };
+    }
+    chain_sums_lanes::<K, W, false>(x, m, from, to)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn chain_sums_fma<const K: usize, const W: usize>(
+    x: &[f64],
+    m: usize,
+    from: usize,
+    to: usize,
+) -> [f64; K] {
+    chain_sums_lanes::<K, W, true>(x, m, from, to)
+}
+
+/// [`chain_sums`] of a chain of `K` averaging factors, in `W` lanes per accumulator.
+#[inline(always)]
+fn chain_sums_lanes<const K: usize, const W: usize, const FUSED: bool>(
+    x: &[f64],
+    m: usize,
+    from: usize,
+    to: usize,
+) -> [f64; K] {
+    let len = to - from;
+    let at = |offset: usize| &x[from + offset..to + offset];
+    let a = at(0);
+    // Term j reads x at i, i + 2^j m (`mid`) and i + 2^(j+1) m (`end`).
+    let mid: [&[f64]; K] = std::array::from_fn(|j| at((1 << j) * m));
+    let end: [&[f64]; K] = std::array::from_fn(|j| at((2 << j) * m));
+    let mut acc = [[0.0f64; W]; K];
+    let full = len - len % W;
+    for i in (0..full).step_by(W) {
+        let a = &a[i..i + W];
+        for j in 0..K {
+            let (b, c) = (&mid[j][i..i + W], &end[j][i..i + W]);
+            for l in 0..W {
+                acc[j][l] = add_square::<FUSED>(acc[j][l], a[l], b[l], c[l]);
+            }
         }
     }
-    let n = a.len();
-    let mut s: f64 = acc.iter().sum();
-    for i in n - tail..n {
-        s = add_square::<FUSED>(s, a[i], b[i], c[i]);
-    }
-    s
+    std::array::from_fn(|j| {
+        let s: f64 = acc[j].iter().sum();
+        (full..len).fold(s, |s, i| add_square::<FUSED>(s, a[i], mid[j][i], end[j][i]))
+    })
 }
 
 /// Sum over i of (x[i+3m] - 3x[i+2m] + 3x[i+m] - x[i])² for i in 0..n.
@@ -255,6 +301,7 @@ fn range_sums(x: &[f64], ms: &[usize], lo: usize, hi: usize) -> Vec<f64> {
         .enumerate()
         .filter(|&(_, m)| !strided(m))
         .collect();
+    let small = chains(&small);
     for from in (lo..hi).step_by(BLOCK) {
         add_block(x, &small, from, BLOCK.min(hi - from), &mut sums);
     }
@@ -279,15 +326,60 @@ fn range_sums(x: &[f64], ms: &[usize], lo: usize, hi: usize) -> Vec<f64> {
     sums
 }
 
-/// Adds to `sums[k]` the second-difference sum over i in `from..from + size` (cut at each
-/// m's last term) of every `(k, m)` of `group`.
-fn add_block(x: &[f64], group: &[(usize, usize)], from: usize, size: usize, sums: &mut [f64]) {
-    let len = x.len();
-    for &(k, m) in group {
-        let n = len - 2 * m;
-        if from < n {
-            sums[k] += second_difference_sum(x, m, from, (from + size).min(n));
+/// Averaging factors of one pass, as octave chains m, 2m, 4m, ... (each at most
+/// [`MAX_CHAIN`] long), with the index k of each factor's sum.
+#[derive(Debug)]
+struct Chain {
+    /// The first (smallest) averaging factor.
+    m: usize,
+    /// The index in the sums of m·2^j, j = 0, 1, ...
+    ks: Vec<usize>,
+}
+
+/// The octave chains of the `(k, m)` of `group`, in increasing first m: each m, smallest
+/// first, extends the chain that expects it (its last factor times 2) or starts one.
+fn chains(group: &[(usize, usize)]) -> Vec<Chain> {
+    let mut sorted = group.to_vec();
+    sorted.sort_unstable_by_key(|&(_, m)| m);
+    let mut out: Vec<Chain> = Vec::new();
+    // The next factor of each open chain, and the chain's index.
+    let mut expecting = std::collections::HashMap::<usize, usize>::new();
+    for (k, m) in sorted {
+        let c = match expecting.remove(&m) {
+            Some(c) => {
+                out[c].ks.push(k);
+                c
+            }
+            None => {
+                out.push(Chain { m, ks: vec![k] });
+                out.len() - 1
+            }
+        };
+        if let (true, Some(next)) = (out[c].ks.len() < MAX_CHAIN, m.checked_mul(2)) {
+            expecting.insert(next, c);
         }
+    }
+    out
+}
+
+/// Adds to `sums[k]` the second-difference sum over i in `from..from + size` (cut at each
+/// m's last term) of every averaging factor of `chains`: each chain in one pass where all
+/// its factors have terms, then the smaller factors' last terms as shorter chains.
+fn add_block(x: &[f64], chains: &[Chain], from: usize, size: usize, sums: &mut [f64]) {
+    let len = x.len();
+    let to = from + size;
+    for c in chains {
+        let mut s = [0.0; MAX_CHAIN];
+        // The first `count` factors all have terms up to the last one's end.
+        let mut start = from;
+        for count in (1..=c.ks.len()).rev() {
+            let end = to.min(len - 2 * (c.m << (count - 1)));
+            if start < end {
+                chain_sums(x, c.m, count, start, end, &mut s[..count]);
+                start = end;
+            }
+        }
+        c.ks.iter().zip(s).for_each(|(&k, v)| sums[k] += v);
     }
 }
 
@@ -309,10 +401,11 @@ fn strided_sweep(
 ) {
     let hi = hi.min(x.len() - 2 * group[0].1);
     let (first, blocks) = (lo / STRIDED_BLOCK, hi.div_ceil(STRIDED_BLOCK));
+    let group = chains(group);
     for r in 0..step {
         for b in (first + r..blocks).step_by(step) {
             let from = b * STRIDED_BLOCK;
-            add_block(x, group, from, STRIDED_BLOCK.min(hi - from), sums);
+            add_block(x, &group, from, STRIDED_BLOCK.min(hi - from), sums);
         }
     }
 }
@@ -454,6 +547,61 @@ mod tests {
             16 * BLOCK,
         ];
         assert_sweep_matches_singles(&x, &ms);
+    }
+
+    /// Every chain length, on the plain and on the fused path (called directly, so both run
+    /// on every CPU) and through the run-time dispatch, equals the direct sum of each factor's
+    /// squared second differences; the range leaves a tail after the last full lanes.
+    #[test]
+    fn chain_paths_equal_direct_sums() {
+        let x = phase(&crate::synthetic::Gaussian::new(5).white(2000, 1e3, 1.0));
+        let (m, from, to) = (3, 5, 5 + 1001);
+        let direct = |j: usize| {
+            let m = m << j;
+            (from..to)
+                .map(|i| (x[i + 2 * m] - 2.0 * x[i + m] + x[i]).powi(2))
+                .sum::<f64>()
+        };
+        macro_rules! check {
+            ($($k:literal => $w:literal),*) => {$(
+                let plain = chain_sums_lanes::<$k, $w, false>(&x, m, from, to);
+                let fused = chain_sums_lanes::<$k, $w, true>(&x, m, from, to);
+                let mut dispatched = [0.0; $k];
+                chain_sums(&x, m, $k, from, to, &mut dispatched);
+                for j in 0..$k {
+                    let want = direct(j);
+                    for (path, got) in [("plain", plain[j]), ("fused", fused[j]), ("dispatched", dispatched[j])] {
+                        assert!(
+                            (got - want).abs() <= 1e-12 * want,
+                            "k = {}, j = {j}, {path}: {got} vs {want}", $k
+                        );
+                    }
+                }
+            )*};
+        }
+        check!(1 => 8, 2 => 8, 3 => 4, 4 => 4, 5 => 4, 6 => 4, 7 => 4, 8 => 4);
+    }
+
+    /// Octave runs become chains of at most MAX_CHAIN factors; a gap or a repeat starts a new
+    /// chain.
+    #[test]
+    fn chains_of_octave_runs() {
+        let group: Vec<(usize, usize)> = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 3, 6, 6, 24]
+            .into_iter()
+            .enumerate()
+            .collect();
+        let got: Vec<(usize, Vec<usize>)> =
+            chains(&group).into_iter().map(|c| (c.m, c.ks)).collect();
+        assert_eq!(
+            got,
+            vec![
+                (1, vec![0, 1, 2, 3, 4, 5, 6, 7]),
+                (3, vec![10, 11]),
+                (6, vec![12]),
+                (24, vec![13]),
+                (256, vec![8, 9]),
+            ]
+        );
     }
 
     /// The sweep over all `ms` gives, for each m, the sum of one m at a time (to 1e-12).
