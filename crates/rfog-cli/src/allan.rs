@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Result};
 use clap::{Args, ValueEnum};
-use rfog_analysis::allan::phase_buffer;
+use rfog_analysis::allan::{phase_buffer, HalvesSum};
 use rfog_analysis::{
     allan_phase, noise_terms, AllanOptions, AllanResult, AnalysisError, Kind, NoiseModel,
     NoiseTerms, Phase, Taus,
@@ -13,7 +13,7 @@ use rfog_analysis::{
 use serde::Serialize;
 
 use crate::common::{print_csv, print_table, Format};
-use crate::log_table::{check_value, is_npy, Npy, Table};
+use crate::log_table::{first_unusable, is_npy, Npy, Table};
 use rfog_physics::units::Shown;
 
 /// Deviation kinds on the command line.
@@ -184,25 +184,23 @@ fn npy_phase(args: &AllanArgs, factor: f64) -> Result<Phase> {
     }
     let row = |i: usize| format!("{} row {}", path.display(), i + 1);
     let mut y = phase_buffer(rows);
-    npy.append_column(col, factor, &mut y)?;
-    usable(&y, row)?;
-    Phase::from_rate_vec(y, fs).map_err(|e| at_row(path, e, row))
+    // Each chunk is checked and summed for the mean while it is in cache.
+    let mut sums = HalvesSum::new(rows);
+    npy.append_column(col, factor, &mut y, |chunk| {
+        let start = sums.count();
+        usable(chunk, |k| row(start + k))?;
+        sums.push(chunk).map_err(|e| at_row(path, e, row))
+    })?;
+    Phase::from_rate_vec_summed(y, fs, &sums).map_err(|e| at_row(path, e, row))
 }
 
 /// Refuses a sample the deviation cannot use (empty, infinite or huge), naming its place.
 fn usable(samples: &[f64], place: impl Fn(usize) -> String) -> Result<()> {
-    match samples
-        .iter()
-        .map(|&v| check_value(v))
-        .position(|c| c.is_err())
-    {
-        Some(k) => {
-            let why = check_value(samples[k]).expect_err("just failed");
-            bail!(
-                "{}: {why}: the Allan deviation needs every sample",
-                place(k)
-            )
-        }
+    match first_unusable(samples) {
+        Some((k, why)) => bail!(
+            "{}: {why}: the Allan deviation needs every sample",
+            place(k)
+        ),
         None => Ok(()),
     }
 }

@@ -135,6 +135,25 @@ pub fn check_value(v: f64) -> std::result::Result<(), String> {
     }
 }
 
+/// The index of the first value of `values` that [`check_value`] refuses, and why. Scans
+/// blocks of values with one comparison each (NaN fails it), so a long record costs a pass
+/// at memory speed; only a block that fails is searched value by value.
+pub fn first_unusable(values: &[f64]) -> Option<(usize, String)> {
+    const BLOCK: usize = 1024;
+    values.chunks(BLOCK).enumerate().find_map(|(b, block)| {
+        if block
+            .iter()
+            .fold(true, |ok, v| ok & (v.abs() <= MAX_MAGNITUDE))
+        {
+            return None;
+        }
+        block
+            .iter()
+            .enumerate()
+            .find_map(|(i, &v)| check_value(v).err().map(|why| (b * BLOCK + i, why)))
+    })
+}
+
 /// How the cells of a text log's lines are separated (found from its first line).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Delimiter {
@@ -378,7 +397,14 @@ impl Dtype {
                     row[offset..offset + N].try_into().expect("element size")
                 };
                 let rows = rows.chunks_exact(row_bytes);
-                if little {
+                if row_bytes == N && little {
+                    // One column: a plain copy the compiler vectorizes.
+                    out.extend(
+                        rows.map(|r| {
+                            <$t>::from_le_bytes(r.try_into().expect("element size")) as f64
+                        }),
+                    );
+                } else if little {
                     out.extend(rows.map(|r| <$t>::from_le_bytes(element(r)) as f64));
                 } else {
                     out.extend(rows.map(|r| <$t>::from_be_bytes(element(r)) as f64));
@@ -505,8 +531,14 @@ impl Npy {
 
     /// Appends column `col` (0-based) times `factor` to `out`, in one read of the file,
     /// decoded straight into `out` through reads of about 1 MiB (which bypass the reader's
-    /// own buffer).
-    pub fn append_column(mut self, col: usize, factor: f64, out: &mut Vec<f64>) -> Result<()> {
+    /// own buffer); `each` sees every decoded chunk while it is in cache.
+    pub fn append_column(
+        mut self,
+        col: usize,
+        factor: f64,
+        out: &mut Vec<f64>,
+        mut each: impl FnMut(&[f64]) -> Result<()>,
+    ) -> Result<()> {
         let size = self.dtype.size();
         let row_bytes = size * self.cols;
         let chunk = ((1 << 20) / row_bytes).clamp(1, self.rows.max(1));
@@ -530,6 +562,7 @@ impl Npy {
             if factor != 1.0 {
                 out[start..].iter_mut().for_each(|v| *v *= factor);
             }
+            each(&out[start..])?;
             left -= take;
         }
         Ok(())
@@ -541,7 +574,7 @@ fn read_npy_table(path: &Path) -> Result<Table> {
     let (rows, cols) = (npy.rows, npy.cols);
     let mut columns = vec![Vec::with_capacity(rows); cols];
     for (c, column) in columns.iter_mut().enumerate() {
-        Npy::open(path)?.append_column(c, 1.0, column)?;
+        Npy::open(path)?.append_column(c, 1.0, column, |_| Ok(()))?;
     }
     Ok(Table {
         path: path.to_path_buf(),

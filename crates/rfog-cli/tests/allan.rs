@@ -202,6 +202,21 @@ fn each_defect_has_its_message() {
         e.contains(&format!("{} row 701: NaN is not a number", npy.display())),
         "{e}"
     );
+    // Past the first chunk read (1 MiB), a huge value too.
+    let mut long: Vec<f64> = (0..140_000).map(|i| (i % 7) as f64).collect();
+    long[139_000] = 1e300;
+    let far = dir.join("far.npy");
+    write_npy(&far, &long, 1);
+    let e = error(&rfog(&[
+        "allan",
+        far.to_str().unwrap(),
+        "--sample-rate-hz",
+        "10",
+    ]));
+    assert!(
+        e.contains(&format!("{} row 139001: 1e300 is too large", far.display())),
+        "{e}"
+    );
     let e = error(&rfog(&["allan", npy.to_str().unwrap()]));
     assert!(e.contains("a .npy file needs --sample-rate-hz"), "{e}");
     let short = dir.join("short.npy");

@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 pub use chi2::chi2_quantile;
 pub use kernels::{Deviation, Kind, Sampling};
 pub use noise_id::{NoiseId, MAX_POINTS as NOISE_ID_MAX_POINTS, MIN_POINTS as NOISE_ID_MIN_POINTS};
-pub use phase::{phase_buffer, MeanAccumulator, Phase, PhaseBuilder, SPLIT_MIN as PHASE_SPLIT_MIN};
+pub use phase::{
+    phase_buffer, HalvesSum, MeanAccumulator, Phase, PhaseBuilder, SPLIT_MIN as PHASE_SPLIT_MIN,
+};
 
 use crate::error::{AnalysisError, Result};
 

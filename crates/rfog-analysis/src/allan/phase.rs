@@ -67,30 +67,80 @@ fn first_not_finite(values: &[f64], offset: usize) -> AnalysisError {
     }
 }
 
+/// The sums of a record's two halves (its first n/2 samples and the rest), each checked to be
+/// finite, gathered chunk by chunk: while a file is read, so that
+/// [`Phase::from_rate_vec_summed`] needs no pass over the record for its mean.
+#[derive(Debug, Clone)]
+pub struct HalvesSum {
+    half: usize,
+    first: MeanAccumulator,
+    second: MeanAccumulator,
+}
+
+impl HalvesSum {
+    /// Sums for a record of `n_samples` samples.
+    pub fn new(n_samples: usize) -> Self {
+        Self {
+            half: n_samples / 2,
+            first: MeanAccumulator::default(),
+            second: MeanAccumulator::default(),
+        }
+    }
+
+    /// Adds the record's next chunk; a NaN or infinite sample is an error naming its index in
+    /// the whole record.
+    pub fn push(&mut self, chunk: &[f64]) -> Result<()> {
+        let into_first = self
+            .half
+            .saturating_sub(self.first.count())
+            .min(chunk.len());
+        let (a, b) = chunk.split_at(into_first);
+        self.first.push(a)?;
+        self.second.push(b).map_err(|e| shifted(e, self.half))
+    }
+
+    /// Number of samples so far.
+    pub fn count(&self) -> usize {
+        self.first.count() + self.second.count()
+    }
+
+    /// The mean of the record, and Σ_{k<half} (y[k] - mean), where the phase of the second
+    /// half starts.
+    fn mean_and_start(&self) -> (f64, f64) {
+        let mut total = self.first.sum;
+        total.add(self.second.sum.value());
+        let mean = total.value() / self.count() as f64;
+        // Σy and half·mean nearly cancel for a large offset.
+        (mean, self.first.sum.minus_product(self.half as f64, mean))
+    }
+}
+
 /// The mean of `data`, summed as its two halves (on two threads where there are two cores),
 /// and Σ_{k<half} (y[k] - mean), where the phase of the second half starts (half = n/2).
 fn halves_mean(data: &[f64]) -> Result<(f64, f64)> {
-    let half = data.len() / 2;
-    let (a, b) = data.split_at(half);
-    let mean_of = |y: &[f64]| {
+    let mut sums = HalvesSum::new(data.len());
+    let (a, b) = data.split_at(sums.half);
+    let sum_of = |y: &[f64]| {
         let mut m = MeanAccumulator::default();
         m.push(y).map(|()| m)
     };
-    let (first, second) = super::join(|| mean_of(a), || mean_of(b));
-    let first = first?;
-    let second = second.map_err(|e| match e {
+    let (first, second) = super::join(|| sum_of(a), || sum_of(b));
+    sums.first = first?;
+    sums.second = second.map_err(|e| shifted(e, sums.half))?;
+    Ok(sums.mean_and_start())
+}
+
+/// A sample error of a part of the record that starts at sample `by`, named by its index in
+/// the whole record.
+fn shifted(e: AnalysisError, by: usize) -> AnalysisError {
+    match e {
         AnalysisError::NotFinite { what, index, value } => AnalysisError::NotFinite {
             what,
-            index: index + half,
+            index: index + by,
             value,
         },
         e => e,
-    })?;
-    let mut total = first.sum;
-    total.add(second.sum.value());
-    let mean = total.value() / data.len() as f64;
-    // Σy and half·mean nearly cancel for a large offset.
-    Ok((mean, first.sum.minus_product(half as f64, mean)))
+    }
 }
 
 fn check_length(data: &[f64]) -> Result<()> {
@@ -295,13 +345,46 @@ impl Phase {
         })
     }
 
+    /// As [`Phase::from_rate_vec`], given the sums of every sample of `data` gathered while
+    /// it was read (a long record then costs one pass, the integration). A record shorter
+    /// than [`SPLIT_MIN`] is summed again (cheap), so its phase is that of
+    /// [`Phase::from_rate_vec`] exactly.
+    pub fn from_rate_vec_summed(
+        data: Vec<f64>,
+        sample_rate_hz: f64,
+        sums: &HalvesSum,
+    ) -> Result<Self> {
+        if sums.count() != data.len() || sums.half != data.len() / 2 {
+            return Err(AnalysisError::BadParameter {
+                name: "summed samples",
+                value: sums.count() as f64,
+                reason: "must be the samples of the record",
+            });
+        }
+        if data.len() < SPLIT_MIN {
+            return Self::from_rate_vec(data, sample_rate_hz);
+        }
+        check_sample_rate(sample_rate_hz)?;
+        Self::integrate_vec_halves(data, sample_rate_hz, sums.mean_and_start())
+    }
+
     /// [`Phase::from_rate_vec`] of a long record, as two halves (see [`Phase::from_rate_in`]):
     /// each integrated in place on its own thread, the first sample of the second half read
     /// before the first half's last phase value overwrites it.
-    fn from_rate_vec_halves(mut data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
+    fn from_rate_vec_halves(data: Vec<f64>, sample_rate_hz: f64) -> Result<Self> {
+        let mean_and_start = halves_mean(&data)?;
+        Self::integrate_vec_halves(data, sample_rate_hz, mean_and_start)
+    }
+
+    /// The in-place integration of [`Phase::from_rate_vec_halves`], given the mean and the
+    /// start of the second half's phase.
+    fn integrate_vec_halves(
+        mut data: Vec<f64>,
+        sample_rate_hz: f64,
+        (mean, start): (f64, f64),
+    ) -> Result<Self> {
         let n = data.len();
         let half = n / 2;
-        let (mean, start) = halves_mean(&data)?;
         data.push(0.0);
         let second_first = data[half];
         // x[i] = Σ_{k<i} (y[k] - ȳ) written over y[i] after y[i] is read; `previous` is the
@@ -392,6 +475,39 @@ mod tests {
             e.to_string(),
             format!("sample #{} is not finite (NaN)", n - 3)
         );
+    }
+
+    /// Sums gathered chunk by chunk give the phase of the in-memory build (bit for bit where
+    /// the chunks keep its blocks of 1024), name a bad sample by its place in the record, and
+    /// must be the record's.
+    #[test]
+    fn summed_while_read_equals_in_memory() {
+        let n = SPLIT_MIN + 2048;
+        let y = crate::synthetic::Gaussian::new(12).white(n, 1e4, 1.0);
+        let mut sums = HalvesSum::new(n);
+        y.chunks(4096).for_each(|c| sums.push(c).unwrap());
+        let summed = Phase::from_rate_vec_summed(y.clone(), 5.0, &sums).unwrap();
+        let direct = Phase::from_rate_vec(y.clone(), 5.0).unwrap();
+        assert_eq!(summed.values(), direct.values());
+        assert_eq!(summed.mean(), direct.mean());
+        let short = &y[..1000];
+        let mut sums = HalvesSum::new(short.len());
+        short.chunks(7).for_each(|c| sums.push(c).unwrap());
+        assert_eq!(
+            Phase::from_rate_vec_summed(short.to_vec(), 5.0, &sums)
+                .unwrap()
+                .values(),
+            Phase::from_rate_vec(short.to_vec(), 5.0).unwrap().values()
+        );
+        let e = Phase::from_rate_vec_summed(y[..999].to_vec(), 5.0, &sums).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "summed samples = 1000: must be the samples of the record"
+        );
+        let mut sums = HalvesSum::new(10);
+        sums.push(&[1.0; 7]).unwrap();
+        let e = sums.push(&[1.0, f64::NAN]).unwrap_err();
+        assert_eq!(e.to_string(), "sample #8 is not finite (NaN)");
     }
 
     #[test]
