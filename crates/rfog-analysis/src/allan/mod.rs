@@ -289,6 +289,27 @@ impl Phase {
     }
 }
 
+/// The noise identified at each averaging factor of `ms`; for a long record, every other
+/// factor on a second thread where there are two cores (each identification reads up to
+/// [`NOISE_ID_MAX_POINTS`] scattered phase values; the result does not depend on the split).
+fn identify_all(phase: &Phase, kind: Kind, ms: &[usize]) -> Vec<Option<NoiseId>> {
+    if phase.n_samples() < PHASE_SPLIT_MIN {
+        return ms.iter().map(|&m| phase.identify_noise(kind, m)).collect();
+    }
+    let every_other = |first: usize| -> Vec<Option<NoiseId>> {
+        ms.iter()
+            .skip(first)
+            .step_by(2)
+            .map(|&m| phase.identify_noise(kind, m))
+            .collect()
+    };
+    let (even, odd) = join(|| every_other(0), || every_other(1));
+    let mut odd = odd.into_iter();
+    even.into_iter()
+        .flat_map(|e| std::iter::once(e).chain(odd.next()))
+        .collect()
+}
+
 /// The Allan-family curve of a phase built from the rate record.
 pub fn allan_phase(phase: &Phase, options: &AllanOptions) -> Result<AllanResult> {
     let c = options.confidence;
@@ -322,10 +343,14 @@ pub fn allan_phase(phase: &Phase, options: &AllanOptions) -> Result<AllanResult>
     };
     let mut carried = 0;
     let (p_low, p_high) = ((1.0 - c) / 2.0, (1.0 + c) / 2.0);
-    for (&m, dev) in ms.iter().zip(phase.deviations(kind, &ms)?) {
+    let ids = match options.noise {
+        NoiseModel::Fixed(_) => vec![None; ms.len()],
+        NoiseModel::Identify => identify_all(phase, kind, &ms),
+    };
+    for ((&m, dev), id) in ms.iter().zip(phase.deviations(kind, &ms)?).zip(ids) {
         let (alpha, identified) = match options.noise {
             NoiseModel::Fixed(a) => (a, false),
-            NoiseModel::Identify => match phase.identify_noise(kind, m) {
+            NoiseModel::Identify => match id {
                 Some(id) => {
                     carried = id.alpha;
                     (id.alpha, true)
