@@ -1,5 +1,6 @@
 """rfog.allan against allantools, and its refusals of bad input."""
 
+import json
 import threading
 import time
 
@@ -42,6 +43,46 @@ def test_equals_allantools(noise, function, data_type, spec):
     theirs = getattr(allantools, function)(data, rate=10.0, data_type=data_type, taus=taus)
     assert_same(ours, theirs)
     assert len(ours[0]) >= 3
+
+
+@pytest.mark.parametrize("spec", ["octave", "decade"])
+def test_long_record_equals_allantools(spec):
+    """A record past the two-thread threshold (2^20 samples): phase built as two halves, the
+    sweep split, the large averaging factors strided and chained."""
+    y = power_law_frequency((1 << 21) + 37, -1, seed=21)
+    ours = rfog.allan.oadev(y, rate=10.0, data_type="freq", taus=spec)
+    theirs = allantools.oadev(y, rate=10.0, data_type="freq", taus=spec)
+    assert_same(ours, theirs)
+    assert ours[0][-1] * 10.0 >= 1 << 19
+
+
+@pytest.mark.parametrize("n", [5000, (1 << 20) + 5])
+@pytest.mark.parametrize("kind", ["adev", "hdev", "totdev"])
+def test_deviation_equals_cli_json(run_rfog, tmp_path, n, kind):
+    """rfog.allan.deviation and noise_terms give `rfog allan FILE.npy --format json`'s curve and
+    terms (the CLI sums the record while reading it, we from memory)."""
+    y = 0.01 * power_law_frequency(n, 0, seed=n) + 0.002 * power_law_frequency(n, -2, seed=n + 1)
+    path = tmp_path / "rate.npy"
+    np.save(path, y)
+    cli = json.loads(
+        run_rfog("allan", str(path), "--sample-rate-hz", "50", "--kind", kind, "--format", "json").stdout
+    )
+    r = rfog.allan.deviation(y, rate=50.0, kind=kind)
+    for name in ("kind", "n_samples", "m", "n_terms", "noise_alpha", "noise_identified"):
+        assert np.array_equal(getattr(r, name), cli[name]), name
+    for name in ("sample_rate_hz", "mean", "taus_s", "deviation", "edf", "confidence", "ci_low", "ci_high"):
+        np.testing.assert_allclose(getattr(r, name), cli[name], rtol=1e-12, atol=0, err_msg=name)
+    t = rfog.allan.noise_terms(y, rate=50.0, kind=kind)
+    assert t.terms_from == cli["terms_from"]
+    for name in ("angle_random_walk_deg_sqrt_h", "bias_instability_deg_h", "rate_random_walk_deg_h_sqrt_h"):
+        ours, theirs = getattr(t, name), cli["terms"][name]
+        assert (ours is None) == (theirs is None), name
+        if ours is not None:
+            np.testing.assert_allclose(
+                [ours.value, ours.tau_from_s, ours.tau_to_s],
+                [theirs["value"], theirs["tau_from_s"], theirs["tau_to_s"]],
+                rtol=1e-12, atol=0, err_msg=name,
+            )
 
 
 def test_defaults_and_numpy_taus():
@@ -153,17 +194,25 @@ def test_explicit_and_per_decade_taus():
 
 
 def test_the_gil_is_released_while_computing():
+    """This thread runs Python while another is inside one call (which, holding the GIL,
+    would keep it out until the call returned): no clock involved."""
     y = np.random.default_rng(1).standard_normal(3_000_000)
-    taus = np.arange(1, 400) / 1.0
-    start = time.perf_counter()
-    rfog.allan.mdev(y, data_type="freq", taus=taus[:40])
-    one = time.perf_counter() - start
-    stamps = []
-    worker = threading.Thread(target=rfog.allan.mdev, args=(y,), kwargs={"data_type": "freq", "taus": taus[:40]})
+    taus = np.arange(1, 41) / 1.0
+    inside = threading.Event()
+    returned = threading.Event()
+
+    def work():
+        inside.set()
+        rfog.allan.mdev(y, data_type="freq", taus=taus)
+        returned.set()
+
+    worker = threading.Thread(target=work)
     worker.start()
-    while worker.is_alive():
-        stamps.append(time.perf_counter())
-        time.sleep(0.001)
+    inside.wait()
+    # While the call runs, this loop keeps counting; with the GIL held it could not.
+    ran = 0
+    while not returned.is_set():
+        ran += 1
+        time.sleep(0.0005)
     worker.join()
-    gaps = np.diff(stamps)
-    assert len(stamps) > 10 and gaps.max() < one / 2, (one, gaps.max())
+    assert ran > 10, ran

@@ -122,6 +122,36 @@ def test_analyze_equals_cli(run_rfog, tmp_path):
     assert b.result == a.result
 
 
+def test_analyze_drops_nan_rows_as_cli(run_rfog, tmp_path):
+    """A NaN in the output, the time or the commanded rate drops that sample, as the CLI drops
+    the row (an empty cell): the same fit and plateaus, the drops listed and warned about."""
+    rates = [-30, 0, 30]
+    t, r, y = stepped_record(rates, 0.6)
+    t, r, y = t.copy(), r.copy(), y.copy()
+    holes = {"output": [5, 100], "time_s": [70], "rate_deg_s": [140]}
+    y[holes["output"]] = np.nan
+    t[holes["time_s"]] = np.nan
+    r[holes["rate_deg_s"]] = np.nan
+    path = tmp_path / "holes.csv"
+    with open(path, "w") as f:
+        f.write("time_s,rate_deg_s,output\n")
+        for row in zip(t, r, y):
+            f.write(",".join("" if math.isnan(v) else repr(float(v)) for v in row) + "\n")
+    cli = json.loads(run_rfog("analyze", str(path), "--settle-s", "0.1", "--format", "json").stdout)
+    group = cli["groups"][0] if "groups" in cli else cli
+    with pytest.warns(RuntimeWarning, match=f"4 of {len(y)} samples dropped for a NaN \\(first at index 5"):
+        a = rfog.analyze(t, r, y, settle_s=0.1)
+    assert a.dropped.tolist() == sorted(i for v in holes.values() for i in v)
+    assert group["data"]["dropped_nan"] == len(a.dropped) == 4
+    assert_close(a.result, {k: v for k, v in group.items() if k not in ("file", "data", "plateaus")})
+    assert [p["first_index"] + 2 for p in a.plateaus] == [p["first_line"] for p in group["plateaus"]]
+    assert [p["n"] for p in a.plateaus] == [p["n"] for p in group["plateaus"]]
+    # Without the holes' samples the answer is that of the record cut by hand.
+    keep = np.setdiff1d(np.arange(len(y)), a.dropped)
+    b = rfog.analyze(t[keep], r[keep], y[keep], settle_s=0.1)
+    assert b.result == a.result and len(b.dropped) == 0
+
+
 def test_config_error_names_key_and_line(tmp_path):
     with pytest.raises(rfog.ConfigError) as e:
         rfog.load_config(PAPER, set={"coil.diameter_m": -1})
@@ -165,7 +195,8 @@ def line_of(path, key):
         (lambda: rfog.simulate(42, "turntable", 1, 1), ValueError, "config = 42"),
         (lambda: rfog.analyze([0, 1, 2], [1, 1], [1, 2, 3]), ValueError, "rate_deg_s: 2 values for 3"),
         (lambda: rfog.analyze([0, 1, 1], [1, 1, 1], [1, 2, 3]), ValueError, "not increasing"),
-        (lambda: rfog.analyze([0, 1, 2], [1, 1, 1], [1, np.nan, 3]), ValueError, r"output\[1\] = nan"),
+        (lambda: rfog.analyze([0, 1, 2], [1, 1, 1], [1, np.inf, 3]), ValueError, r"output\[1\] = inf: must be finite"),
+        (lambda: rfog.analyze([0, np.nan, 1, 1], [1, 1, 1, 1], [1, 2, 3, 4]), ValueError, "sample #3: 1 s then 1 s"),
         (lambda: rfog.analyze([0, 1, 2], [1, 1, 1], [1, 2, 3]), ValueError, "points"),
         (lambda: rfog.analyze(np.ones((3, 2)), [1, 1, 1], [1, 2, 3]), ValueError, "one-dimensional"),
     ],

@@ -23,12 +23,15 @@ struct StepOut {
     plateau: Plateau,
 }
 
-/// The fit and the plateaus behind its points.
+/// The fit, the plateaus behind its points and the samples left out.
 #[derive(Serialize)]
 struct Out {
     #[serde(flatten)]
     result: ScaleFactorResult,
     plateaus: Vec<StepOut>,
+    /// Indices of the samples dropped for a NaN in a used array (as `rfog analyze` drops
+    /// rows with a NaN or empty cell in a used column).
+    dropped: Vec<usize>,
 }
 
 /// What `analyze` was asked.
@@ -43,15 +46,19 @@ struct Request<'a> {
 
 /// The steps: runs of equal step numbers (or, without them, of equal commanded rates), each
 /// at one commanded rate.
-fn steps(rate: &[f64], step: Option<&[f64]>) -> Result<Vec<(Range<usize>, f64)>, String> {
+fn steps(
+    rate: &[f64],
+    step: Option<&[f64]>,
+    kept: &[usize],
+) -> Result<Vec<(Range<usize>, f64)>, String> {
     runs(step.unwrap_or(rate))
         .into_iter()
         .map(|r| {
             let first = rate[r.start];
             match r.clone().find(|&k| rate[k] != first) {
                 Some(k) => Err(format!(
-                    "rate_deg_s[{k}]: the commanded rate changes within a step ({first} then {})",
-                    rate[k]
+                    "rate_deg_s[{}]: the commanded rate changes within a step ({first} then {})",
+                    kept[k], rate[k]
                 )),
                 None => Ok((r, first)),
             }
@@ -72,35 +79,67 @@ fn run(q: &Request<'_>) -> Result<Out, String> {
             return Err(format!("{name}: {len} values for {n} output samples"));
         }
     }
-    let time: Vec<f64> = q.time_s.to_vec();
-    let rate: Vec<f64> = q.rate_deg_s.to_vec();
-    let output: Vec<f64> = q.output.to_vec();
-    let step: Option<Vec<f64>> = q.step.as_ref().map(|s| s.to_vec());
-    if let Some(i) = rate.iter().position(|v| !v.is_finite()) {
-        return Err(format!("rate_deg_s[{i}] = {}: must be finite", rate[i]));
+    // Samples with a NaN in any used array are dropped (and reported), as the CLI drops rows.
+    let nan_at = |i: usize| {
+        q.time_s[i].is_nan()
+            || q.rate_deg_s[i].is_nan()
+            || q.output[i].is_nan()
+            || q.step.as_ref().is_some_and(|s| s[i].is_nan())
+    };
+    let (dropped, kept): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| nan_at(i));
+    let pick = |a: &ArrayView1<'_, f64>| -> Vec<f64> { kept.iter().map(|&i| a[i]).collect() };
+    let (time, rate, output) = (pick(&q.time_s), pick(&q.rate_deg_s), pick(&q.output));
+    let step: Option<Vec<f64>> = q.step.as_ref().map(pick);
+    for (name, values) in [
+        ("time_s", &time),
+        ("rate_deg_s", &rate),
+        ("output", &output),
+    ] {
+        if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+            return Err(format!(
+                "{name}[{}] = {}: must be finite",
+                kept[k], values[k]
+            ));
+        }
     }
-    rfog_analysis::plateau::check_increasing(&time).map_err(|e| e.to_string())?;
+    // Named by its index in the arrays given, not among the samples kept.
+    rfog_analysis::plateau::check_increasing(&time).map_err(|e| match e {
+        AnalysisError::NonMonotonicTime { index, .. } => AnalysisError::NonMonotonicTime {
+            index: kept[index],
+            previous_s: time[index - 1],
+            time_s: time[index],
+        }
+        .to_string(),
+        e => e.to_string(),
+    })?;
     let mut plateaus = Vec::new();
-    for (range, r) in steps(&rate, step.as_deref())? {
+    for (range, r) in steps(&rate, step.as_deref(), &kept)? {
         let p = plateau(
             &output[range.clone()],
             Clock::Stamped(&time[range.clone()]),
             r,
             &q.options,
         )
-        .map_err(|e: AnalysisError| format!("step at {r} °/s from sample {}: {e}", range.start))?;
+        .map_err(|e: AnalysisError| {
+            format!("step at {r} °/s from sample {}: {e}", kept[range.start])
+        })?;
         plateaus.push(StepOut {
-            first_index: range.start,
+            first_index: kept[range.start],
             plateau: p,
         });
     }
     let points: Vec<Point> = plateaus.iter().map(|s| Point::from(&s.plateau)).collect();
     let result = scale_factor(&points, &q.fit).map_err(|e| e.to_string())?;
-    Ok(Out { result, plateaus })
+    Ok(Out {
+        result,
+        plateaus,
+        dropped,
+    })
 }
 
 /// Scale factor, nonlinearity and asymmetry of a stepped record: JSON text of the fit (as in
-/// `rfog analyze --format json`) with its plateaus. Releases the GIL while it computes.
+/// `rfog analyze --format json`) with its plateaus and the indices of the samples dropped for
+/// a NaN. Releases the GIL while it computes.
 #[pyfunction]
 #[pyo3(signature = (time_s, rate_deg_s, output, step, settle_s, whole_revolutions, max_drift, latitude_deg))]
 #[allow(clippy::too_many_arguments)]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Union
 
@@ -210,6 +211,9 @@ class Analysis:
     points: Dict[str, np.ndarray]
     #: The plateau behind each point (dicts: first_index, rate_deg_s, mean, std, n, ...).
     plateaus: List[Dict[str, Any]]
+    #: Indices of the samples dropped for a NaN in time, rate, output or step (as ``rfog
+    #: analyze`` drops rows with a NaN or empty cell; its ``data.dropped_nan`` is their number).
+    dropped: np.ndarray
     #: Every field of the result, as the CLI's JSON has them.
     result: Dict[str, Any] = field(repr=False)
 
@@ -241,15 +245,12 @@ def analyze(
     latitude_deg : float, optional
         Latitude for removing Earth's rate from a vertical, upward input axis.
 
-    Every sample must be finite (``rfog analyze`` drops rows with NaN; here that is the
-    caller's choice, made before).
+    A sample with a NaN in any of the arrays is dropped, as ``rfog analyze`` drops a row
+    with a NaN or empty cell: the result's ``dropped`` lists them and a ``RuntimeWarning``
+    says how many. An infinite value is a ``ValueError``.
     """
     t, r, y = vector(time, "time"), vector(rate, "rate"), vector(output, "output")
     s = None if step is None else vector(step, "step")
-    for name, a in (("time", t), ("output", y)):
-        bad = np.flatnonzero(~np.isfinite(a))
-        if len(bad):
-            raise ValueError(f"{name}[{bad[0]}] = {a[bad[0]]}: must be finite")
     d = json.loads(
         _rfog.analyze(
             t, r, y, s, float(settle_s), bool(whole_revolutions),
@@ -258,6 +259,14 @@ def analyze(
         )
     )
     plateaus = d.pop("plateaus")
+    dropped = np.array(d.pop("dropped"), dtype=np.int64)
+    if len(dropped):
+        warnings.warn(
+            f"rfog.analyze: {len(dropped)} of {len(y)} samples dropped for a NaN "
+            f"(first at index {dropped[0]}; see .dropped)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     pts = d["points"]
     points = {
         k: np.array([np.nan if p[k] is None else p[k] for p in pts], dtype=np.int64 if k == "n" else np.float64)
@@ -271,5 +280,6 @@ def analyze(
         asymmetry_ppm=d["asymmetry_ppm"],
         points=points,
         plateaus=plateaus,
+        dropped=dropped,
         result=d,
     )
