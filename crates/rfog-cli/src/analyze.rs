@@ -34,7 +34,7 @@ use crate::log_table::{check_value, Table};
     Steps come from the step column if there is one, else from changes of the commanded rate;\n\
     with no rate column, give --rates: plateaus are then detected in the output (two adjacent\n\
     windows of a quarter of --min-plateau-s agree within 5σ) and take the rates in order.\n\
-    Rows with NaN or an empty cell in a used column are dropped and counted; time gaps (a\n\
+    Rows with NaN or an empty cell in a used column are dropped, counted and noted on stderr; time gaps (a\n\
     step over 1.5 times the median) are counted and kept; time that does not increase is an\n\
     error. Nonlinearity: `nonlinearity` is the paper's eq. (10), max|F̂-F|/|F_m| with F_m the\n\
     larger |output| at the extreme rates; `nonlinearity_fit_full_scale_ppm` is max|residual|\n\
@@ -372,6 +372,15 @@ pub(crate) fn analyze_file(
 ) -> Result<GroupOut> {
     let table = Table::read(path)?;
     let c = clean(&table, args)?;
+    if let Some(i) = (0..table.rows()).find(|&i| c.lines.get(i) != Some(&table.lines[i])) {
+        // Reported on stderr too, so no output format hides it.
+        eprintln!(
+            "note: {}: {} rows dropped for a NaN or empty cell in a used column (first: {})",
+            path.display(),
+            c.dropped_nan,
+            table.at(i)
+        );
+    }
     let (gaps, gap_time_s) = match &c.timing {
         Timing::Stamped(t) => check_time(&table, &args.time_column, &c.lines, t)?,
         Timing::Uniform(_) => (0, 0.0),

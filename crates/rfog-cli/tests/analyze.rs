@@ -179,8 +179,19 @@ fn nan_rows_are_dropped_and_counted() {
         lines[line] = cells.join(",");
     }
     text = lines.join("\n");
-    let v = analyze(&write(&dir, "nan.csv", &text), &[]);
+    let path = write(&dir, "nan.csv", &text);
+    let v = analyze(&path, &[]);
     assert_eq!(v["data"]["dropped_nan"], 2);
+    let out = rfog(&["analyze", path.to_str().unwrap(), "--format", "csv"]);
+    let note = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        note.contains(&format!(
+            "note: {}: 2 rows dropped for a NaN or empty cell in a used column (first: {}:32)",
+            path.display(),
+            path.display()
+        )),
+        "{note}"
+    );
     assert_eq!(v["points"][0]["n"], 32);
     let (a, b) = (
         clean["scale_factor"].as_f64().unwrap(),
