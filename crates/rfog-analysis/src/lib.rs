@@ -33,9 +33,9 @@ mod error;
 pub mod linearize;
 pub mod noise_terms;
 pub mod plateau;
-pub mod repeatability;
+mod repeatability;
 pub mod scale_factor;
-pub mod stats;
+mod stats;
 pub mod synthetic;
 
 pub use allan::{

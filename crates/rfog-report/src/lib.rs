@@ -32,16 +32,17 @@
 pub mod chart;
 pub mod compare;
 mod escape;
-pub mod font;
+mod font;
 mod format;
 mod html;
 pub mod model;
 pub mod plots;
 pub mod run;
-pub mod scale;
+mod scale;
 mod svg;
 
 pub use escape::escape;
+pub use scale::ScaleKind;
 pub use html::render_html;
 pub use model::ReportModel;
 pub use run::{model_from_run, write_report, ReportError};

@@ -95,8 +95,9 @@ impl Scale {
         self.from_px + (v - self.low) / (self.high - self.low) * (self.to_px - self.from_px)
     }
 
-    /// The lowest and highest data value shown.
-    pub fn domain(&self) -> (f64, f64) {
+    /// The lowest and highest data value shown (what the tests check of a fitted scale).
+    #[cfg(test)]
+    fn domain(&self) -> (f64, f64) {
         match self.kind {
             ScaleKind::Linear => (self.low, self.high),
             ScaleKind::Log => (10f64.powf(self.low), 10f64.powf(self.high)),

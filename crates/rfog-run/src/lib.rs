@@ -7,7 +7,7 @@
 //!   record, the append-only `samples.csv` and the `journal.jsonl` of step events.
 //! - [`linearize`]: compensation tables (`rfog linearize`) read, written and applied to a run.
 //! - [`stored`] and [`results`]: a run read back ([`stored_plan`], [`recorded_steps`]) and
-//!   analysed ([`analyse_run`], [`RunResults`]), with [`status::journal_status`] for how it ended.
+//!   analysed ([`analyse_run`], [`RunResults`]), with [`journal_status`] for how it ended.
 //!
 //! The station writes runs through this crate; reports, comparisons and the history read them
 //! through it, without the instruments or the twin.
@@ -30,7 +30,7 @@ pub mod lock;
 pub mod plan;
 pub mod results;
 pub mod run_dir;
-pub mod status;
+mod status;
 pub mod steps;
 pub mod stored;
 

@@ -49,7 +49,7 @@
 pub mod bench_setup;
 pub mod bench_spec;
 pub mod emulator;
-pub mod error;
+mod error;
 pub mod frame;
 pub mod gyro;
 pub mod runner;
