@@ -28,6 +28,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod closed_loop;
 pub mod lock_loop;
 pub mod resonator;
 pub mod sagnac;
@@ -36,6 +37,7 @@ pub mod serrodyne;
 pub mod signal_generator;
 pub mod units;
 
+pub use closed_loop::{ClosedLoopRfog, StepTimes};
 pub use lock_loop::LockLoop;
 pub use sagnac::Coil;
 pub use sawtooth::{Direction, Drive, Ramp, SawtoothSetting};

@@ -83,6 +83,12 @@ impl LockLoop {
         g * (1.0 + tau1 * s) / self.den(s)
     }
 
+    /// Residue of the tracking response at its pole `p`: G(1+τ1 p)/den'(p).
+    pub(crate) fn tracking_residue(&self, p: Complex64) -> Complex64 {
+        let (g, _, tau1) = self.constants();
+        g * (1.0 + tau1 * p) / self.den_derivative(p)
+    }
+
     /// Step response of eq. (1)/(2): filtered CW error at `t_s` after a unit input step at t = 0,
     /// `K1·K2·τ1·Σ_p e^{p t}/den'(p)`. Rises at once (through the filter), then decays to zero.
     pub fn filtered_error_step(&self, t_s: f64, input_gain_hz: f64) -> f64 {
