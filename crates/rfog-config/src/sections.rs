@@ -155,6 +155,76 @@ pub struct LoopSection {
     pub proportional_gain_a: f64,
     /// Integral time τ1, s.
     pub integral_time_s: f64,
+    /// The CCW output: `open` (the demodulated CCW error, the paper's gyro) or `closed` (a second
+    /// loop locks the CCW light to its resonance with a serrodyne on PM2; its shift is the
+    /// output). Open when absent.
+    #[serde(default, skip_serializing_if = "CcwMode::is_open")]
+    pub ccw: CcwMode,
+    /// `[loop.ccw_lock]`: the CCW loop, required with `ccw = "closed"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ccw_lock: Option<CcwLockSection>,
+}
+
+/// How the CCW direction is read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CcwMode {
+    /// Open loop: the output is the CCW demodulated error times `output.gain_counts`.
+    #[default]
+    Open,
+    /// Closed loop: the output is the CCW loop's serrodyne frequency word.
+    Closed,
+}
+
+impl CcwMode {
+    /// Whether this is the open-loop output (the default).
+    pub fn is_open(&self) -> bool {
+        *self == CcwMode::Open
+    }
+}
+
+/// `[loop.ccw_lock]`: the CCW loop of a closed-loop gyro. Accumulation filter and PI controller as
+/// the laser lock's, driving a digital serrodyne on PM2: a phase accumulator of `serrodyne_bits`
+/// clocked at `serrodyne_clock_hz` whose frequency word is the output, so the output gain is
+/// 2^bits/clock counts per Hz. Its ramp resets with its own amplitude error and flyback.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CcwLockSection {
+    /// Accumulation filter time constant τ, s.
+    pub accumulation_time_s: f64,
+    /// Serrodyne shift per unit of normalized CCW error (the loop's K3·Kp), Hz.
+    pub proportional_gain_hz: f64,
+    /// Integral time τ1, s.
+    pub integral_time_s: f64,
+    /// Word length of the serrodyne's frequency word (signed), bits.
+    pub serrodyne_bits: u32,
+    /// Clock of the serrodyne's phase accumulator, Hz.
+    pub serrodyne_clock_hz: f64,
+    /// Relative error of the ramp's reset height against 2π (0.01 = 1 % high).
+    #[serde(default)]
+    pub amplitude_error: f64,
+    /// Flyback (reset) time of the ramp, s. The serrodyne cannot go faster than a ramp period
+    /// of 2·flyback: the word is held below that.
+    #[serde(default)]
+    pub flyback_s: f64,
+}
+
+impl CcwLockSection {
+    /// Output counts per Hz of serrodyne shift: 2^bits/clock.
+    pub fn counts_per_hz(&self) -> f64 {
+        2f64.powi(self.serrodyne_bits as i32) / self.serrodyne_clock_hz
+    }
+
+    /// Largest shift the serrodyne makes, Hz: what the signed word holds (2^(bits-1) counts),
+    /// and a ramp period of at least 2.2 flybacks.
+    pub fn max_shift_hz(&self) -> f64 {
+        let word_hz = (2f64.powi(self.serrodyne_bits as i32 - 1) - 1.0) / self.counts_per_hz();
+        if self.flyback_s > 0.0 {
+            word_hz.min(1.0 / (2.2 * self.flyback_s))
+        } else {
+            word_hz
+        }
+    }
 }
 
 /// `[output]`: the open-loop CCW rate output.

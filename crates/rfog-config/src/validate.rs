@@ -1,6 +1,6 @@
 //! Physical plausibility of a configuration: each rule names the key it checks.
 
-use super::GyroConfig;
+use super::{CcwMode, GyroConfig};
 use rfog_physics::signal_generator::SignalGeneratorModel;
 use rfog_physics::units::Shown;
 
@@ -171,6 +171,35 @@ impl GyroConfig {
         positive("loop.accumulation_time_s", lp.accumulation_time_s)?;
         positive("loop.proportional_gain_a", lp.proportional_gain_a)?;
         positive("loop.integral_time_s", lp.integral_time_s)?;
+        match (lp.ccw, &lp.ccw_lock) {
+            (CcwMode::Closed, None) => {
+                return fail(
+                    "loop.ccw",
+                    "\"closed\"",
+                    "a closed CCW loop needs its [loop.ccw_lock] section",
+                )
+            }
+            (_, Some(c)) => {
+                positive("loop.ccw_lock.accumulation_time_s", c.accumulation_time_s)?;
+                positive("loop.ccw_lock.proportional_gain_hz", c.proportional_gain_hz)?;
+                positive("loop.ccw_lock.integral_time_s", c.integral_time_s)?;
+                within(
+                    "loop.ccw_lock.serrodyne_bits",
+                    f64::from(c.serrodyne_bits),
+                    8.0,
+                    52.0,
+                )?;
+                positive("loop.ccw_lock.serrodyne_clock_hz", c.serrodyne_clock_hz)?;
+                within(
+                    "loop.ccw_lock.amplitude_error",
+                    c.amplitude_error,
+                    -0.5,
+                    0.5,
+                )?;
+                non_negative("loop.ccw_lock.flyback_s", c.flyback_s)?;
+            }
+            (CcwMode::Open, None) => {}
+        }
 
         let o = &self.output;
         positive("output.rate_hz", o.rate_hz)?;

@@ -32,4 +32,15 @@ pub enum SimError {
         /// Laser detuning from the CW resonance at the end of warm-up, Hz.
         residual_hz: f64,
     },
+    /// The closed CCW loop did not lock the CCW light to its resonance within the warm-up.
+    #[error(
+        "CCW loop not locked after {after_s} s of warm-up (residual CCW detuning {residual_hz:.0} Hz); \
+         check the [loop.ccw_lock] gains"
+    )]
+    CcwNotLocked {
+        /// Warm-up time spent, s.
+        after_s: f64,
+        /// CCW light minus the CCW resonance at the end of warm-up, Hz.
+        residual_hz: f64,
+    },
 }

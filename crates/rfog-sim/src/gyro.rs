@@ -1,12 +1,14 @@
 //! The digital twin as the test station sees it: a gyro on its bench (signal generator and
 //! rate table), producing output samples.
 
+use rfog_config::CcwMode;
 use rfog_config::GyroConfig;
 use rfog_physics::sawtooth::SawtoothCalculator;
-use rfog_physics::{Coil, LockLoop, SawtoothSetting};
+use rfog_physics::{ClosedLoopRfog, Coil, LockLoop, SawtoothSetting};
 
+use crate::ccw_loop::CcwLoop;
 use crate::detector::Detector;
-use crate::fast::{DiscriminantTable, FastOptics};
+use crate::fast::{DiscriminantTable, FastOptics, SpreadTail};
 use crate::field::{FieldOptics, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::timing::Timing;
@@ -60,14 +62,15 @@ pub struct Sample {
     pub index: u64,
     /// End of the sample's interval, s after warm-up.
     pub time_s: f64,
-    /// Open-loop output, counts.
+    /// Output, counts: open loop (`loop.ccw = "open"`) the CCW demodulated error times
+    /// `output.gain_counts`; closed loop the mean of the CCW serrodyne's frequency word.
     pub output_counts: f64,
     /// Rate the gyro was subjected to, mean over the interval, °/s: the table's actual rate with
     /// its errors and ripple, Earth's rate on the input axis, and a sawtooth's nominal
     /// equivalent rate (eq. 8 with the drive's factor).
     pub true_rate_deg_s: f64,
     /// Whether the laser was locked to the CW resonance over the interval (mean CW error within
-    /// a tenth of the resonance width).
+    /// a tenth of the resonance width), and with a closed CCW loop the CCW light to its own.
     pub locked: bool,
 }
 
@@ -88,6 +91,10 @@ pub struct Gyro {
     optics: Optics,
     detector: Detector,
     lock: Lock,
+    /// The CCW loop of a closed-loop gyro.
+    ccw_loop: Option<CcwLoop>,
+    /// Its serrodyne's weak orders, linearized at the sample's start (`fast`, a real reset).
+    ccw_tail: SpreadTail,
     table: Turntable,
     ramp: Option<RampSignal>,
     /// Position of the sawtooth in its period at the start of the next modulation period.
@@ -107,6 +114,8 @@ struct PeriodOut {
     cw_error: f64,
     ccw_error: f64,
     rate_deg_s: f64,
+    /// The CCW serrodyne's word in force (0 open loop).
+    word: f64,
 }
 
 impl Gyro {
@@ -186,6 +195,25 @@ impl Gyro {
                 Optics::Fast(f) => f.mirror_noise(),
             }
         }
+        let ccw_loop = match (&config.lock.ccw_lock, config.lock.ccw) {
+            (Some(section), CcwMode::Closed) => {
+                let l = CcwLoop::new(section, timing.period_s(), 1.0 / timing.round_trip_s);
+                if engine == Engine::Field && !l.is_ideal() {
+                    return Err(SimError::Config {
+                        key: "loop.ccw_lock.amplitude_error",
+                        value: format!(
+                            "{} (flyback_s = {})",
+                            section.amplitude_error, section.flyback_s
+                        ),
+                        message: "the field engine runs the closed CCW loop with an ideal \
+                                  serrodyne only; use the fast engine for a real reset"
+                            .into(),
+                    });
+                }
+                Some(l)
+            }
+            _ => None,
+        };
         let mut gyro = Self {
             config: config.clone(),
             coil: config.coil(),
@@ -195,6 +223,8 @@ impl Gyro {
             optics,
             detector,
             lock,
+            ccw_loop,
+            ccw_tail: SpreadTail::default(),
             table,
             ramp: None,
             ramp_position: 0.0,
@@ -215,6 +245,14 @@ impl Gyro {
                 after_s: config.simulation.warm_up_s,
                 residual_hz,
             });
+        }
+        if let (Some(residual_hz), true) = (gyro.ccw_residual_hz(), warm_up > 0) {
+            if residual_hz.abs() > gyro.lock_window_hz {
+                return Err(SimError::CcwNotLocked {
+                    after_s: config.simulation.warm_up_s,
+                    residual_hz,
+                });
+            }
         }
         Ok(gyro)
     }
@@ -319,11 +357,39 @@ impl Gyro {
         -self.coil.split_hz(self.table.table_rate_deg_s()) / 2.0
     }
 
+    /// With a closed CCW loop: the CCW light (laser, serrodyne and an ideal sawtooth's shift)
+    /// minus the CCW resonance now, Hz; `None` open loop.
+    pub fn ccw_residual_hz(&self) -> Option<f64> {
+        let l = self.ccw_loop.as_ref()?;
+        // The laser already carries the CW light's shift (the lock holds the CW light).
+        let saw = self
+            .ramp
+            .map_or(0.0, |r| r.direction_gain[1] * r.ramp_sign * r.frequency_hz);
+        let split = self.coil.split_hz(self.table.table_rate_deg_s());
+        Some(self.lock.laser_hz() + l.shift_hz() + saw - split / 2.0)
+    }
+
+    /// With a closed CCW loop: the shift its serrodyne applies now, Hz; `None` open loop.
+    pub fn ccw_shift_hz(&self) -> Option<f64> {
+        self.ccw_loop.as_ref().map(CcwLoop::shift_hz)
+    }
+
+    /// The closed-loop gyro's model (both loops, `rfog_physics::ClosedLoopRfog`) with K2 as in
+    /// [`Self::lock_model`]; `None` open loop.
+    pub fn closed_loop_model(&self) -> Option<ClosedLoopRfog> {
+        let section = self.config.lock.ccw_lock.as_ref()?;
+        self.ccw_loop.as_ref()?;
+        Some(ClosedLoopRfog {
+            cw: self.lock_model(),
+            ccw: CcwLoop::model(section, self.lock_slope_per_hz),
+        })
+    }
+
     /// The next output sample.
     pub fn next_sample(&mut self) -> Sample {
         let k = self.timing.periods_per_sample;
-        let (mut cw, mut ccw, mut rate) = (0.0, 0.0, 0.0);
-        let steady = self.table.is_steady();
+        let (mut cw, mut ccw, mut rate, mut words) = (0.0, 0.0, 0.0, 0.0);
+        let steady = self.table.is_steady() && self.ccw_loop.is_none();
         match &mut self.optics {
             Optics::Fast(fast) if steady => {
                 // Nothing varies within the sample: the tight loop of `run_steady`.
@@ -346,18 +412,24 @@ impl Gyro {
                     cw += p.cw_error;
                     ccw += p.ccw_error;
                     rate += p.rate_deg_s;
+                    words += p.word;
                 }
             }
         }
         let k = k as f64;
         let index = self.next_index;
         self.next_index += 1;
+        let within = |error: f64| (error / k / self.lock_slope_per_hz).abs() < self.lock_window_hz;
+        let (output_counts, locked) = match self.ccw_loop {
+            None => (self.config.output.gain_counts * ccw / k, within(cw)),
+            Some(_) => (words / k, within(cw) && within(ccw)),
+        };
         Sample {
             index,
             time_s: (index + 1) as f64 / self.timing.output_rate_hz(),
-            output_counts: self.config.output.gain_counts * ccw / k,
+            output_counts,
             true_rate_deg_s: rate / k + self.ramp_rate_deg_s,
-            locked: (cw / k / self.lock_slope_per_hz).abs() < self.lock_window_hz,
+            locked,
         }
     }
 
@@ -381,13 +453,38 @@ impl Gyro {
         let period_s = self.timing.period_s();
         let state = self.table.advance(period_s);
         let laser_hz = self.lock.laser_hz();
-        let drive = PeriodDrive {
+        let mut drive = PeriodDrive {
             laser_prev_hz: self.laser_prev_hz,
             laser_hz,
             resonance_hz: resonance_hz(&self.coil, state),
             ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
         };
+        // The CCW loop's word in force this period. An ideal serrodyne shifts the CCW light
+        // exactly, taken as the CCW resonance moving the other way (see `ccw_loop`); a real
+        // one spreads the light over its orders (fast engine).
+        let word = self.ccw_loop.as_ref().map_or(0.0, CcwLoop::word);
+        let spread = match (&mut self.ccw_loop, &mut self.optics) {
+            (Some(l), Optics::Fast(f)) if !l.is_ideal() => {
+                let mut shifted = drive;
+                shifted.resonance_hz[1] -= l.shift_hz();
+                if refresh_noise {
+                    f.set_noise(self.detector.demod_sd(&f.half_sums(&shifted)), &shifted);
+                }
+                let shift = l.shift_hz();
+                let (near, far, renewed) = l.orders();
+                if refresh_noise || renewed {
+                    self.ccw_tail = f.spread_tail(&drive, far, shift);
+                }
+                Some(f.run_period_spread(&drive, near, &self.ccw_tail, shift))
+            }
+            (Some(l), _) => {
+                drive.resonance_hz[1] -= l.shift_hz();
+                None
+            }
+            (None, _) => None,
+        };
         let [cw_error, ccw_error] = match &mut self.optics {
+            _ if spread.is_some() => spread.expect("just checked"),
             Optics::Field(f) => {
                 let sums = f.run_period(&drive);
                 match f.samples() {
@@ -403,6 +500,9 @@ impl Gyro {
             }
         };
         self.lock.update(cw_error);
+        if let Some(l) = &mut self.ccw_loop {
+            l.update(ccw_error);
+        }
         self.laser_prev_hz = laser_hz;
         if let Some(r) = &self.ramp {
             self.ramp_position += period_s * r.frequency_hz;
@@ -414,6 +514,7 @@ impl Gyro {
             cw_error,
             ccw_error,
             rate_deg_s: state.rate_deg_s,
+            word,
         }
     }
 }

@@ -16,6 +16,7 @@
 //! let sample = gyro.next_sample();
 //! ```
 
+mod ccw_loop;
 mod detector;
 mod error;
 pub mod fast;

@@ -1,5 +1,6 @@
 //! The laser lock: digital accumulation filter 1/(1+τs) and PI controller Kp(1+τ1·s)/(τ1·s)
-//! driving the laser current, updated once per modulation period from the CW demodulated error.
+//! driving the laser current, updated once per modulation period from the CW demodulated error;
+//! the same structure drives the CCW loop's serrodyne ([`crate::ccw_loop`]).
 
 use rfog_config::GyroConfig;
 use rfog_physics::LockLoop;
@@ -26,10 +27,29 @@ impl Lock {
     pub fn new(config: &GyroConfig, period_s: f64) -> Self {
         let l = &config.lock;
         Self {
-            alpha: 1.0 - (-period_s / l.accumulation_time_s).exp(),
-            period_over_integral: period_s / l.integral_time_s,
-            gain_hz: l.proportional_gain_a * config.laser.current_tuning_hz_per_a,
             free_running_hz: config.laser.initial_detuning_hz,
+            ..Self::with_gains(
+                l.accumulation_time_s,
+                l.proportional_gain_a * config.laser.current_tuning_hz_per_a,
+                l.integral_time_s,
+                period_s,
+            )
+        }
+    }
+
+    /// A cold loop of this structure with its command starting at 0 Hz: accumulation time τ,
+    /// proportional gain (command per unit filtered error, Hz), integral time τ1, period.
+    pub(crate) fn with_gains(
+        accumulation_time_s: f64,
+        gain_hz: f64,
+        integral_time_s: f64,
+        period_s: f64,
+    ) -> Self {
+        Self {
+            alpha: 1.0 - (-period_s / accumulation_time_s).exp(),
+            period_over_integral: period_s / integral_time_s,
+            gain_hz,
+            free_running_hz: 0.0,
             filtered: 0.0,
             integral: 0.0,
         }
@@ -48,6 +68,11 @@ impl Lock {
 
     /// Laser frequency the controller sets now, relative to the simulation frame, Hz.
     pub fn laser_hz(&self) -> f64 {
+        self.command_hz()
+    }
+
+    /// What the controller commands now, Hz (the laser's frequency for the laser lock).
+    pub fn command_hz(&self) -> f64 {
         self.free_running_hz + self.gain_hz * (self.filtered + self.integral)
     }
 
