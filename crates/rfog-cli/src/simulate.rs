@@ -84,6 +84,8 @@ struct Summary {
     round_trip_steps_per_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     truth: Option<rfog_config::TruthReport>,
+    /// What the output can follow (open or closed CCW loop).
+    dynamics: rfog_sim::Dynamics,
 }
 
 /// The settled output's running statistics and the true rate's sum.
@@ -220,6 +222,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         real_time_factor: simulated_s / wall_s,
         round_trip_steps_per_s: (engine == Engine::Field).then(|| steps as f64 / wall_s),
         truth: args.truth_report.then(|| config.truth_report()),
+        dynamics: gyro.dynamics(),
     };
     print_summary(&summary, args.format);
     Ok(())
@@ -255,6 +258,31 @@ fn print_summary(s: &Summary, format: Format) {
     match format {
         Format::Csv => print_csv(&header, &row),
         _ => print_table(&header, &row),
+    }
+    let d = &s.dynamics;
+    let shown = |v: Option<f64>| v.map_or("none".to_owned(), |v| format!("{v:.1}"));
+    let header = [
+        "ccw_loop",
+        "loop_bandwidth_hz",
+        "output_bandwidth_hz",
+        "rise_90_ms",
+        "settling_1pct_ms",
+        "max_rate_deg_s",
+        "max_rate_limit",
+    ];
+    let rows = vec![vec![
+        if d.mode.is_open() { "open" } else { "closed" }.to_owned(),
+        shown(d.loop_bandwidth_hz),
+        shown(d.output_bandwidth_hz),
+        format!("{:.3}", d.rise_90_s * 1e3),
+        format!("{:.3}", d.settling_1pct_s * 1e3),
+        format!("{:.1}", d.max_rate_deg_s),
+        d.max_rate_limit.to_owned(),
+    ]];
+    println!();
+    match format {
+        Format::Csv => print_csv(&header, &rows),
+        _ => print_table(&header, &rows),
     }
     if let Some(t) = &s.truth {
         let header = ["quantity", "nominal", "true"];

@@ -89,29 +89,34 @@ impl ClosedLoopRfog {
         sum.re
     }
 
-    /// -3 dB bandwidth of the rotation response, Hz: the lowest frequency where |F/Δf| falls
-    /// below 1/√2 (searched up to 1e9 Hz; `None` if it never does).
+    /// -3 dB bandwidth of the rotation response, Hz (see [`bandwidth_hz`]).
     pub fn rotation_bandwidth_hz(&self) -> Option<f64> {
-        let threshold = std::f64::consts::FRAC_1_SQRT_2;
-        let below = |f: f64| self.rotation_response(f).norm() < threshold;
-        let mut f = 1e-3;
-        while !below(f) {
-            f *= 1.05;
-            if f > 1e9 {
-                return None;
-            }
-        }
-        let (mut lo, mut hi) = (f / 1.05, f);
-        for _ in 0..60 {
-            let mid = (lo * hi).sqrt();
-            if below(mid) {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        Some(hi)
+        bandwidth_hz(|f| self.rotation_response(f).norm())
     }
+}
+
+/// -3 dB bandwidth of a response whose magnitude at DC is 1, Hz: the lowest frequency where
+/// `magnitude(f)` falls below 1/√2 (searched from 1 mHz up to 1 GHz; `None` if it never does).
+pub fn bandwidth_hz(magnitude: impl Fn(f64) -> f64) -> Option<f64> {
+    let threshold = std::f64::consts::FRAC_1_SQRT_2;
+    let below = |f: f64| magnitude(f) < threshold;
+    let mut f = 1e-3;
+    while !below(f) {
+        f *= 1.05;
+        if f > 1e9 {
+            return None;
+        }
+    }
+    let (mut lo, mut hi) = (f / 1.05, f);
+    for _ in 0..60 {
+        let mid = (lo * hi).sqrt();
+        if below(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
 }
 
 /// Times of a step response: when it first reaches 90 % of its final value (1), and when it

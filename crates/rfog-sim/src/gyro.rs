@@ -369,6 +369,17 @@ impl Gyro {
         Some(self.lock.laser_hz() + l.shift_hz() + saw - split / 2.0)
     }
 
+    /// What the output can follow: bandwidth, step response times, largest rate (see
+    /// [`crate::Dynamics`]).
+    pub fn dynamics(&self) -> crate::Dynamics {
+        crate::dynamics::dynamics(
+            &self.config,
+            &self.timing,
+            self.lock_model(),
+            self.closed_loop_model(),
+        )
+    }
+
     /// With a closed CCW loop: the shift its serrodyne applies now, Hz; `None` open loop.
     pub fn ccw_shift_hz(&self) -> Option<f64> {
         self.ccw_loop.as_ref().map(CcwLoop::shift_hz)

@@ -2,7 +2,8 @@
 //! noise, current tuning), triangle phase modulation, the sawtooth as a signal generator
 //! delivers it, the ring resonator by the exact round-trip field recursion in both directions,
 //! detectors and ADC, square-wave demodulation, the accumulation filter and PI lock of the
-//! laser to the CW resonance, and the open-loop CCW output; a rate table as the other input.
+//! laser to the CW resonance, and the CCW output, open loop or locked by a second loop with a
+//! serrodyne (`loop.ccw`); a rate table as the other input.
 //!
 //! Two engines: [`Engine::Field`] resolves every round trip (the reference), [`Engine::Fast`]
 //! advances one modulation period at a time from a table the field engine computes.
@@ -18,6 +19,7 @@
 
 mod ccw_loop;
 mod detector;
+mod dynamics;
 mod error;
 pub mod fast;
 pub mod field;
@@ -28,6 +30,7 @@ pub mod timing;
 mod turntable;
 pub mod waveform;
 
+pub use dynamics::Dynamics;
 pub use error::SimError;
 pub use gyro::{Engine, Gyro, Input, Sample, FAST_TABLE_POINTS};
 pub use timing::Timing;
