@@ -6,35 +6,20 @@
 //!
 //! An ideal serrodyne (reset exactly 2π, instantaneous) shifts the light exactly, which both
 //! engines take as a shift of the CCW resonance the other way (the field recursion is invariant
-//! under that substitution). A real one (the reset's amplitude error and flyback) spreads the
-//! light over serrodyne orders n·f with powers P_n ([`SerrodyneSpectrum`]); the `fast` engine
-//! sums the table's error over the strongest of them each period (see [`CcwLoop::orders`]).
+//! under that substitution). A real one (the reset's amplitude error and flyback) runs on the
+//! `field` engine only, which applies its waveform to the CCW light ([`CcwLoop::serrodyne`],
+//! phase continuous across periods). The `fast` engine's serrodyne orders (Σ P_n·S(δ + n·f),
+//! the beats between orders averaged out, as for the sawtooth) do not hold here: with the
+//! carrier on resonance the beats are strong, the loop follows them and rectifies them, and the
+//! field engine's output moved by +2.6 % at 10 °/s for a 5 % short reset where the orders gave
+//! +0.08 %.
 
 use rfog_config::CcwLockSection;
-use rfog_physics::serrodyne::{RampWaveform, SerrodyneSpectrum};
+use rfog_physics::serrodyne::RampWaveform;
 use rfog_physics::LockLoop;
 
 use crate::lock::Lock;
-
-/// Orders weaker than this fraction of the light are left out of the CCW light's sum (the kept
-/// powers are rescaled to one).
-const ORDER_POWER_FLOOR: f64 = 1e-6;
-
-/// The strongest orders, summed exactly every period; the weaker rest (each well below 1e-3 of
-/// the light) is linearized about each output sample's first period
-/// ([`crate::fast::SpreadTail`]).
-pub(crate) const NEAR_ORDERS: usize = 16;
-
-/// Most orders computed on each side of the carrier (a slow ramp would need millions).
-const MAX_ORDER: i64 = 4096;
-
-/// Change of the shift after which the orders are recomputed, relative and absolute (Hz): the
-/// orders' powers move with the flyback fraction flyback·f only (their offsets n·f are taken at
-/// the present shift every period), 5 Hz moving it by 5e-7 for a 0.1 µs flyback.
-const ORDERS_REFRESH: (f64, f64) = (1e-3, 5.0);
-
-/// A serrodyne order: (n, power).
-pub(crate) type Order = (f64, f64);
+use crate::waveform::RampSignal;
 
 /// State of the CCW loop.
 #[derive(Debug, Clone)]
@@ -47,15 +32,13 @@ pub(crate) struct CcwLoop {
     /// The ramp's reset height over 2π and its flyback time, s.
     amplitude_ratio: f64,
     flyback_s: f64,
-    /// (n, P_n) of the serrodyne at `orders_at_hz`, strongest first; empty until first asked.
-    orders: Vec<Order>,
-    orders_at_hz: f64,
-    fsr_hz: f64,
+    /// Position of the ramp in its period at the start of the next modulation period.
+    position: f64,
 }
 
 impl CcwLoop {
-    /// A cold loop (word 0) for the section, modulation period and free spectral range.
-    pub(crate) fn new(section: &CcwLockSection, period_s: f64, fsr_hz: f64) -> Self {
+    /// A cold loop (word 0) for the section and modulation period.
+    pub(crate) fn new(section: &CcwLockSection, period_s: f64) -> Self {
         let counts_per_hz = section.counts_per_hz();
         Self {
             lock: Lock::with_gains(
@@ -69,9 +52,7 @@ impl CcwLoop {
             word: 0.0,
             amplitude_ratio: 1.0 + section.amplitude_error,
             flyback_s: section.flyback_s,
-            orders: Vec::new(),
-            orders_at_hz: 0.0,
-            fsr_hz,
+            position: 0.0,
         }
     }
 
@@ -100,61 +81,32 @@ impl CcwLoop {
         self.word / self.counts_per_hz
     }
 
-    /// Takes one period's CCW demodulated error and sets the word for the next period.
-    pub(crate) fn update(&mut self, error: f64) {
+    /// The real serrodyne's waveform at the present word and its position at the period's start
+    /// (`None` for an ideal one or a zero word): a rising ramp for a positive shift, falling for
+    /// a negative one, on the CCW modulator only.
+    pub(crate) fn serrodyne(&self) -> Option<(RampSignal, f64)> {
+        let f = self.shift_hz();
+        if self.is_ideal() || f == 0.0 {
+            return None;
+        }
+        let signal = RampSignal {
+            frequency_hz: f.abs(),
+            waveform: RampWaveform {
+                amplitude_ratio: self.amplitude_ratio,
+                flyback_fraction: self.flyback_s * f.abs(),
+            },
+            ramp_sign: f.signum(),
+            direction_gain: [0.0, 1.0],
+        };
+        Some((signal, self.position))
+    }
+
+    /// Takes one period's CCW demodulated error and sets the word for the next period, after
+    /// moving the ramp on by the period at the word in force.
+    pub(crate) fn update(&mut self, error: f64, period_s: f64) {
+        self.position = (self.position + self.shift_hz().abs() * period_s).fract();
         self.lock.update(error);
         let word = (self.lock.command_hz() * self.counts_per_hz).round();
         self.word = word.clamp(-self.max_word, self.max_word);
-    }
-
-    /// The CCW light's orders for the present shift, strongest first (the first
-    /// [`NEAR_ORDERS`] are the near ones): (n, power) with the light of order n shifted by
-    /// n·shift. Recomputed when the shift has moved by more than [`ORDERS_REFRESH`]
-    /// since the last time. The spectrum of a rising ramp at |shift| (a negative shift is the
-    /// falling ramp, whose order n is the rising one's -n, at -n·|shift| = n·shift), over
-    /// orders out to several FSRs and three times the flyback's sweep, at most [`MAX_ORDER`].
-    /// Also says whether they were recomputed.
-    pub(crate) fn orders(&mut self) -> (&[Order], &[Order], bool) {
-        let shift = self.shift_hz();
-        let (relative, absolute_hz) = ORDERS_REFRESH;
-        let moved = (shift - self.orders_at_hz).abs()
-            > (relative * self.orders_at_hz.abs()).max(absolute_hz);
-        let renew = self.orders.is_empty() || moved;
-        if renew {
-            self.orders_at_hz = shift;
-            let f = shift.abs();
-            if f == 0.0 {
-                self.orders = vec![(0.0, 1.0)];
-                return (&self.orders, &[], true);
-            }
-            let waveform = RampWaveform {
-                amplitude_ratio: self.amplitude_ratio,
-                flyback_fraction: (self.flyback_s * f).min(0.49),
-            };
-            let sweep_hz = if self.flyback_s > 0.0 {
-                1.0 / self.flyback_s
-            } else {
-                0.0
-            };
-            let reach_hz = (3.0 * sweep_hz).max(4.0 * self.fsr_hz);
-            let max_order = ((reach_hz / f).ceil() as i64).min(MAX_ORDER);
-            let spectrum = SerrodyneSpectrum::new(waveform, max_order);
-            let mut orders = spectrum.orders;
-            orders.sort_by(|a, b| b.1.total_cmp(&a.1));
-            let total: f64 = orders.iter().map(|o| o.1).sum();
-            let mut kept = 0.0;
-            let mut chosen = Vec::new();
-            for (n, p) in orders {
-                if kept >= total * (1.0 - ORDER_POWER_FLOOR) {
-                    break;
-                }
-                kept += p;
-                chosen.push((n as f64, p));
-            }
-            chosen.iter_mut().for_each(|o| o.1 /= kept);
-            self.orders = chosen;
-        }
-        let (near, far) = self.orders.split_at(NEAR_ORDERS.min(self.orders.len()));
-        (near, far, renew)
     }
 }

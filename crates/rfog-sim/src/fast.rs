@@ -247,22 +247,6 @@ struct LaserNoise {
     bias: [f64; 2],
 }
 
-/// The weak serrodyne orders' part of a spread CCW error, linearized about an operating point
-/// ([`FastOptics::spread_tail`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SpreadTail {
-    /// CCW light detuning (before the serrodyne) it was evaluated at, Hz.
-    pub detuning_hz: f64,
-    /// Serrodyne shift it was evaluated at, Hz.
-    pub shift_hz: f64,
-    /// Σ P_n·S(δ + n·shift) over the weak orders.
-    pub value: f64,
-    /// Its slope in the detuning, per Hz.
-    pub per_detuning: f64,
-    /// Its slope in the shift, per Hz.
-    pub per_shift: f64,
-}
-
 /// Bins of the sawtooth's position for its beat with the modulation.
 const BEAT_BINS: usize = 512;
 
@@ -463,6 +447,7 @@ impl FastOptics {
                 laser_hz: 0.0,
                 resonance_hz: [-detuning_hz[0], -detuning_hz[1]],
                 ramp: Some((ramp, position)),
+                serrodyne: None,
             };
             let s = field.run_period(&drive).sums;
             if k >= 8 {
@@ -686,67 +671,6 @@ impl FastOptics {
     /// One modulation period: the [CW, CCW] demodulated errors with their noise.
     #[inline]
     pub fn run_period(&mut self, drive: &PeriodDrive) -> [f64; 2] {
-        let noise = self.period_noise();
-        [0, 1].map(|d| self.table_of(d).error(self.detuning_hz(drive, d)) + noise[d])
-    }
-
-    /// The weak orders (n, power) of a CCW serrodyne at `shift_hz`, with the light at the
-    /// drive's CCW detuning: their error Σ P_n·S(δ + n·shift) and its slopes in δ and in the
-    /// shift, to linearize them over an output sample (see [`Self::run_period_spread`]).
-    pub fn spread_tail(
-        &self,
-        drive: &PeriodDrive,
-        orders: &[(f64, f64)],
-        shift_hz: f64,
-    ) -> SpreadTail {
-        let detuning_hz = self.detuning_hz(drive, 1);
-        let table = self.table_of(1);
-        let h = self.table.step_hz;
-        let (mut value, mut per_detuning, mut per_shift) = (0.0, 0.0, 0.0);
-        for &(n, p) in orders {
-            let x = detuning_hz + n * shift_hz;
-            let slope = (table.error(x + h) - table.error(x - h)) / (2.0 * h);
-            value += p * table.error(x);
-            per_detuning += p * slope;
-            per_shift += p * n * slope;
-        }
-        SpreadTail {
-            detuning_hz,
-            shift_hz,
-            value,
-            per_detuning,
-            per_shift,
-        }
-    }
-
-    /// One modulation period with the CCW light spread over the orders of a CCW serrodyne at
-    /// `shift_hz` (order n shifted by n·shift; the beats between orders average out in the
-    /// demodulator, as for the sawtooth's): the CCW error is Σ P_n·S(δ + n·shift) on its table,
-    /// exact over the `near` orders (n, power) and linearized over the rest (`tail`).
-    pub fn run_period_spread(
-        &mut self,
-        drive: &PeriodDrive,
-        near: &[(f64, f64)],
-        tail: &SpreadTail,
-        shift_hz: f64,
-    ) -> [f64; 2] {
-        let noise = self.period_noise();
-        let cw = self.table_of(0).error(self.detuning_hz(drive, 0));
-        let detuning = self.detuning_hz(drive, 1);
-        let table = self.table_of(1);
-        let near: f64 = near
-            .iter()
-            .map(|&(n, p)| p * table.error(detuning + n * shift_hz))
-            .sum();
-        let tail = tail.value
-            + tail.per_detuning * (detuning - tail.detuning_hz)
-            + tail.per_shift * (shift_hz - tail.shift_hz);
-        [cw + noise[0], near + tail + noise[1]]
-    }
-
-    /// The noise of one period's [CW, CCW] errors (laser, detector, a sawtooth's beat).
-    #[inline]
-    fn period_noise(&mut self) -> [f64; 2] {
         let [a, b] = self.cw_weights;
         let bias = self.laser_noise.bias;
         let draw = self.rng.normal();
@@ -754,7 +678,8 @@ impl FastOptics {
         self.previous_draw = draw;
         let ccw_noise = self.ccw_on_cw * cw_noise + self.ccw_own_sd * self.rng.normal();
         let beat = self.next_beat();
-        [cw_noise + bias[0] + beat[0], ccw_noise + bias[1] + beat[1]]
+        let noise = [cw_noise + bias[0] + beat[0], ccw_noise + bias[1] + beat[1]];
+        [0, 1].map(|d| self.table_of(d).error(self.detuning_hz(drive, d)) + noise[d])
     }
 }
 

@@ -46,6 +46,10 @@ pub struct PeriodDrive<'a> {
     pub resonance_hz: [f64; 2],
     /// The sawtooth and its position in its own period (0..1) at the start of this period.
     pub ramp: Option<(&'a RampSignal, f64)>,
+    /// A closed CCW loop's real serrodyne (its reset's amplitude error and flyback) and its
+    /// position, the same way; `None` open loop or for an ideal one (an exact shift, taken as
+    /// the CCW resonance's).
+    pub serrodyne: Option<(&'a RampSignal, f64)>,
 }
 
 impl PeriodDrive<'static> {
@@ -57,6 +61,7 @@ impl PeriodDrive<'static> {
             laser_hz,
             resonance_hz: [0.0, 0.0],
             ramp: None,
+            serrodyne: None,
         }
     }
 }
@@ -255,6 +260,7 @@ impl FieldOptics {
             laser_hz: 0.0,
             resonance_hz,
             ramp: None,
+            serrodyne: None,
         };
         let second = PeriodDrive {
             laser_hz: laser_step_hz,
@@ -472,7 +478,7 @@ impl FieldOptics {
         };
         add(0.0);
         add(t.period_s() / 2.0);
-        if let Some((ramp, u0)) = drive.ramp {
+        for (ramp, u0) in drive.ramp.into_iter().chain(drive.serrodyne) {
             let f = ramp.frequency_hz;
             let (x_lo, x_hi) = ((o - 1.0) * tau, (n as f64 - 1.0 + o) * tau);
             let [ramp_end, flyback_end] = ramp.breakpoints();
@@ -560,7 +566,7 @@ impl FieldOptics {
         };
         let mut phase =
             2.0 * PI * laser_hz * x + triangle_phase(x, self.timing.period_s(), self.deviation_hz);
-        if let Some((ramp, u0)) = drive.ramp {
+        for (ramp, u0) in drive.ramp.into_iter().chain(drive.serrodyne) {
             let gain = ramp.direction_gain[d];
             if gain != 0.0 {
                 let u = (u0 + x * ramp.frequency_hz).rem_euclid(1.0);

@@ -8,7 +8,7 @@ use rfog_physics::{ClosedLoopRfog, Coil, LockLoop, SawtoothSetting};
 
 use crate::ccw_loop::CcwLoop;
 use crate::detector::Detector;
-use crate::fast::{DiscriminantTable, FastOptics, SpreadTail};
+use crate::fast::{DiscriminantTable, FastOptics};
 use crate::field::{FieldOptics, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::timing::Timing;
@@ -93,8 +93,6 @@ pub struct Gyro {
     lock: Lock,
     /// The CCW loop of a closed-loop gyro.
     ccw_loop: Option<CcwLoop>,
-    /// Its serrodyne's weak orders, linearized at the sample's start (`fast`, a real reset).
-    ccw_tail: SpreadTail,
     table: Turntable,
     ramp: Option<RampSignal>,
     /// Position of the sawtooth in its period at the start of the next modulation period.
@@ -197,16 +195,17 @@ impl Gyro {
         }
         let ccw_loop = match (&config.lock.ccw_lock, config.lock.ccw) {
             (Some(section), CcwMode::Closed) => {
-                let l = CcwLoop::new(section, timing.period_s(), 1.0 / timing.round_trip_s);
-                if engine == Engine::Field && !l.is_ideal() {
+                let l = CcwLoop::new(section, timing.period_s());
+                if engine == Engine::Fast && !l.is_ideal() {
                     return Err(SimError::Config {
                         key: "loop.ccw_lock.amplitude_error",
                         value: format!(
                             "{} (flyback_s = {})",
                             section.amplitude_error, section.flyback_s
                         ),
-                        message: "the field engine runs the closed CCW loop with an ideal \
-                                  serrodyne only; use the fast engine for a real reset"
+                        message: "a real reset of the CCW serrodyne runs on the field engine \
+                                  only (the fast engine's serrodyne orders leave out the beats \
+                                  the closed loop rectifies)"
                             .into(),
                     });
                 }
@@ -224,7 +223,6 @@ impl Gyro {
             detector,
             lock,
             ccw_loop,
-            ccw_tail: SpreadTail::default(),
             table,
             ramp: None,
             ramp_position: 0.0,
@@ -411,6 +409,7 @@ impl Gyro {
                     laser_hz: self.lock.laser_hz(),
                     resonance_hz: resonance,
                     ramp: None,
+                    serrodyne: None,
                 };
                 fast.set_noise(self.detector.demod_sd(&fast.half_sums(&drive)), &drive);
                 [cw, ccw] = fast.run_steady(&mut self.lock, resonance, k);
@@ -469,33 +468,24 @@ impl Gyro {
             laser_hz,
             resonance_hz: resonance_hz(&self.coil, state),
             ramp: self.ramp.as_ref().map(|r| (r, self.ramp_position)),
+            serrodyne: None,
         };
         // The CCW loop's word in force this period. An ideal serrodyne shifts the CCW light
         // exactly, taken as the CCW resonance moving the other way (see `ccw_loop`); a real
-        // one spreads the light over its orders (fast engine).
+        // one's waveform drives the field engine's CCW light.
         let word = self.ccw_loop.as_ref().map_or(0.0, CcwLoop::word);
-        let spread = match (&mut self.ccw_loop, &mut self.optics) {
-            (Some(l), Optics::Fast(f)) if !l.is_ideal() => {
-                let mut shifted = drive;
-                shifted.resonance_hz[1] -= l.shift_hz();
-                if refresh_noise {
-                    f.set_noise(self.detector.demod_sd(&f.half_sums(&shifted)), &shifted);
-                }
-                let shift = l.shift_hz();
-                let (near, far, renewed) = l.orders();
-                if refresh_noise || renewed {
-                    self.ccw_tail = f.spread_tail(&drive, far, shift);
-                }
-                Some(f.run_period_spread(&drive, near, &self.ccw_tail, shift))
-            }
-            (Some(l), _) => {
+        let serrodyne = match &self.ccw_loop {
+            Some(l) if l.is_ideal() => {
                 drive.resonance_hz[1] -= l.shift_hz();
                 None
             }
-            (None, _) => None,
+            Some(l) => l.serrodyne(),
+            None => None,
         };
+        drive.serrodyne = serrodyne
+            .as_ref()
+            .map(|(signal, position)| (signal, *position));
         let [cw_error, ccw_error] = match &mut self.optics {
-            _ if spread.is_some() => spread.expect("just checked"),
             Optics::Field(f) => {
                 let sums = f.run_period(&drive);
                 match f.samples() {
@@ -512,7 +502,7 @@ impl Gyro {
         };
         self.lock.update(cw_error);
         if let Some(l) = &mut self.ccw_loop {
-            l.update(ccw_error);
+            l.update(ccw_error, period_s);
         }
         self.laser_prev_hz = laser_hz;
         if let Some(r) = &self.ramp {
