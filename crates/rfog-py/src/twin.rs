@@ -93,6 +93,8 @@ struct Record {
     output_rate_hz: f64,
     wall_s: f64,
     field_steps: u64,
+    /// What the output can follow (`rfog simulate`'s `dynamics`), as JSON.
+    dynamics_json: String,
 }
 
 /// Runs the twin at one input for `seconds`: every sample and the twin's timing.
@@ -116,6 +118,7 @@ fn run_twin(
         output_rate_hz,
         wall_s: start.elapsed().as_secs_f64(),
         field_steps: gyro.field_steps_done() - steps_before,
+        dynamics_json: serde_json::to_string(&gyro.dynamics()).map_err(|e| e.to_string())?,
     })
 }
 
@@ -191,6 +194,7 @@ fn simulate<'py>(
     d.set_item("seed", seed)?;
     d.set_item("engine", engine.name())?;
     d.set_item("wall_s", r.wall_s)?;
+    d.set_item("dynamics_json", r.dynamics_json)?;
     d.set_item(
         "round_trip_steps",
         (engine == Engine::Field).then_some(r.field_steps),

@@ -42,7 +42,7 @@ mod scale;
 mod svg;
 
 pub use escape::escape;
-pub use scale::ScaleKind;
 pub use html::render_html;
 pub use model::ReportModel;
 pub use run::{model_from_run, write_report, ReportError};
+pub use scale::ScaleKind;

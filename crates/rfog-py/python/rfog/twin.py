@@ -179,6 +179,7 @@ def simulate(
         "round_trip_steps_per_s": None
         if d["round_trip_steps"] is None
         else d["round_trip_steps"] / d["wall_s"],
+        "dynamics": json.loads(d["dynamics_json"]),
     }
     return Simulation(
         time_s=d["time_s"],
