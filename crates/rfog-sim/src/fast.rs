@@ -447,6 +447,7 @@ impl FastOptics {
                 laser_hz: 0.0,
                 resonance_hz: [-detuning_hz[0], -detuning_hz[1]],
                 ramp: Some((ramp, position)),
+                serrodyne: None,
             };
             let s = field.run_period(&drive).sums;
             if k >= 8 {
