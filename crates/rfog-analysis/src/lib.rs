@@ -34,9 +34,9 @@ pub mod linearize;
 pub mod noise_terms;
 pub mod peak;
 pub mod plateau;
-pub mod repeatability;
+mod repeatability;
 pub mod scale_factor;
-pub mod stats;
+mod stats;
 pub mod synthetic;
 
 pub use allan::{
