@@ -48,6 +48,7 @@
 
 pub mod bench_setup;
 pub mod bench_spec;
+pub mod calibration;
 pub mod emulator;
 mod error;
 pub mod frame;

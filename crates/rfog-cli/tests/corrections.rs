@@ -1,0 +1,395 @@
+//! Corrections of the equivalent input on the twin, through the binary: flyback
+//! pre-compensation, the in-situ V_2π calibration and the transfer calibration between the
+//! methods. Each compares a corrected run with the run the correction should reproduce, at
+//! rates and seeds of its own (none was used to derive the corrections).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::repo;
+use common::runs::{json_file as json, only_run_dir, rfog_with_history, text};
+
+/// A short equivalent-input run of the paper gyro on the simulated bench in its own runs
+/// directory `runs`; `extra` are `--set` overrides and other arguments. Returns the run
+/// directory.
+fn run_test(runs: &Path, extra: &[&str]) -> PathBuf {
+    let mut c = rfog_with_history("xdg-corrections");
+    c.args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs);
+    for s in [
+        "plan.groups=1",
+        "plan.settle_s=0.2",
+        "plan.dwell_s=1.0",
+        "plan.static_before_s=0",
+        // Uncorrected runs are meant to be off: judged here, not by the plan's limits.
+        "plan.limits.max_nonlinearity=0.05",
+        "plan.limits.max_method_deviation=0.05",
+    ] {
+        c.args(["--set", s]);
+    }
+    c.arg("--set").arg(format!(
+        "plan.history_db=\"{}\"",
+        runs.join("history.db").display()
+    ));
+    c.args(extra);
+    let out = c.output().unwrap();
+    assert!(out.status.success(), "{extra:?}\n{}", text(&out));
+    only_run_dir(runs)
+}
+
+/// The results of the run's method `method` (`results.json`).
+fn method_results(dir: &Path, method: &str) -> serde_json::Value {
+    let r = json(&dir.join("results.json"));
+    r["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["method"] == method)
+        .unwrap()
+        .clone()
+}
+
+/// (K, NL) of the run's method `method`, group average.
+fn k_nl(dir: &Path, method: &str) -> (f64, f64) {
+    let m = method_results(dir, method);
+    (
+        m["average"]["scale_factor"].as_f64().unwrap(),
+        m["groups"][0]["fit"]["nonlinearity"].as_f64().unwrap(),
+    )
+}
+
+/// Runs every `args` list at once (independent processes, each in its own runs directory).
+fn run_all(runs: &Path, args: &[Vec<String>]) -> Vec<PathBuf> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = args
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                s.spawn(move || {
+                    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+                    run_test(&runs.join(format!("run-{i}")), &a)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+fn sets(items: &[&str]) -> Vec<String> {
+    items
+        .iter()
+        .flat_map(|s| ["--set".to_owned(), (*s).to_owned()])
+        .collect()
+}
+
+#[test]
+fn flyback_precompensation_restores_the_ideal_scale_factor_and_nonlinearity() {
+    let runs = tempfile::tempdir().unwrap();
+    let common = [
+        "plan.methods=[\"equivalent\"]",
+        "plan.rates_deg_s=[-47, -33, -18, -6, 0, 9, 21, 38, 49]",
+        "plan.bench.engine=\"field\"",
+        "simulation.seed=5",
+    ];
+    let with = |more: &[&str]| sets(&[&common[..], more].concat());
+    let dirs = run_all(
+        runs.path(),
+        &[
+            with(&[]),
+            with(&["truth.flyback_s=1e-7"]),
+            with(&["truth.flyback_s=1e-7", "plan.flyback.flyback_s=1e-7"]),
+            with(&["truth.flyback_s=3e-7"]),
+            with(&["truth.flyback_s=3e-7", "plan.flyback.flyback_s=3e-7"]),
+        ],
+    );
+    let (k0, nl0) = k_nl(&dirs[0], "equivalent");
+    for (tf_us, raw, fixed) in [(0.1, &dirs[1], &dirs[2]), (0.3, &dirs[3], &dirs[4])] {
+        let (k_raw, nl_raw) = k_nl(raw, "equivalent");
+        let (k_fix, nl_fix) = k_nl(fixed, "equivalent");
+        let ppm = |k: f64| (k / k0 - 1.0) * 1e6;
+        println!(
+            "flyback {tf_us} µs: K {:+.0} ppm, NL {:.4} % uncompensated; K {:+.1} ppm, NL {:.4} % \
+             compensated (ideal K {k0:.1}, NL {:.4} %)",
+            ppm(k_raw),
+            100.0 * nl_raw,
+            ppm(k_fix),
+            100.0 * nl_fix,
+            100.0 * nl0
+        );
+        // Uncompensated: the shift falls by about 2·t_f·f_saw (thousands of ppm).
+        assert!(
+            ppm(k_raw) < -0.5 * 2.0 * tf_us * 1e-6 * 35_000.0 * 1e6,
+            "{tf_us}"
+        );
+        assert!(nl_raw - nl0 > 5e-4, "{tf_us}: {nl_raw} vs {nl0}");
+        assert!(ppm(k_fix).abs() < 100.0, "{tf_us}: {} ppm", ppm(k_fix));
+        assert!((nl_fix - nl0).abs() < 100e-6, "{tf_us}: {nl_fix} vs {nl0}");
+    }
+    // The frequencies set are recorded: the plan in the run directory names the compensation.
+    let plan = std::fs::read_to_string(dirs[4].join("plan.toml")).unwrap();
+    assert!(plan.contains("[plan.flyback]"), "{plan}");
+}
+
+/// Statistical standard uncertainty of the group's K from its plateaus' scatter alone (standard
+/// error std/√n of each mean, propagated through the least-squares slope): what the noise of a
+/// run moves K by, without the nonlinearity that the fit residual also holds.
+fn u_k_statistical(dir: &Path, method: &str) -> f64 {
+    let m = method_results(dir, method);
+    let plateaus = m["groups"][0]["plateaus"].as_array().unwrap();
+    let x: Vec<f64> = plateaus
+        .iter()
+        .map(|p| p["rate_deg_s"].as_f64().unwrap())
+        .collect();
+    let se: Vec<f64> = plateaus
+        .iter()
+        .map(|p| p["std"].as_f64().unwrap() / p["n"].as_f64().unwrap().sqrt())
+        .collect();
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let sxx: f64 = x.iter().map(|v| (v - mean).powi(2)).sum();
+    x.iter()
+        .zip(&se)
+        .map(|(v, s)| ((v - mean) * s / sxx).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn v_2pi_calibration_recovers_the_scale_factor_of_a_correct_v_pi() {
+    let runs = tempfile::tempdir().unwrap();
+    let true_v_pi_v = 6.84 * 1.04;
+    let common = [
+        "plan.methods=[\"equivalent\"]",
+        "plan.rates_deg_s=[-45, -28, -12, 0, 7, 23, 41]",
+        "plan.dwell_s=2.0",
+        "plan.bench.engine=\"field\"",
+        "simulation.seed=9",
+    ];
+    let with = |more: &[&str]| sets(&[&common[..], more].concat());
+    let truth = format!("truth.v_pi_v={true_v_pi_v}");
+    let calibration = [
+        "plan.calibration.points=9",
+        "plan.calibration.dwell_s=0.5",
+        "plan.calibration.settle_s=0.2",
+    ];
+    // The reference knows the true V_π; the others have the datasheet's 6.84 V.
+    let dirs = run_all(
+        runs.path(),
+        &[
+            with(&[&format!("modulator.v_pi_v={true_v_pi_v}")]),
+            with(&[&truth]),
+            with(&[&[truth.as_str()][..], &calibration[..]].concat()),
+        ],
+    );
+    let (k_ref, _) = k_nl(&dirs[0], "equivalent");
+    let (k_raw, _) = k_nl(&dirs[1], "equivalent");
+    let (k_cal, _) = k_nl(&dirs[2], "equivalent");
+    let run = json(&dirs[2].join("run.json"));
+    let c = &run["calibration"];
+    let v_2pi = c["v_2pi_vpp"].as_f64().unwrap();
+    let u_v_2pi = c["u_v_2pi_vpp"].as_f64().unwrap();
+    let curvature = c["curvature_per_unit2"].as_f64().unwrap();
+    // The stated uncertainty of the calibrated K: its noise, and what the residual amplitude
+    // error (|δ| up to 2u) can lower the shift by at the sweep's rate, curvature·δ².
+    let u_amplitude = curvature * (2.0 * u_v_2pi / v_2pi).powi(2);
+    let u_cal = (u_k_statistical(&dirs[2], "equivalent").powi(2) / k_cal.powi(2)
+        + u_amplitude.powi(2))
+    .sqrt();
+    let u_ref = u_k_statistical(&dirs[0], "equivalent") / k_ref;
+    let u_diff = (u_cal * u_cal + u_ref * u_ref).sqrt();
+    let ppm = |k: f64| (k / k_ref - 1.0) * 1e6;
+    println!(
+        "V_2π {v_2pi:.4} ± {u_v_2pi:.4} Vpp (true {:.4}, nominal 13.68); K vs correct V_π: \
+         uncalibrated {:+.0} ppm, calibrated {:+.0} ppm, stated u of the difference {:.0} ppm",
+        2.0 * true_v_pi_v,
+        ppm(k_raw),
+        ppm(k_cal),
+        u_diff * 1e6
+    );
+    assert!(
+        (v_2pi - 2.0 * true_v_pi_v).abs() < 3.0 * u_v_2pi,
+        "{v_2pi} ± {u_v_2pi}"
+    );
+    assert!(u_v_2pi < 0.01 * v_2pi, "a useful calibration: {u_v_2pi}");
+    assert!(
+        ppm(k_cal).abs() * 1e-6 < 2.0 * u_diff,
+        "calibrated: within k = 2"
+    );
+    assert!(
+        ppm(k_raw).abs() * 1e-6 > 3.0 * u_diff,
+        "uncalibrated: outside k = 3"
+    );
+    // The sweep is in the journal and the samples; the run used the measured amplitude.
+    let journal = std::fs::read_to_string(dirs[2].join("journal.jsonl")).unwrap();
+    assert_eq!(journal.matches("\"calibration_point\"").count(), 2 * 9);
+    assert_eq!(journal.matches("\"calibration_fit\"").count(), 2);
+    let samples = std::fs::read_to_string(dirs[2].join("samples.csv")).unwrap();
+    let swept = samples
+        .lines()
+        .filter(|l| l.contains(",calibration,"))
+        .count();
+    assert_eq!(swept, 2 * 9 * 70, "settle and dwell of every amplitude");
+    assert_eq!(c["points"].as_array().unwrap().len(), 18);
+    assert!(c["nominal_vpp"].as_f64().unwrap() == 13.68);
+}
+
+#[test]
+fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
+    // The paper preset's [truth] has the winding-geometry error (Sagnac diameter 0.84 % above
+    // the spool's): the equivalent input misses the table's K by about that (less the table's
+    // vibration error). A precision table (rate noise 3e-5 per √Hz, vibration as the preset) and
+    // 100 s per rate (the fast engine) keep each K's noise near 25 ppm, so that 100 ppm is a
+    // statement about the transfer, not about the noise.
+    let runs = tempfile::tempdir().unwrap();
+    let db = runs.path().join("history.db");
+    let common = [
+        "plan.rates_deg_s=[-50, -25, 0, 25, 50]",
+        "plan.dwell_s=100",
+        "plan.bench.engine=\"fast\"",
+        "turntable.rate_noise_per_rthz=3e-5",
+    ];
+    let db_set = format!("plan.history_db=\"{}\"", db.display());
+    let with = |more: &[&str]| sets(&[&common[..], &[db_set.as_str()], more].concat());
+    let shared = runs.path().join("runs");
+    let both = run_test(&shared, &with_strs(&with(&["simulation.seed=31"])));
+    // Later, another seed: the equivalent input corrected by the transfer, and (to judge it) the
+    // table itself.
+    let mut corrected_args = with(&["simulation.seed=32", "plan.methods=[\"equivalent\"]"]);
+    corrected_args.extend(["--transfer".to_owned(), "auto".to_owned()]);
+    let dirs = run_all(
+        runs.path(),
+        &[
+            corrected_args,
+            with(&["simulation.seed=32", "plan.methods=[\"turntable\"]"]),
+        ],
+    );
+    let correction = json(&dirs[0].join("transfer.json"));
+    let k_corr = correction["k_corrected"].as_f64().unwrap();
+    let u_corr = correction["u_k_corrected"].as_f64().unwrap();
+    let k_eq = correction["k_equivalent"].as_f64().unwrap();
+    let (k_table, _) = k_nl(&dirs[1], "turntable");
+    let u_table = u_k_statistical(&dirs[1], "turntable");
+    let ppm = |k: f64| (k / k_table - 1.0) * 1e6;
+    println!(
+        "K vs the table's {k_table:.1}: equivalent {:+.0} ppm, transfer-corrected {:+.1} ppm \
+         (u {:.0} ppm corrected, {:.0} ppm table; c = {:.6} ± {:.6})",
+        ppm(k_eq),
+        ppm(k_corr),
+        u_corr / k_corr * 1e6,
+        u_table / k_table * 1e6,
+        correction["transfer"]["coefficient"].as_f64().unwrap(),
+        correction["transfer"]["coefficient_uncertainty"]
+            .as_f64()
+            .unwrap(),
+    );
+    assert!(
+        ppm(k_eq) < -3000.0,
+        "the winding error shows: {}",
+        ppm(k_eq)
+    );
+    assert!(ppm(k_corr).abs() < 100.0, "{} ppm", ppm(k_corr));
+    let u_diff = (u_corr * u_corr + u_table * u_table).sqrt();
+    assert!(
+        (k_corr - k_table).abs() < 3.0 * u_diff,
+        "within its uncertainty"
+    );
+    assert!(
+        u_corr / k_corr < 100e-6,
+        "a stated uncertainty that can back 100 ppm"
+    );
+    let source = &correction["transfer"]["run_name"];
+    assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
+    assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);
+}
+
+fn with_strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn transfer_errors_name_what_is_missing_before_anything_runs() {
+    let runs = tempfile::tempdir().unwrap();
+    let db = runs.path().join("history.db");
+    let attempt = |transfer: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+            .current_dir(repo())
+            .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+            .arg(runs.path().join("runs"))
+            .arg("--db")
+            .arg(&db)
+            .args([
+                "--set",
+                "plan.methods=[\"equivalent\"]",
+                "--transfer",
+                transfer,
+            ])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = attempt("auto");
+    assert!(
+        e.contains("no transfer coefficient for gyro \"LEI2020-PROTO\""),
+        "{e}"
+    );
+    let e = attempt("LEI2020-PROTO-19990101T000000");
+    assert!(
+        e.contains("no run \"LEI2020-PROTO-19990101T000000\""),
+        "{e}"
+    );
+    assert!(!runs.path().join("runs").exists(), "nothing ran");
+}
+
+#[test]
+fn a_calibration_that_finds_no_maximum_stops_the_run_and_keeps_the_sweep() {
+    // The true V_π 50 % above the datasheet's: a ±5 % sweep around 13.68 Vpp only climbs.
+    let runs = tempfile::tempdir().unwrap();
+    let mut c = rfog_with_history("xdg-corrections");
+    let out = c
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs.path())
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "plan.bench.engine=\"fast\"",
+            "plan.groups=1",
+            "plan.static_before_s=0",
+            "truth.v_pi_v=10.26",
+            "plan.calibration.span=0.05",
+            "plan.calibration.passes=1",
+            "plan.calibration.points=7",
+            "plan.calibration.dwell_s=0.3",
+            "plan.calibration.settle_s=0.1",
+        ]))
+        .arg("--set")
+        .arg(format!(
+            "plan.history_db=\"{}\"",
+            runs.path().join("history.db").display()
+        ))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let all = text(&out);
+    assert!(
+        all.contains("calibration of the sawtooth amplitude") && all.contains("no maximum"),
+        "{all}"
+    );
+    let dir = only_run_dir(runs.path());
+    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    assert_eq!(journal.matches("\"calibration_point\"").count(), 7);
+    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
+    assert!(
+        !journal.contains("\"step_started\""),
+        "no step ran on a failed calibration"
+    );
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    assert_eq!(
+        samples
+            .lines()
+            .filter(|l| l.contains(",calibration,"))
+            .count(),
+        7 * 40
+    );
+    assert!(json(&dir.join("run.json")).get("calibration").is_none());
+}
