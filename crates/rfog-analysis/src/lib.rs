@@ -1,10 +1,11 @@
 //! Pure analysis of rate-gyro test data (DESIGN §3): plateau extraction, the least-squares
 //! scale factor with the paper's eq. (9)/(10) nonlinearity and its IEEE variants, asymmetry,
-//! repeatability over groups, output linearization (inverse curve and compensation table), the Allan family with confidence intervals, and the IEEE 952
+//! repeatability over groups, GUM uncertainty budgets (linear and Monte Carlo), output linearization (inverse curve and compensation table), the Allan family with confidence intervals, and the IEEE 952
 //! noise terms. No I/O: callers hand in samples and get serializable results whose field
 //! names carry their units.
 
 pub mod allan;
+pub mod budget;
 mod error;
 pub mod linearize;
 pub mod noise_terms;

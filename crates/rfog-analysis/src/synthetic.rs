@@ -25,8 +25,8 @@ impl Gaussian {
         z ^ (z >> 31)
     }
 
-    /// Uniform in (0, 1].
-    fn uniform(&mut self) -> f64 {
+    /// Uniform in (0, 1] (from the same stream as the normals).
+    pub fn uniform(&mut self) -> f64 {
         ((self.next_u64() >> 11) + 1) as f64 / (1u64 << 53) as f64
     }
 

@@ -27,9 +27,11 @@ use rfog_physics::sawtooth::{Drive, SawtoothCalculator};
 use rfog_physics::signal_generator::{RampLimits, SignalGeneratorModel};
 
 mod sections;
+mod uncertainty;
 mod validate;
 
 pub use sections::*;
+pub use uncertainty::*;
 
 /// What went wrong reading a configuration.
 #[derive(Debug, thiserror::Error)]
@@ -114,6 +116,9 @@ pub struct GyroConfig {
     /// The gyro as built, where it differs from the nominal values (the twin's truth).
     #[serde(default, skip_serializing_if = "truth_is_nominal")]
     pub truth: TruthSection,
+    /// Standard uncertainties of the budget's inputs (`rfog budget`); no budget without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<UncertaintySection>,
     /// The test plan, interpreted by the test station (kept as raw TOML here).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan: Option<toml::Table>,

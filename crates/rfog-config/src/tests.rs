@@ -235,3 +235,39 @@ fn an_absurd_fiber_length_is_blamed_on_itself_in_short_numbers() {
         "{e}"
     );
 }
+
+#[test]
+fn uncertainty_section_loads_and_bad_values_name_key_and_line() {
+    let load = |o: &[String]| GyroConfig::load(&paper_path(), o);
+    let config = load(&[]).unwrap();
+    let u = config
+        .uncertainty
+        .as_ref()
+        .expect("the paper preset has [uncertainty]");
+    assert_eq!(u.diameter_m.u, 5e-4);
+    assert_eq!(u.diameter_m.source, crate::Source::Assumed);
+    assert_eq!(
+        u.v_pi_v.distribution,
+        crate::UncertaintyDistribution::Rectangular
+    );
+    assert_eq!(u.dn_dt_per_c.value, 1.1e-5);
+    let text = std::fs::read_to_string(paper_path()).unwrap();
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("flyback_s = { u ="))
+        .unwrap()
+        + 1;
+    let e = load(&["uncertainty.flyback_s.u=-1e-8".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&format!("paper.toml:{line}:")), "{e}");
+    assert!(e.contains("uncertainty.flyback_s"), "{e}");
+    let e = load(&["uncertainty.flyback_s.source=\"guessed\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("guessed") && e.contains("datasheet"), "{e}");
+    let e = load(&["uncertainty.dn_dt_per_c.value=\"x\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("value"), "{e}");
+}

@@ -311,6 +311,9 @@ impl GyroConfig {
             64.0,
         )?;
         within("simulation.warm_up_s", s.warm_up_s, 0.0, 10.0)?;
+        if let Some(u) = &self.uncertainty {
+            u.validate()?;
+        }
         Ok(())
     }
 }
