@@ -25,6 +25,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod budget;
 pub mod linearize;
 pub mod lock;
 pub mod plan;

@@ -16,6 +16,7 @@ use rfog_physics::units::earth_rate_vertical_deg_s;
 
 use rfog_analysis::linearize::CompensationTable;
 
+use crate::budget::{en_number, read_budget, RunBudget, StatedUncertainty};
 use crate::linearize::{linearized_fit, read_table, LinearizationApplied};
 use crate::plan::{LoadedPlan, Method};
 use crate::run_dir::{read_journal, JournalEvent, RunRecord, StepKind};
@@ -153,6 +154,9 @@ pub struct MethodResults {
     pub repeatability: Option<Repeatability>,
     /// Static readings.
     pub static_readings: Vec<StaticReading>,
+    /// The mean K's stated uncertainty: the run's budget (`budget.json`) with the statistics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<StatedUncertainty>,
 }
 
 /// The two methods side by side.
@@ -164,6 +168,10 @@ pub struct MethodComparison {
     pub nonlinearity_equivalent: f64,
     /// Mean nonlinearity, turntable input.
     pub nonlinearity_turntable: f64,
+    /// En number of the two mean K (each corrected for its budget's expected bias) with
+    /// their expanded uncertainties: |En| ≤ 1 is agreement within the combined uncertainty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub en_number: Option<f64>,
 }
 
 /// Which side of its limit a checked value must be on.
@@ -219,6 +227,9 @@ pub struct RunResults {
     /// The compensation table applied (`plan.linearize`), with its temperature check.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linearization: Option<LinearizationApplied>,
+    /// The scale factor's uncertainty budget per method (`budget.json`), when the run has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<RunBudget>,
     /// Checks against the plan's limits.
     pub checks: Vec<LimitCheck>,
     /// Every check passed.
@@ -230,7 +241,13 @@ pub fn analyse_run(dir: &Path, plan: &LoadedPlan, run: RunRecord) -> Result<RunR
     let complete = read_journal(dir)?
         .iter()
         .any(|e| matches!(e, JournalEvent::Completed { .. }));
-    analyse_steps(plan, run, &recorded_steps(dir)?, complete)
+    analyse_steps(
+        plan,
+        run,
+        &recorded_steps(dir)?,
+        complete,
+        read_budget(dir)?,
+    )
 }
 
 /// Analyses a run from its `samples.csv` alone (each step's dwell from the last attempt that
@@ -242,7 +259,7 @@ pub fn analyse_samples(dir: &Path) -> Result<RunResults, ReadError> {
         .iter()
         .any(|e| matches!(e, JournalEvent::Completed { .. }));
     let steps = crate::stored::steps_from_samples(dir, &plan)?;
-    analyse_steps(&plan, run, &steps, complete)
+    analyse_steps(&plan, run, &steps, complete, read_budget(dir)?)
 }
 
 fn analyse_steps(
@@ -250,6 +267,7 @@ fn analyse_steps(
     run: RunRecord,
     steps: &[RecordedStep],
     complete: bool,
+    budget: Option<RunBudget>,
 ) -> Result<RunResults, ReadError> {
     let earth_rate_deg_s = earth_rate_vertical_deg_s(plan.config.turntable.latitude_deg);
     let rate_hz = run.sample_rate_hz;
@@ -273,7 +291,14 @@ fn analyse_steps(
         let results = analyse_method(method, &of_method, earth_rate_deg_s, rate_hz, table)?;
         // A method none of whose groups has enough points for a fit has no results to show.
         if !results.groups.is_empty() {
-            methods.push(results);
+            let uncertainty = budget
+                .as_ref()
+                .and_then(|b| b.method(method))
+                .map(|b| StatedUncertainty::new(&b.scale_factor_ppm, statistical_ppm(&results)));
+            methods.push(MethodResults {
+                uncertainty,
+                ..results
+            });
         }
     }
     let find = |m: Method| methods.iter().find(|r| r.method == m);
@@ -283,6 +308,21 @@ fn analyse_steps(
                 * relative_deviation(e.average.scale_factor, t.average.scale_factor),
             nonlinearity_equivalent: e.average.nonlinearity,
             nonlinearity_turntable: t.average.nonlinearity,
+            en_number: match (e.uncertainty, t.uncertainty) {
+                (Some(ue), Some(ut)) => {
+                    let (ke, kt) = (
+                        ue.corrected(e.average.scale_factor),
+                        ut.corrected(t.average.scale_factor),
+                    );
+                    Some(en_number(
+                        ke,
+                        1e-6 * ue.expanded_ppm * ke.abs(),
+                        kt,
+                        1e-6 * ut.expanded_ppm * kt.abs(),
+                    ))
+                }
+                _ => None,
+            },
         }),
         _ => None,
     };
@@ -295,9 +335,25 @@ fn analyse_steps(
         methods,
         comparison,
         linearization,
+        budget,
         checks,
         pass,
     })
+}
+
+/// Statistical standard uncertainty of a method's mean K, ppm: the spread of K over the groups
+/// over √groups (two groups or more), else the one fit's standard error.
+fn statistical_ppm(results: &MethodResults) -> f64 {
+    let k = results.average.scale_factor.abs();
+    let u = match &results.repeatability {
+        Some(r) => r.scale_factor_std / (r.groups as f64).sqrt(),
+        None => results
+            .groups
+            .first()
+            .and_then(|g| g.fit.scale_factor_std)
+            .unwrap_or(f64::NAN),
+    };
+    1e6 * u / k
 }
 
 fn analyse_method(
@@ -398,6 +454,7 @@ fn analyse_method(
         average,
         repeatability,
         static_readings: statics,
+        uncertainty: None,
     })
 }
 
