@@ -302,6 +302,9 @@ pub struct Validation {
     pub numerical_tolerance: f64,
     /// Both distances within δ: the linear budget is valid for this model.
     pub agrees: bool,
+    /// The linear interval contains the Monte Carlo one (an invalid linear budget that is
+    /// still on the safe side, as for a dominant rectangular input).
+    pub conservative: bool,
 }
 
 /// Compares the linear interval y ± U with the Monte Carlo coverage interval.
@@ -320,6 +323,7 @@ pub fn validate_linear(linear: &LinearBudget, mc: &MonteCarlo) -> Validation {
         high_difference,
         numerical_tolerance,
         agrees: low_difference <= numerical_tolerance && high_difference <= numerical_tolerance,
+        conservative: low <= mc.interval_low && high >= mc.interval_high,
     }
 }
 
@@ -403,7 +407,8 @@ mod tests {
         // E[1 - θ²/2] = 1 - u²/2.
         assert!((mc.mean - (1.0 - 0.5e-6)).abs() < 2e-8, "{}", mc.mean);
         assert!(mc.interval_low < 1.0 - 1e-6);
-        assert!(!validate_linear(&linear, &mc).agrees);
+        let check = validate_linear(&linear, &mc);
+        assert!(!check.agrees && !check.conservative, "{check:?}");
     }
 
     #[test]
@@ -415,5 +420,9 @@ mod tests {
         let half = COVERAGE_PROBABILITY * 3f64.sqrt() * 2.0;
         assert!((mc.interval_high - 5.0 - half).abs() < 0.02);
         assert!((5.0 - mc.interval_low - half).abs() < 0.02);
+        // y ± 2u is wider than a uniform's 95.45 % interval: not valid, but on the safe side.
+        let linear = linear_budget(5.0, &inputs, &[1.0]).unwrap();
+        let check = validate_linear(&linear, &mc);
+        assert!(!check.agrees && check.conservative, "{check:?}");
     }
 }

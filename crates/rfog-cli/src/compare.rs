@@ -7,6 +7,7 @@ use anyhow::Result;
 use clap::Args;
 use rfog_report::compare::{table_2, RunComparison};
 
+use crate::budget::agreement;
 use crate::common::{print_csv, print_table, Format};
 use crate::report::{load_model, run_label};
 
@@ -16,7 +17,10 @@ use crate::report::{load_model, run_label};
     rfog compare runs/SN-0001-20250101T120000\n  \
     rfog compare runs/* --format json\n\n\
     K is output per °/s, NL the paper's eq. (10) in %, and the deviation\n\
-    (K_equivalent - K_turntable) / K_turntable in % (the paper: -0.77 %).\n\
+    (K_equivalent - K_turntable) / K_turntable in % (the paper: -0.77 %). When the runs carry\n\
+    their uncertainty budget (`[uncertainty]` in the gyro file), En = (K_e - K_t)/√(U_e² + U_t²)\n\
+    with each K corrected for its budget's expected bias and U its expanded uncertainty\n\
+    (budget and statistics, k = 2): |En| ≤ 1 says the methods agree within it.\n\
     A run without results.json (or with one older than its journal) is analysed first.")]
 pub struct CompareArgs {
     /// Run directories (made by `rfog test`).
@@ -46,6 +50,18 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                 print_csv(&header, &rows);
             } else {
                 print_table(&header, &rows);
+                for run in &runs {
+                    for d in run.deviations.iter().filter(|d| d.en_number.is_some()) {
+                        let en = d.en_number.unwrap_or(f64::NAN);
+                        println!(
+                            "{}: En ({} vs {}) = {en:.2}: {}",
+                            run.run,
+                            d.method,
+                            d.reference_method,
+                            agreement(en)
+                        );
+                    }
+                }
             }
         }
     }

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 mod allan;
 mod analyze;
 mod analyze_run;
+mod budget;
 mod common;
 mod compare;
 mod emulate;
@@ -51,6 +52,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Test history: recorded runs with their results, and the trend of K, NL and bias.
     History(history::HistoryArgs),
+    /// GUM uncertainty budget of the applied rate and of K per method, linear and Monte Carlo.
+    Budget(budget::BudgetArgs),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +69,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Budget(args) => budget::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

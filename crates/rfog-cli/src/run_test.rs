@@ -18,6 +18,7 @@ use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sequencer::{Bench, Progress, StepProgress};
 use rfog_station::{bench_setup, twin};
 
+use crate::budget::{print_stated, BudgetJob};
 use crate::common::print_table;
 
 /// Arguments of `rfog test`.
@@ -145,6 +146,8 @@ pub fn run(args: &TestArgs) -> Result<()> {
         history: None,
         lock: None,
     };
+    // The budget runs beside the run, on its own thread (it needs only the configuration).
+    let mut budget = None;
     let outcome = match &args.resume {
         Some(dir) => {
             // One writer per run, and the whole journal must read, before anything else.
@@ -152,6 +155,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
             let events = read_journal(dir)?;
             let (plan, _) = stored_plan(dir)?;
             progress.history = history_db(&plan, args.db.as_deref());
+            if !dir.join(rfog_run::budget::BUDGET_FILE).exists() {
+                budget = BudgetJob::start(&plan);
+            }
             if events
                 .iter()
                 .any(|e| matches!(e, JournalEvent::Completed { .. }))
@@ -173,6 +179,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
             // The station's loader: the plan with its bench checked and a frame_file read in.
             let (plan, _) = rfog_station::bench_spec::load_plan(path, &args.overrides)?;
             progress.history = history_db(&plan, args.db.as_deref());
+            budget = BudgetJob::start(&plan);
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
             let mut bench = bench_for(&plan, 1)?;
             new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
@@ -184,6 +191,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
         Err(_) => None,
     };
+    if let (Some(job), Some(d)) = (budget, dir.as_deref()) {
+        job.finish(d);
+    }
     let results = dir
         .as_deref()
         .and_then(|d| finish(d, progress.history.as_deref()));
@@ -278,6 +288,7 @@ fn print_comparison(results: &RunResults) {
             100.0 * c.nonlinearity_turntable
         );
     }
+    print_stated(results);
     if let Some(l) = &results.linearization {
         for m in &results.methods {
             if let Some(after) = m.average.nonlinearity_linearized {

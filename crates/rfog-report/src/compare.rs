@@ -30,6 +30,7 @@ impl RunComparison {
                     scale_factor_per_deg_s: m.summary.scale_factor_per_deg_s,
                     nonlinearity_fraction: m.summary.nonlinearity_fraction,
                     repeatability_ppm: m.summary.repeatability_ppm,
+                    expanded_uncertainty_ppm: m.uncertainty.as_ref().map(|u| u.stated.expanded_ppm),
                 })
                 .collect(),
             deviations: model.comparison.clone(),
@@ -96,8 +97,12 @@ pub fn table_2(runs: &[RunComparison]) -> (Vec<String>, Vec<Vec<String>>) {
             .deviations
             .iter()
             .map(|d| {
+                let en = d
+                    .en_number
+                    .map(|en| format!(", En {}", fixed(en, 2)))
+                    .unwrap_or_default();
                 format!(
-                    "{} ({} vs {})",
+                    "{} ({} vs {}{en})",
                     fixed(d.deviation_percent, 2),
                     d.method,
                     d.reference_method

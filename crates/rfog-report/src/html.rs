@@ -9,7 +9,7 @@ use crate::compare::table_2;
 use crate::escape::escape;
 use crate::font::{font_face_css, FONT_STACK};
 use crate::format::{fixed, or_dash, significant};
-use crate::model::{Check, MethodReport, ReportModel};
+use crate::model::{Check, KUncertainty, MethodReport, ReportModel};
 use crate::plots::figures;
 
 const CSS: &str = "
@@ -218,6 +218,79 @@ fn method_results(h: &mut String, m: &MethodReport) {
         percent(s.nonlinearity_fraction),
         or_dash(s.repeatability_ppm, |v| fixed(v, 1)),
     );
+    if let Some(u) = &m.uncertainty {
+        k_uncertainty(h, &m.method, s.scale_factor_per_deg_s, u);
+    }
+}
+
+/// The mean K's budget: each input's contribution, then the systematic and statistical parts.
+fn k_uncertainty(h: &mut String, method: &str, k: f64, u: &KUncertainty) {
+    let b = &u.budget.scale_factor_ppm;
+    let rows: Vec<Vec<String>> = b
+        .contributions
+        .iter()
+        .map(|c| {
+            let q = &c.input;
+            vec![
+                escape(&q.name),
+                escape(&q.source),
+                significant(q.value, 6),
+                significant(q.standard_uncertainty, 3),
+                escape(&q.unit),
+                significant(c.sensitivity, 4),
+                fixed(c.contribution, 1),
+            ]
+        })
+        .collect();
+    table(
+        h,
+        &format!("budget-{}", escape(method)),
+        &[
+            "input",
+            "source",
+            "value",
+            "u",
+            "unit",
+            "sensitivity (ppm of K per unit)",
+            "contribution (ppm)",
+        ],
+        &rows,
+        2,
+    );
+    let s = &u.stated;
+    let _ = writeln!(
+        h,
+        "<p class=\"uncertainty\">Mean K = {} ± {} (U, k = 2): budget u = {} ppm \
+         (expected bias {} ppm), statistics u = {} ppm (of the mean K over the groups, or one fit), \
+         combined {} ppm, expanded {} ppm.</p>",
+        significant(k, 7),
+        significant(1e-6 * s.expanded_ppm * k.abs(), 3),
+        fixed(s.systematic_ppm, 1),
+        fixed(s.bias_ppm, 1),
+        fixed(s.statistical_ppm, 1),
+        fixed(s.combined_ppm, 1),
+        fixed(s.expanded_ppm, 1),
+    );
+    if let Some(mc) = &u.budget.monte_carlo {
+        let r = &mc.result;
+        let [low, high] = b.interval();
+        let verdict = match (mc.validation.agrees, mc.validation.conservative) {
+            (true, _) => "the linear budget is valid",
+            (false, true) => "the linear interval is not valid but conservative",
+            (false, false) => "the linear interval is not valid",
+        };
+        let _ = writeln!(
+            h,
+            "<p class=\"monte-carlo\">Monte Carlo ({} trials): {} % interval [{}, {}] ppm \
+             against the linear [{}, {}] ppm: {verdict}.</p>",
+            r.trials,
+            fixed(100.0 * r.coverage_probability, 2),
+            fixed(r.interval_low, 1),
+            fixed(r.interval_high, 1),
+            fixed(low, 1),
+            fixed(high, 1),
+        );
+    }
 }
 
 /// A noise term's cell: its value, else `≤ bound` when the curve bounds it, else `—`.
@@ -435,6 +508,19 @@ fn comparison(h: &mut String, model: &ReportModel) {
             escape(&d.reference_method),
             escape(&d.reference_method),
         );
+        if let Some(en) = d.en_number {
+            let _ = writeln!(
+                h,
+                "<p class=\"en-number\">En = {}: the methods {} within their combined \
+                 expanded uncertainty (|En| ≤ 1).</p>",
+                fixed(en, 2),
+                if en.abs() <= 1.0 {
+                    "agree"
+                } else {
+                    "do not agree"
+                },
+            );
+        }
     }
     h.push_str("</section>\n");
 }

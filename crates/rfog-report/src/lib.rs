@@ -10,7 +10,7 @@ pub mod chart;
 pub mod compare;
 mod escape;
 pub mod font;
-mod format;
+pub mod format;
 mod html;
 pub mod model;
 pub mod plots;

@@ -122,6 +122,19 @@ pub struct MethodReport {
     /// The output against time, for the Fig. 4b plot.
     #[serde(default)]
     pub trace: Option<Trace>,
+    /// The mean K's uncertainty: the run's budget next to the statistics (when it has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<KUncertainty>,
+}
+
+/// The mean K's stated uncertainty and the budget it comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KUncertainty {
+    /// Bias, systematic, statistical, combined and expanded parts, ppm of K.
+    pub stated: rfog_run::budget::StatedUncertainty,
+    /// The method's budget (contributions, Monte Carlo, rate by rate).
+    pub budget: rfog_run::budget::MethodBudget,
 }
 
 /// One repeat group of a method: its plateaus and its fit.
@@ -283,6 +296,9 @@ pub struct MethodDeviation {
     /// (K_method - K_reference) / K_reference, %, signed, as in `results.json` (the paper's
     /// Table 2: equivalent against turntable, -0.77 %).
     pub deviation_percent: f64,
+    /// En number of the two mean K with their expanded uncertainties (|En| ≤ 1: they agree).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub en_number: Option<f64>,
 }
 
 /// A static reading (zero input rate).
@@ -412,6 +428,9 @@ pub struct MethodComparison {
     /// Repeatability of K over the groups, ppm.
     #[serde(default)]
     pub repeatability_ppm: Option<f64>,
+    /// Expanded uncertainty (k = 2) of the mean K from the run's budget and statistics, ppm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expanded_uncertainty_ppm: Option<f64>,
 }
 
 /// One group of one method.

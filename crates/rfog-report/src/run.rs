@@ -21,7 +21,7 @@ use rfog_run::step_list;
 use rfog_run::{journal_status, stored_plan, ReadError};
 
 use crate::model::{
-    AllanPoint, Check, Conditions, FitResult, GroupReport, Instrument, Linearization,
+    AllanPoint, Check, Conditions, FitResult, GroupReport, Instrument, KUncertainty, Linearization,
     LinearizedFit, LinkQuality, MethodDeviation, MethodReport, MethodSummary, NoiseTerms,
     Nonlinearity, Plateau, ReportModel, SequenceStep, StaticReading, Trace, TraceStep,
 };
@@ -210,6 +210,7 @@ fn group_report(
 
 fn method_report(
     m: &MethodResults,
+    budget: Option<&rfog_run::budget::MethodBudget>,
     steps: &BTreeMap<usize, StepTrace>,
     sample_interval_s: f64,
 ) -> MethodReport {
@@ -240,6 +241,13 @@ fn method_report(
         },
         groups,
         trace: Some(trace),
+        uncertainty: match (m.uncertainty, budget) {
+            (Some(stated), Some(budget)) => Some(KUncertainty {
+                stated,
+                budget: budget.clone(),
+            }),
+            _ => None,
+        },
     }
 }
 
@@ -433,7 +441,10 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
     let methods: Vec<MethodReport> = results
         .methods
         .iter()
-        .map(|m| method_report(m, &steps, sample_interval_s))
+        .map(|m| {
+            let budget = results.budget.as_ref().and_then(|b| b.method(m.method));
+            method_report(m, budget, &steps, sample_interval_s)
+        })
         .collect();
     let find = |name: &str| methods.iter().find(|m| m.method == name);
     let comparison = match (find("equivalent"), find("turntable"), &results.comparison) {
@@ -441,6 +452,7 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
             method: e.method.clone(),
             reference_method: t.method.clone(),
             deviation_percent: c.scale_factor_deviation_percent,
+            en_number: c.en_number,
         }],
         _ => Vec::new(),
     };

@@ -155,6 +155,7 @@ fn method(index: usize, noise: &mut Noise, sequence: &mut Vec<SequenceStep>) -> 
             repeatability_ppm: Some(std_k / mean_k * 1e6),
         },
         trace: Some(Trace { samples, steps }),
+        uncertainty: None,
     }
 }
 
@@ -250,6 +251,7 @@ pub fn paper_model() -> ReportModel {
             method: "equivalent".into(),
             reference_method: "turntable".into(),
             deviation_percent: -0.77,
+            en_number: None,
         }],
         static_readings: vec![
             static_reading("before", 0.01, 0.5, 2.0),

@@ -1,0 +1,264 @@
+//! `rfog budget` as a user runs it, and the budget a run records: results.json, the report and
+//! `rfog compare`'s En number. The real binary, the paper's gyro file.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{error, json, rfog, scratch};
+
+fn contribution<'a>(method: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    method["scale_factor_ppm"]["contributions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no contribution {name}"))
+}
+
+#[test]
+fn json_budget_of_both_methods_with_monte_carlo() {
+    let v = json(&rfog(&[
+        "budget",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "-50,-10,0,10,50",
+        "--monte-carlo",
+        "20000",
+        "--format",
+        "json",
+    ]));
+    let methods = v["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    let (e, t) = (&methods[0], &methods[1]);
+    assert_eq!(e["method"], "equivalent");
+    assert_eq!(t["method"], "turntable");
+    // Eq. 8: u(D)/D = 0.5 mm / 105 mm = 4762 ppm of K, the preset's largest term.
+    let d = contribution(e, "diameter_m");
+    assert_eq!(d["source"], "assumed");
+    assert!(
+        (d["contribution"].as_f64().unwrap() - 4761.9).abs() < 0.1,
+        "{d}"
+    );
+    // The table: rate accuracy and stability (rectangular 10 and 50 ppm limits).
+    let u_t = t["scale_factor_ppm"]["combined_standard_uncertainty"]
+        .as_f64()
+        .unwrap();
+    assert!((u_t - 5.8f64.hypot(29.0)).abs() < 0.01, "{u_t}");
+    // The twin's waveform sensitivities, one per nonzero rate, and the applied rate's budget.
+    assert_eq!(e["waveform"].as_array().unwrap().len(), 4);
+    assert_eq!(e["applied_rate"].as_array().unwrap().len(), 4);
+    let mc = &e["monte_carlo"]["result"];
+    assert_eq!(mc["trials"], 20000);
+    let u_mc = mc["standard_uncertainty"].as_f64().unwrap();
+    let u_e = e["scale_factor_ppm"]["combined_standard_uncertainty"]
+        .as_f64()
+        .unwrap();
+    assert!((u_mc / u_e - 1.0).abs() < 0.03, "{u_mc} {u_e}");
+}
+
+#[test]
+fn table_budget_and_refusals() {
+    let out = rfog(&[
+        "budget",
+        "-c",
+        "examples/paper.toml",
+        "--method",
+        "turntable",
+        "--monte-carlo",
+        "10000",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "turntable input: budget of δK (ppm of K) over 11 rates from -50 to 50 °/s",
+        "table_rate_stability_ppm",
+        "combined standard uncertainty u(K)              29.6 ppm",
+        "expanded uncertainty U (k = 2)                  59.1 ppm",
+        "Monte Carlo (10000 trials, seed 1)",
+        "conservative",
+    ] {
+        assert!(text.contains(needle), "{needle} not in\n{text}");
+    }
+    assert!(!text.contains("equivalent input"), "{text}");
+    // A configuration without [uncertainty] says what is missing.
+    let dir = scratch("budget-refusals");
+    let paper = std::fs::read_to_string(common::repo().join("examples/paper.toml")).unwrap();
+    let start = paper.find("[uncertainty]").unwrap();
+    let end = paper.find("# The paper's study").unwrap();
+    let bare = dir.join("bare.toml");
+    std::fs::write(&bare, format!("{}{}", &paper[..start], &paper[end..])).unwrap();
+    let e = error(&rfog(&["budget", "-c", bare.to_str().unwrap()]));
+    assert!(
+        e.contains("[uncertainty]") && e.contains("bare.toml"),
+        "{e}"
+    );
+    let e = error(&rfog(&[
+        "budget",
+        "-c",
+        "examples/paper.toml",
+        "--rates",
+        "10",
+        "--method",
+        "turntable",
+    ]));
+    assert!(e.contains("at least two different rates"), "{e}");
+    let e = error(&rfog(&[
+        "budget",
+        "-c",
+        "examples/paper.toml",
+        "--set",
+        "uncertainty.v_pi_v.u=-0.1",
+    ]));
+    assert!(
+        e.contains("paper.toml:") && e.contains("uncertainty.v_pi_v"),
+        "{e}"
+    );
+}
+
+fn only_run_dir(runs: &Path) -> PathBuf {
+    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(dirs.len(), 1, "{dirs:?}");
+    dirs[0].clone()
+}
+
+/// A short both-methods run: results.json carries the budget per method next to the fit's
+/// statistics, the report shows it, and compare gives the En number, computed here by hand from
+/// results.json.
+#[test]
+fn a_run_carries_its_budget_and_compare_gives_en() {
+    let runs = scratch("budget-run");
+    let db = scratch("budget-db").join("history.sqlite");
+    let out = rfog(&[
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        runs.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+        "-q",
+        "--set",
+        "plan.groups=2",
+        "--set",
+        "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
+        "--set",
+        "plan.dwell_s=1.0",
+        "--set",
+        "plan.static_before_s=0",
+        "--set",
+        "plan.bench.engine=\"fast\"",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("En (equivalent vs turntable) = "),
+        "{stdout}"
+    );
+    let dir = only_run_dir(&runs);
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    let budget = &r["budget"]["methods"];
+    assert_eq!(budget.as_array().unwrap().len(), 2);
+    assert_eq!(budget[0]["rates_deg_s"].as_array().unwrap().len(), 5);
+    assert!(
+        budget[0]["monte_carlo"]["result"]["trials"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    let mut k = Vec::new();
+    let mut expanded = Vec::new();
+    for m in r["methods"].as_array().unwrap() {
+        let u = &m["uncertainty"];
+        let sys = u["systematic_ppm"].as_f64().unwrap();
+        let stat = u["statistical_ppm"].as_f64().unwrap();
+        // Statistics: the spread of the two groups' K over √2, in ppm of the mean.
+        let ks: Vec<f64> = m["groups"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|g| g["scale_factor"].as_f64().unwrap())
+            .collect();
+        let mean = (ks[0] + ks[1]) / 2.0;
+        let sd = (ks[0] - ks[1]).abs() / 2f64.sqrt();
+        assert!(
+            (stat - 1e6 * sd / 2f64.sqrt() / mean).abs() < 1e-6 * stat.max(1.0),
+            "{stat}"
+        );
+        let combined = (sys * sys + stat * stat).sqrt();
+        assert!((u["expanded_ppm"].as_f64().unwrap() - 2.0 * combined).abs() < 1e-6);
+        let bias = u["bias_ppm"].as_f64().unwrap();
+        let kc = mean / (1.0 + 1e-6 * bias);
+        k.push(kc);
+        expanded.push(2.0 * combined * 1e-6 * kc);
+    }
+    let en = (k[0] - k[1]) / (expanded[0].powi(2) + expanded[1].powi(2)).sqrt();
+    let recorded = r["comparison"]["en_number"].as_f64().unwrap();
+    assert!((recorded - en).abs() < 1e-9, "{recorded} {en}");
+    // The preset's u(D) makes the equivalent K's U about 1 %, above the twin's winding error.
+    assert!(recorded.abs() < 1.0, "{recorded}");
+    let report = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(
+        report.contains("id=\"budget-equivalent\""),
+        "no budget table"
+    );
+    assert!(report.contains("class=\"en-number\""), "no En");
+    // compare: the En in its JSON and its table, and the verdict.
+    let v = json(&rfog(&[
+        "compare",
+        dir.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let d = &v[0]["deviations"][0];
+    assert!((d["en_number"].as_f64().unwrap() - en).abs() < 1e-9, "{d}");
+    assert!(
+        v[0]["methods"][0]["expanded_uncertainty_ppm"]
+            .as_f64()
+            .unwrap()
+            > 1000.0
+    );
+    let out = rfog(&["compare", dir.to_str().unwrap()]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("agree within their combined uncertainty"),
+        "{text}"
+    );
+    // A tighter diameter makes the same deviation a disagreement: En follows the budget.
+    let tight = scratch("budget-run-tight");
+    let out = rfog(&[
+        "test",
+        "examples/paper.toml",
+        "--runs-dir",
+        tight.to_str().unwrap(),
+        "--db",
+        db.to_str().unwrap(),
+        "-q",
+        "--set",
+        "plan.groups=1",
+        "--set",
+        "plan.rates_deg_s=[-50, 0, 50]",
+        "--set",
+        "plan.dwell_s=1.0",
+        "--set",
+        "plan.static_before_s=0",
+        "--set",
+        "plan.bench.engine=\"fast\"",
+        "--set",
+        "uncertainty.diameter_m.u=1e-5",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(stdout.contains("do NOT agree"), "{stdout}");
+}
