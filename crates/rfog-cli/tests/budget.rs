@@ -236,6 +236,27 @@ fn a_run_carries_its_budget_and_compare_gives_en() {
         text.contains("agree within their combined uncertainty"),
         "{text}"
     );
+    // A results.json from before the budget (no budget, uncertainty or En) still reads.
+    let mut old = r.clone();
+    old.as_object_mut().unwrap().remove("budget");
+    old["comparison"]
+        .as_object_mut()
+        .unwrap()
+        .remove("en_number");
+    for m in old["methods"].as_array_mut().unwrap() {
+        m.as_object_mut().unwrap().remove("uncertainty");
+    }
+    std::fs::write(dir.join("results.json"), old.to_string()).unwrap();
+    let v = json(&rfog(&[
+        "compare",
+        dir.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    assert!(v[0]["deviations"][0].get("en_number").is_none(), "{v}");
+    assert!(v[0]["deviations"][0]["deviation_percent"]
+        .as_f64()
+        .is_some());
     // A tighter diameter makes the same deviation a disagreement: En follows the budget.
     let tight = scratch("budget-run-tight");
     let out = rfog(&[
