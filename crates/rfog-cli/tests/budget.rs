@@ -189,7 +189,7 @@ fn a_run_carries_its_budget_and_compare_gives_en() {
             .as_array()
             .unwrap()
             .iter()
-            .map(|g| g["scale_factor"].as_f64().unwrap())
+            .map(|g| g["fit"]["scale_factor"].as_f64().unwrap())
             .collect();
         let mean = (ks[0] + ks[1]) / 2.0;
         let sd = (ks[0] - ks[1]).abs() / 2f64.sqrt();
