@@ -130,6 +130,30 @@ fn only_run_dir(runs: &Path) -> PathBuf {
     dirs[0].clone()
 }
 
+/// `rfog test examples/paper.toml` into `runs` on the fast engine, 1 s per rate, no static
+/// reading, with `overrides`.
+fn short_run(runs: &Path, db: &Path, overrides: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "test".to_owned(),
+        "examples/paper.toml".to_owned(),
+        "--runs-dir".to_owned(),
+        runs.display().to_string(),
+        "--db".to_owned(),
+        db.display().to_string(),
+        "-q".to_owned(),
+    ];
+    let fixed = [
+        "plan.dwell_s=1.0",
+        "plan.static_before_s=0",
+        "plan.bench.engine=\"fast\"",
+    ];
+    for o in fixed.iter().chain(overrides) {
+        args.extend(["--set".to_owned(), (*o).to_owned()]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    rfog(&args)
+}
+
 /// A short both-methods run: results.json carries the budget per method next to the fit's
 /// statistics, the report shows it, and compare gives the En number, computed here by hand from
 /// results.json.
@@ -137,25 +161,11 @@ fn only_run_dir(runs: &Path) -> PathBuf {
 fn a_run_carries_its_budget_and_compare_gives_en() {
     let runs = scratch("budget-run");
     let db = scratch("budget-db").join("history.sqlite");
-    let out = rfog(&[
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        runs.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-        "-q",
-        "--set",
-        "plan.groups=2",
-        "--set",
-        "plan.rates_deg_s=[-50, -20, 0, 20, 50]",
-        "--set",
-        "plan.dwell_s=1.0",
-        "--set",
-        "plan.static_before_s=0",
-        "--set",
-        "plan.bench.engine=\"fast\"",
-    ]);
+    let out = short_run(
+        &runs,
+        &db,
+        &["plan.groups=2", "plan.rates_deg_s=[-50, -20, 0, 20, 50]"],
+    );
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
@@ -259,27 +269,15 @@ fn a_run_carries_its_budget_and_compare_gives_en() {
         .is_some());
     // A tighter diameter makes the same deviation a disagreement: En follows the budget.
     let tight = scratch("budget-run-tight");
-    let out = rfog(&[
-        "test",
-        "examples/paper.toml",
-        "--runs-dir",
-        tight.to_str().unwrap(),
-        "--db",
-        db.to_str().unwrap(),
-        "-q",
-        "--set",
-        "plan.groups=1",
-        "--set",
-        "plan.rates_deg_s=[-50, 0, 50]",
-        "--set",
-        "plan.dwell_s=1.0",
-        "--set",
-        "plan.static_before_s=0",
-        "--set",
-        "plan.bench.engine=\"fast\"",
-        "--set",
-        "uncertainty.diameter_m.u=1e-5",
-    ]);
+    let out = short_run(
+        &tight,
+        &db,
+        &[
+            "plan.groups=1",
+            "plan.rates_deg_s=[-50, 0, 50]",
+            "uncertainty.diameter_m.u=1e-5",
+        ],
+    );
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(stdout.contains("do NOT agree"), "{stdout}");
 }
