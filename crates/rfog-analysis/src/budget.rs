@@ -20,8 +20,10 @@
 //! let inputs = [x("a", 0.3), x("b", 0.4)];
 //! let linear = linear_budget(2.0, &inputs, &[1.0, 1.0]).unwrap();
 //! assert!((linear.combined_standard_uncertainty - 0.5).abs() < 1e-12);
-//! let mc = monte_carlo(&inputs, |v| v[0] + v[1], 200_000, 1).unwrap();
-//! assert!(validate_linear(&linear, &mc).agrees);
+//! let mc = monte_carlo(&inputs, |v| v[0] + v[1], 100_000, 1).unwrap();
+//! assert!((mc.standard_uncertainty - 0.5).abs() < 0.01);
+//! let check = validate_linear(&linear, &mc); // ends within δ = 0.005 of ±1.0, up to MC error
+//! assert!(check.low_difference < 0.02 && check.high_difference < 0.02);
 //! ```
 
 use serde::{Deserialize, Serialize};

@@ -88,10 +88,9 @@ pub fn run_budget(config: &GyroConfig, options: &BudgetOptions) -> Result<RunBud
         .as_ref()
         .ok_or(BudgetError::NoUncertainty)?;
     let rates = &options.rates_deg_s;
-    let distinct = rates
-        .iter()
-        .any(|r| rates.first().is_some_and(|f| r != f) && r.is_finite());
-    if !distinct || rates.iter().any(|r| !r.is_finite()) {
+    let finite = rates.iter().all(|r| r.is_finite());
+    let distinct = rates.iter().any(|r| Some(r) != rates.first());
+    if !finite || !distinct {
         return Err(BudgetError::TooFewRates {
             rates: rates.clone(),
         });

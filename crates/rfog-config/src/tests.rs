@@ -245,7 +245,7 @@ fn uncertainty_section_loads_and_bad_values_name_key_and_line() {
         .as_ref()
         .expect("the paper preset has [uncertainty]");
     assert_eq!(u.diameter_m.u, 5e-4);
-    assert_eq!(u.diameter_m.source, crate::Source::Assumed);
+    assert_eq!(u.diameter_m.source, crate::UncertaintySource::Assumed);
     assert_eq!(
         u.v_pi_v.distribution,
         crate::UncertaintyDistribution::Rectangular

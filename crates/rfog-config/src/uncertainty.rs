@@ -17,7 +17,7 @@ use crate::validate::Violation;
 /// Where a standard uncertainty comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum Source {
+pub enum UncertaintySource {
     /// A manufacturer's specification.
     Datasheet,
     /// Measured on this unit or bench (a calibration, a survey).
@@ -26,13 +26,13 @@ pub enum Source {
     Assumed,
 }
 
-impl Source {
+impl UncertaintySource {
     /// The name as written in the configuration.
     pub fn name(self) -> &'static str {
         match self {
-            Source::Datasheet => "datasheet",
-            Source::Measured => "measured",
-            Source::Assumed => "assumed",
+            UncertaintySource::Datasheet => "datasheet",
+            UncertaintySource::Measured => "measured",
+            UncertaintySource::Assumed => "assumed",
         }
     }
 }
@@ -55,7 +55,7 @@ pub struct Uncertainty {
     /// Standard uncertainty, in the key's unit.
     pub u: f64,
     /// Where it comes from.
-    pub source: Source,
+    pub source: UncertaintySource,
     /// Distribution (default normal).
     #[serde(default)]
     pub distribution: UncertaintyDistribution,
@@ -70,7 +70,7 @@ pub struct UncertainValue {
     /// Standard uncertainty, same unit.
     pub u: f64,
     /// Where it comes from.
-    pub source: Source,
+    pub source: UncertaintySource,
     /// Distribution (default normal).
     #[serde(default)]
     pub distribution: UncertaintyDistribution,
