@@ -3,8 +3,9 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use common::runs::{json_file, only_run_dir, paper_test, rfog_with_history, run_to_end, text};
 use common::{error, json, rfog, scratch};
 
 fn contribution<'a>(method: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
@@ -74,7 +75,7 @@ fn table_budget_and_refusals() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let table = String::from_utf8(out.stdout).unwrap();
     for needle in [
         "turntable input: budget of δK (ppm of K) over 11 rates from -50 to 50 °/s",
         "table_rate_stability_ppm",
@@ -83,9 +84,9 @@ fn table_budget_and_refusals() {
         "Monte Carlo (10000 trials, seed 1)",
         "conservative",
     ] {
-        assert!(text.contains(needle), "{needle} not in\n{text}");
+        assert!(table.contains(needle), "{needle} not in\n{table}");
     }
-    assert!(!text.contains("equivalent input"), "{text}");
+    assert!(!table.contains("equivalent input"), "{table}");
     // A configuration without [uncertainty] says what is missing.
     let dir = scratch("budget-refusals");
     let paper = std::fs::read_to_string(common::repo().join("examples/paper.toml")).unwrap();
@@ -121,37 +122,19 @@ fn table_budget_and_refusals() {
     );
 }
 
-fn only_run_dir(runs: &Path) -> PathBuf {
-    let dirs: Vec<PathBuf> = std::fs::read_dir(runs)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    assert_eq!(dirs.len(), 1, "{dirs:?}");
-    dirs[0].clone()
-}
-
 /// `rfog test examples/paper.toml` into `runs` on the fast engine, 1 s per rate, no static
 /// reading, with `overrides`.
-fn short_run(runs: &Path, db: &Path, overrides: &[&str]) -> std::process::Output {
-    let mut args = vec![
-        "test".to_owned(),
-        "examples/paper.toml".to_owned(),
-        "--runs-dir".to_owned(),
-        runs.display().to_string(),
-        "--db".to_owned(),
-        db.display().to_string(),
-        "-q".to_owned(),
-    ];
+fn short_run(runs: &Path, overrides: &[&str]) -> std::process::Output {
+    let mut extra = vec!["-q"];
     let fixed = [
         "plan.dwell_s=1.0",
         "plan.static_before_s=0",
         "plan.bench.engine=\"fast\"",
     ];
     for o in fixed.iter().chain(overrides) {
-        args.extend(["--set".to_owned(), (*o).to_owned()]);
+        extra.extend(["--set", o]);
     }
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    rfog(&args)
+    run_to_end(rfog_with_history("budget-xdg"), &paper_test(runs, &extra))
 }
 
 /// A short both-methods run: results.json carries the budget per method next to the fit's
@@ -160,25 +143,18 @@ fn short_run(runs: &Path, db: &Path, overrides: &[&str]) -> std::process::Output
 #[test]
 fn a_run_carries_its_budget_and_compare_gives_en() {
     let runs = scratch("budget-run");
-    let db = scratch("budget-db").join("history.sqlite");
     let out = short_run(
         &runs,
-        &db,
         &["plan.groups=2", "plan.rates_deg_s=[-50, -20, 0, 20, 50]"],
     );
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "{}", text(&out));
     assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(
-        stdout.contains("En (equivalent vs turntable) = "),
-        "{stdout}"
+        text(&out).contains("En (equivalent vs turntable) = "),
+        "{}",
+        text(&out)
     );
     let dir = only_run_dir(&runs);
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    let r = json_file(&dir.join("results.json"));
     let budget = &r["budget"]["methods"];
     assert_eq!(budget.as_array().unwrap().len(), 2);
     assert_eq!(budget[0]["rates_deg_s"].as_array().unwrap().len(), 5);
@@ -241,10 +217,10 @@ fn a_run_carries_its_budget_and_compare_gives_en() {
             > 1000.0
     );
     let out = rfog(&["compare", dir.to_str().unwrap()]);
-    let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.contains("agree within their combined uncertainty"),
-        "{text}"
+        text(&out).contains("agree within their combined uncertainty"),
+        "{}",
+        text(&out)
     );
     // A results.json from before the budget (no budget, uncertainty or En) still reads.
     let mut old = r.clone();
@@ -271,13 +247,11 @@ fn a_run_carries_its_budget_and_compare_gives_en() {
     let tight = scratch("budget-run-tight");
     let out = short_run(
         &tight,
-        &db,
         &[
             "plan.groups=1",
             "plan.rates_deg_s=[-50, 0, 50]",
             "uncertainty.diameter_m.u=1e-5",
         ],
     );
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(stdout.contains("do NOT agree"), "{stdout}");
+    assert!(text(&out).contains("do NOT agree"), "{}", text(&out));
 }

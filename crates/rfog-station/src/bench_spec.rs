@@ -246,17 +246,18 @@ impl BenchSpec {
         };
         // serde_path_to_error names the key a bad value is at (`bench.gyro.parity`), which
         // toml's own deserializer of a table leaves out.
-        let spec: BenchSpec =
-            serde_path_to_error::deserialize(toml::Value::Table(plan.plan.bench.clone()))
-                .map_err(|e| {
-                    let at = e.path().to_string();
-                    let key = if at == "." {
-                        "bench".to_owned()
-                    } else {
-                        format!("bench.{at}")
-                    };
-                    invalid(&key, e.into_inner().message().to_owned())
-                })?;
+        let spec: BenchSpec = serde_path_to_error::deserialize(toml::Value::Table(
+            plan.plan.bench.clone(),
+        ))
+        .map_err(|e| {
+            let at = e.path().to_string();
+            let key = if at == "." {
+                "bench".to_owned()
+            } else {
+                format!("bench.{at}")
+            };
+            invalid(&key, e.into_inner().message().to_owned())
+        })?;
         if !(spec.timeout_s.is_finite() && spec.timeout_s > 0.0 && spec.timeout_s <= 3_600.0) {
             return Err(invalid(
                 "bench.timeout_s",
