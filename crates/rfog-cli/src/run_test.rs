@@ -18,6 +18,7 @@ use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sequencer::{Bench, Progress, StepProgress};
 use rfog_station::{bench_setup, twin};
 
+use crate::budget::{print_stated, BudgetJob};
 use crate::common::print_table;
 
 /// Arguments of `rfog test`.
@@ -152,6 +153,8 @@ pub fn run(args: &TestArgs) -> Result<()> {
         lock: None,
     };
     let mut transfer = None;
+    // The budget runs beside the run, on its own thread (it needs only the configuration).
+    let mut budget = None;
     let outcome = match &args.resume {
         Some(dir) => {
             // One writer per run, and the whole journal must read, before anything else.
@@ -159,6 +162,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
             let events = read_journal(dir)?;
             let (plan, _) = stored_plan(dir)?;
             progress.history = history_db(&plan, args.db.as_deref());
+            if !dir.join(rfog_run::budget::BUDGET_FILE).exists() {
+                budget = BudgetJob::start(&plan);
+            }
             if events
                 .iter()
                 .any(|e| matches!(e, JournalEvent::Completed { .. }))
@@ -188,6 +194,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
                     &plan.plan.methods,
                 )?);
             }
+            budget = BudgetJob::start(&plan);
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
             let mut bench = bench_for(&plan, 1)?;
             new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
@@ -199,6 +206,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
         Err(_) => None,
     };
+    if let (Some(job), Some(d)) = (budget, dir.as_deref()) {
+        job.finish(d);
+    }
     let results = dir
         .as_deref()
         .and_then(|d| finish(d, progress.history.as_deref()));
@@ -218,7 +228,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
 fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
     if let Ok(Some(c)) = rfog_run::run_dir::read_record(dir).map(|r| r.calibration) {
         println!(
-            "sawtooth amplitude calibrated: V_2π = {:.4} ± {:.4} Vpp (nominal {:.2} Vpp, swept at              {:.1} Hz)",
+            "sawtooth amplitude calibrated: V_2π = {:.4} ± {:.4} Vpp (nominal {:.2} Vpp, swept at {:.1} Hz)",
             c.v_2pi_vpp, c.u_v_2pi_vpp, c.nominal_vpp, c.frequency_hz
         );
     }
@@ -302,6 +312,7 @@ fn print_comparison(results: &RunResults) {
             100.0 * c.nonlinearity_turntable
         );
     }
+    print_stated(results);
     if let Some(l) = &results.linearization {
         for m in &results.methods {
             if let Some(after) = m.average.nonlinearity_linearized {

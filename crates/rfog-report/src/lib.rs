@@ -33,7 +33,7 @@ pub mod chart;
 pub mod compare;
 mod escape;
 mod font;
-mod format;
+pub mod format;
 mod html;
 pub mod model;
 pub mod plots;
