@@ -29,6 +29,7 @@
 #![forbid(unsafe_code)]
 
 pub mod closed_loop;
+pub mod cpu;
 pub mod flyback;
 pub mod lock_loop;
 pub mod resonator;

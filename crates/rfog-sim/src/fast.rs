@@ -294,11 +294,17 @@ impl FastOptics {
             beat: [vec![0.0], vec![0.0]],
             ramp_phase: 0.0,
             ramp_step: 0.0,
-            fused: crate::field::has_fma(),
+            fused: rfog_physics::cpu::features().fma,
             rng: NoiseSource::new(seed, "laser frequency noise"),
         };
         optics.set_ramp(None, 0.0);
         optics
+    }
+
+    /// Takes the plain arithmetic path even on a CPU with FMA (to test one against the other).
+    #[cfg(test)]
+    pub(crate) fn use_plain_arithmetic(&mut self) {
+        self.fused = false;
     }
 
     /// Negates the noise draws from now on (the antithetic twin, see

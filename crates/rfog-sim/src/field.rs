@@ -185,9 +185,15 @@ impl FieldOptics {
             bounds: Vec::with_capacity(8 + 2 * ramp_breakpoints),
             rng: NoiseSource::new(seed, "laser phase noise"),
             steps_done: 0,
-            fused: has_fma(),
+            fused: rfog_physics::cpu::features().fma,
             samples: None,
         }
+    }
+
+    /// Takes the plain arithmetic path even on a CPU with FMA (to test one against the other).
+    #[cfg(test)]
+    pub(crate) fn use_plain_arithmetic(&mut self) {
+        self.fused = false;
     }
 
     /// Records every sample's intensity from now on (for a per-sample ADC), at some cost in
@@ -598,18 +604,6 @@ pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> 
     }
 }
 
-/// Whether this CPU has fused multiply-add.
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn has_fma() -> bool {
-    std::arch::is_x86_feature_detected!("fma")
-}
-
-/// Whether this CPU has fused multiply-add.
-#[cfg(not(target_arch = "x86_64"))]
-pub(crate) fn has_fma() -> bool {
-    false
-}
-
 /// Runs the step loop, with fused multiply-add when the CPU has it: the recursion's latency
 /// chain is then one multiply and one fused multiply-add per step instead of a multiply and two
 /// adds. FMA rounds differently in the last bit, so results are bit-identical for a seed on one
@@ -625,7 +619,7 @@ fn advance(
 ) -> [f64; 2] {
     #[cfg(target_arch = "x86_64")]
     if fused {
-        // SAFETY: `fused` is true only when the CPU reported FMA (`has_fma`).
+        // SAFETY: `fused` is true only when the CPU reported FMA (`rfog_physics::cpu`).
         return unsafe { kernel_fma(noisy, cavity, m, input, noise) };
     }
     let _ = fused;

@@ -558,3 +558,61 @@ impl Gyro {
         self.table.table_rate_deg_s()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's gyro at 10 °/s on `engine`, fused or plain: its outputs over 0.6 s (the table settles in the first 0.1 s).
+    fn outputs(engine: Engine, plain: bool) -> Vec<f64> {
+        let paper =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/paper.toml");
+        // A table without ripple or noise, so that the fast engine takes its steady loop.
+        let quiet_table = [
+            "turntable.ripple_fraction=0",
+            "turntable.rate_noise_per_rthz=0",
+            "turntable.vibration_g_rms_per_deg_s=0",
+        ]
+        .map(String::from);
+        let config = GyroConfig::load(&paper, &quiet_table).unwrap();
+        let mut gyro = Gyro::new(&config, engine, 3).unwrap();
+        if plain {
+            match &mut gyro.optics {
+                Optics::Field(f) => f.use_plain_arithmetic(),
+                Optics::Fast(f) => f.use_plain_arithmetic(),
+            }
+        }
+        gyro.set_input(Input::Turntable { rate_deg_s: 10.0 })
+            .unwrap();
+        let n = (0.6 * config.output.rate_hz) as usize;
+        (0..n).map(|_| gyro.next_sample().output_counts).collect()
+    }
+
+    /// The fused multiply-add paths of both engines give the plain paths' outputs within
+    /// rounding: noise, lock and output are the same computation, only the roundings of the
+    /// fused operations differ (the plain paths are what a CPU without FMA runs).
+    #[test]
+    fn fused_and_plain_arithmetic_agree_within_rounding() {
+        if !rfog_physics::cpu::features().fma {
+            eprintln!("this CPU has no FMA: only the plain path exists here, nothing to compare");
+            return;
+        }
+        for engine in [Engine::Field, Engine::Fast] {
+            let (fused, plain) = (outputs(engine, false), outputs(engine, true));
+            // 10 °/s is about 1.4e6 counts; a wrong term in one path moves it by far more.
+            let scale = fused.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            assert!(scale > 1e5, "{engine:?}: output {scale}");
+            let worst = fused
+                .iter()
+                .zip(&plain)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= 1e-6 * scale,
+                "{engine:?}: fused and plain differ by {worst} counts of {scale}"
+            );
+            // Bit-identical outputs would mean the fused path never ran.
+            assert!(fused != plain, "{engine:?}: the fused path did not run");
+        }
+    }
+}

@@ -123,7 +123,11 @@ fn chain_sums_dispatch<const K: usize, const W: usize>(
     to: usize,
 ) -> [f64; K] {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if let rfog_physics::cpu::Features {
+        avx2: true,
+        fma: true,
+    } = rfog_physics::cpu::features()
+    {
         // SAFETY: the CPU supports AVX2 and FMA, checked just above; the function has no
         // other precondition.
         return unsafe { chain_sums_fma::<K, W>(x, m, from, to) };
