@@ -137,7 +137,7 @@ fn chain_sums_dispatch<const K: usize, const W: usize>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn chain_sums_fma<const K: usize, const W: usize>(
+fn chain_sums_fma<const K: usize, const W: usize>(
     x: &[f64],
     m: usize,
     from: usize,
