@@ -130,13 +130,13 @@ pub struct GyroLinkSpec {
     #[serde(default = "default_baud")]
     pub baud_rate: u32,
     /// Serial data bits, 5..=8 (the gyro's interface control document says which).
-    #[serde(default = "default_data_bits")]
+    #[serde(default = "crate::transport::resource::default_data_bits")]
     pub data_bits: u8,
     /// Serial parity.
     #[serde(default)]
     pub parity: Parity,
     /// Serial stop bits, 1 or 2.
-    #[serde(default = "default_stop_bits")]
+    #[serde(default = "crate::transport::resource::default_stop_bits")]
     pub stop_bits: u8,
     /// Serial flow control.
     #[serde(default)]
@@ -186,12 +186,6 @@ impl GyroLinkSpec {
 
 fn default_baud() -> u32 {
     921_600
-}
-fn default_data_bits() -> u8 {
-    8
-}
-fn default_stop_bits() -> u8 {
-    1
 }
 
 /// The bench of a plan.

@@ -279,10 +279,10 @@ pub struct SerialSettings {
 fn default_baud() -> u32 {
     9600
 }
-fn default_data_bits() -> u8 {
+pub(crate) fn default_data_bits() -> u8 {
     8
 }
-fn default_stop_bits() -> u8 {
+pub(crate) fn default_stop_bits() -> u8 {
     1
 }
 
