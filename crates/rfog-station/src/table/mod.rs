@@ -62,7 +62,7 @@ pub struct CommandTemplate {
     /// Query that pops the controller's error queue, asked after every command group.
     #[serde(default)]
     pub error_query: Option<String>,
-    /// How the error query's answer starts when there is no error (`0`).
+    /// The error query's first field (before a comma or blank) when there is no error (`0`).
     #[serde(default)]
     pub no_error_reply: Option<String>,
 }
@@ -172,13 +172,12 @@ impl LineTable {
         ) else {
             return Ok(());
         };
+        // The answer's first field is the code (`0,"No error"`): compared whole, so that a
+        // stale reply such as a rate `0.000123` read out of step is not taken for "no error".
         self.client.pop_errors(&q, command, |answer| {
-            Some(
-                answer
-                    .trim()
-                    .trim_start_matches('+')
-                    .starts_with(ok.as_str()),
-            )
+            let code = answer.trim().trim_start_matches('+');
+            let code = code.split([',', ' ', '\t']).next().unwrap_or_default();
+            Some(code == ok.as_str())
         })
     }
 }
