@@ -198,7 +198,9 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let mut transfer = None;
     let results = match current_results(run_dir) {
         Ok(r) => {
-            if status == RunStatus::Completed {
+            // A transfer only from a run that completed and passed its limits: a failed run's
+            // K ratio would later correct other runs without a word.
+            if status == RunStatus::Completed && r.pass {
                 transfer = crate::transfer_of_results(&r);
             }
             result_rows(&r)
