@@ -240,7 +240,14 @@ impl BudgetJob {
     /// the configuration has no `[uncertainty]`.
     pub fn start(plan: &rfog_run::LoadedPlan) -> Option<Self> {
         plan.config.uncertainty.as_ref()?;
-        let config = plan.config.clone();
+        let mut config = plan.config.clone();
+        // A pre-compensated flyback (`[plan.flyback]`) leaves only the difference between the
+        // configured flyback and the one compensated for: budgeting the configured flyback's
+        // whole deficit would correct K for it a second time.
+        if let Some(compensated_s) = plan.compensated_flyback_s() {
+            let sg = &mut config.signal_generator;
+            sg.flyback_s = (sg.flyback_s - compensated_s).max(0.0);
+        }
         let options = BudgetOptions {
             rates_deg_s: plan.plan.rates_deg_s.clone(),
             methods: plan.plan.methods.clone(),
