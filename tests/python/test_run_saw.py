@@ -52,12 +52,13 @@ def test_run_equals_its_files(run_dir):
     for key in ("method", "phase"):
         assert s[key].tolist() == [row[key] for row in rows], key
     # The dwell samples of each completed step are the ones its journal entry counted.
-    for e in journal:
-        if e["event"] == "step_done":
-            d = r.dwell(e["step"])
-            assert len(d["output"]) == e["stats"]["n"]
-            assert d["output"].mean() == pytest.approx(e["stats"]["mean"], rel=1e-12)
-            assert d["counter"][0] == e["stats"]["first_counter"]
+    done = [e for e in journal if e["event"] == "step_done"]
+    assert len(done) == len({row["step"] for row in rows}), "a step_done per recorded step"
+    for e in done:
+        d = r.dwell(e["step"])
+        assert len(d["output"]) == e["stats"]["n"]
+        assert d["output"].mean() == pytest.approx(e["stats"]["mean"], rel=1e-12)
+        assert d["counter"][0] == e["stats"]["first_counter"]
 
 
 def test_run_refusals(run_dir, tmp_path):
