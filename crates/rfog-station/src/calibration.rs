@@ -131,6 +131,21 @@ pub fn calibrate_amplitude(
                 x[x.len() - 1]
             ))
         })?;
+        // A maximum the sweep does not resolve (flat or noisy output), or that the last pass
+        // finds at its edge, is no V_2π: a run on it would read as calibrated.
+        let step_vpp = (x[x.len() - 1] - x[0]) / (x.len() - 1) as f64;
+        let at_edge = peak.x - x[0] < step_vpp / 2.0 || x[x.len() - 1] - peak.x < step_vpp / 2.0;
+        let resolved = peak.u_x < step_vpp / 2.0; // false for a NaN uncertainty too
+        if !resolved || (pass == c.passes && at_edge) {
+            return Err(fault(format!(
+                "amplitude sweep {:.3} to {:.3} Vpp at {frequency_hz:.1} Hz: its maximum \
+                 {:.4} ± {:.4} Vpp is not resolved within the sweep (step {step_vpp:.4} Vpp)",
+                x[0],
+                x[x.len() - 1],
+                peak.x,
+                peak.u_x
+            )));
+        }
         run.journal(&JournalEvent::CalibrationFit {
             pass,
             v_2pi_vpp: peak.x,
