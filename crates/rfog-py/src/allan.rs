@@ -4,17 +4,14 @@ use numpy::ndarray::ArrayView1;
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use rfog_analysis::allan::phase_buffer;
 use rfog_analysis::allan::Deviation;
-use rfog_analysis::allan::{phase_buffer, MeanAccumulator, PhaseBuilder};
 use rfog_analysis::{
     allan_phase, noise_terms, phase_deviations, AllanOptions, AllanResult, AnalysisError, Kind,
     NoiseModel, NoiseTerms, Phase, Sampling, Taus,
 };
 
 use crate::value_error;
-
-/// Samples per chunk when a strided array is read through a small contiguous buffer.
-const CHUNK: usize = 1 << 12;
 
 /// The kind named by allantools' or our function name.
 fn kind_of(name: &str) -> PyResult<Kind> {
@@ -32,41 +29,15 @@ fn kind_of(name: &str) -> PyResult<Kind> {
     })
 }
 
-/// Calls `f` on consecutive contiguous chunks of `y`: slices of it where it is contiguous,
-/// else copies through one buffer of [`CHUNK`] values.
-fn for_each_chunk(
-    y: &ArrayView1<'_, f64>,
-    mut f: impl FnMut(&[f64]) -> Result<(), AnalysisError>,
-) -> Result<(), AnalysisError> {
-    if let Some(s) = y.as_slice() {
-        return s.chunks(CHUNK << 8).try_for_each(f);
-    }
-    let mut buf = Vec::with_capacity(CHUNK.min(y.len()));
-    for start in (0..y.len()).step_by(CHUNK) {
-        buf.clear();
-        buf.extend(y.slice(numpy::ndarray::s![start..(start + CHUNK).min(y.len())]));
-        f(&buf)?;
-    }
-    Ok(())
-}
-
-/// The phase of a rate (fractional frequency) record: its only input-sized buffer.
+/// The phase of a rate (fractional frequency) record: its only input-sized buffer. A strided
+/// array is copied once into the buffer the phase is then integrated in.
 fn phase_of_rate(y: &ArrayView1<'_, f64>, rate_hz: f64) -> Result<Phase, AnalysisError> {
     if let Some(s) = y.as_slice() {
         return Phase::from_rate_in(s, rate_hz, phase_buffer(s.len()));
     }
-    if y.len() < 2 {
-        return Err(AnalysisError::TooFew {
-            what: "rate samples",
-            needed: 2,
-            got: y.len(),
-        });
-    }
-    let mut mean = MeanAccumulator::default();
-    for_each_chunk(y, |c| mean.push(c))?;
-    let mut builder = PhaseBuilder::in_buffer(mean.mean(), rate_hz, phase_buffer(y.len()))?;
-    for_each_chunk(y, |c| builder.push(c))?;
-    Ok(builder.finish())
+    let mut data = phase_buffer(y.len());
+    data.extend(y.iter().copied());
+    Phase::from_rate_vec(data, rate_hz)
 }
 
 /// An allantools-style result: the averaging factors kept, their deviations and term counts.
