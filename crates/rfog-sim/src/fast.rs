@@ -21,7 +21,9 @@
 
 use std::f64::consts::PI;
 
+use num_complex::Complex64;
 use rfog_physics::serrodyne::SerrodyneSpectrum;
+use rustfft::FftPlanner;
 
 use crate::field::{FieldOptics, HalfSums, NoiseResponse, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
@@ -153,8 +155,36 @@ impl DiscriminantTable {
 
     /// The table seen by light spread over serrodyne orders shifted by n·`order_shift_hz`:
     /// Σ P_n·S(δ + n·shift). The orders' shifts are binned onto the grid (split linearly
-    /// between neighbouring points, the table's own interpolation) and folded into one FSR.
+    /// between neighbouring points, the table's own interpolation) and folded into one FSR; the
+    /// sum over the bins is a circular correlation of the table with the bins' weights, done by
+    /// FFT (both halves at once, as the real and imaginary parts of one complex sequence: the
+    /// weights are real), O(N log N) instead of O(N·bins).
     fn spread(&self, spectrum: &SerrodyneSpectrum, order_shift_hz: f64) -> Self {
+        let len = self.points.len();
+        let weights = self.order_weights(spectrum, order_shift_hz);
+        let mut planner = FftPlanner::<f64>::new();
+        let (forward, inverse) = (planner.plan_fft_forward(len), planner.plan_fft_inverse(len));
+        let mut table: Vec<Complex64> = self
+            .points
+            .iter()
+            .map(|&[up, down]| Complex64::new(up, down))
+            .collect();
+        let mut kernel: Vec<Complex64> = weights.iter().map(|&w| Complex64::new(w, 0.0)).collect();
+        forward.process(&mut table);
+        forward.process(&mut kernel);
+        // out[k] = Σ_i w_i·s[k + i]: its transform is S·conj(W).
+        let scale = 1.0 / len as f64;
+        for (t, k) in table.iter_mut().zip(&kernel) {
+            *t *= k.conj() * scale;
+        }
+        inverse.process(&mut table);
+        let points = table.iter().map(|z| [z.re, z.im]).collect();
+        Self::from_points(points, self.step_hz, self.origin)
+    }
+
+    /// The light's power per grid point when its orders are shifted by n·`order_shift_hz`
+    /// (each order split linearly between its two neighbouring points, folded into one FSR).
+    fn order_weights(&self, spectrum: &SerrodyneSpectrum, order_shift_hz: f64) -> Vec<f64> {
         let len = self.points.len();
         let mut weights = vec![0.0; len];
         for &(n, p) in &spectrum.orders {
@@ -164,11 +194,19 @@ impl DiscriminantTable {
             weights[i] += p * (1.0 - (x - floor));
             weights[(i + 1) % len] += p * (x - floor);
         }
-        let bins: Vec<(usize, f64)> = weights
-            .iter()
+        weights
+    }
+
+    /// [`Self::spread`] as the direct sum over the grid points that carry light (the
+    /// reference for the FFT).
+    #[cfg(test)]
+    fn spread_direct(&self, spectrum: &SerrodyneSpectrum, order_shift_hz: f64) -> Self {
+        let len = self.points.len();
+        let bins: Vec<(usize, f64)> = self
+            .order_weights(spectrum, order_shift_hz)
+            .into_iter()
             .enumerate()
-            .filter(|(_, &w)| w > 1e-15)
-            .map(|(i, &w)| (i, w))
+            .filter(|&(_, w)| w != 0.0)
             .collect();
         let points = (0..len)
             .map(|k| {
@@ -211,8 +249,13 @@ pub struct FastOptics {
     cw_response: NoiseResponse,
     /// The CW light's orders at the lock point: (detuning, Hz; power).
     cw_orders: Vec<(f64, f64)>,
+    /// The CW error's mean from the lock's correlation with the carried-over field (see
+    /// [`Self::set_noise`]); like the CW responses it depends only on the CW light's orders.
+    cw_bias: f64,
     /// CCW-minus-CW detuning (in quarter grid steps) the laser noise below was computed for.
     noise_key: Option<i64>,
+    /// What was computed per key since the last [`Self::set_ramp`]: (key, laser noise, beat).
+    noise_cache: Vec<(i64, LaserNoise, [Vec<f64>; 2])>,
     /// Laser-noise variance of the [CW, CCW] per-period errors and their covariance.
     laser_noise: LaserNoise,
     /// Per-period noise (see [`FastOptics::set_noise`]): the CW noise's weights on this and the
@@ -253,6 +296,9 @@ const BEAT_BINS: usize = 512;
 /// Modulation periods the field engine runs to measure the beat (about 8 per bin).
 const BEAT_PERIODS: usize = 16 * BEAT_BINS;
 
+/// Operating points whose laser noise and beat [`FastOptics`] keeps per sawtooth.
+const NOISE_CACHE_KEYS: usize = 64;
+
 /// Orders weaker than this fraction of the light are left out of the noise response.
 const ORDER_POWER_FLOOR: f64 = 1e-4;
 
@@ -284,7 +330,9 @@ impl FastOptics {
                 carry: [Vec::new(), Vec::new()],
             },
             cw_orders: Vec::new(),
+            cw_bias: 0.0,
             noise_key: None,
+            noise_cache: Vec::new(),
             laser_noise: LaserNoise::default(),
             cw_weights: [0.0; 2],
             ccw_on_cw: 0.0,
@@ -361,8 +409,14 @@ impl FastOptics {
             .map(|&(o, p)| (self.lock_point_hz + o, p))
             .collect();
         self.cw_response = response(&mut self.responder, &cw, 0.0);
+        self.cw_bias = if self.substep_variance > 0.0 {
+            self.bias_of(&cw)
+        } else {
+            0.0
+        };
         self.cw_orders = cw;
         self.noise_key = None;
+        self.noise_cache.clear();
     }
 
     /// Noise-free half sums for a period (for the detector noise level).
@@ -398,16 +452,31 @@ impl FastOptics {
         let offset_hz = self.detuning_hz(drive, 1) - self.detuning_hz(drive, 0);
         let key = (offset_hz * 4.0 / self.table.step_hz).round() as i64;
         if self.noise_key != Some(key) {
-            let at = self.lock_point_hz + key as f64 * self.table.step_hz / 4.0;
-            if self.substep_variance > 0.0 {
-                let ccw: Vec<_> = self.orders[1].iter().map(|&(o, p)| (at + o, p)).collect();
-                self.laser_noise = self.laser_noise_at(&ccw);
-            }
-            if let Some(ramp) = self.ramp {
-                self.beat = self.beat_at([self.lock_point_hz, at], &ramp);
+            self.noise_key = Some(key);
+            match self.noise_cache.iter().find(|c| c.0 == key) {
+                Some((_, noise, beat)) => {
+                    self.laser_noise = *noise;
+                    self.beat.clone_from(beat);
+                }
+                None => {
+                    let at = self.lock_point_hz + key as f64 * self.table.step_hz / 4.0;
+                    if self.substep_variance > 0.0 {
+                        let ccw: Vec<_> =
+                            self.orders[1].iter().map(|&(o, p)| (at + o, p)).collect();
+                        self.laser_noise = self.laser_noise_at(&ccw);
+                    }
+                    if let Some(ramp) = self.ramp {
+                        self.beat = self.beat_at([self.lock_point_hz, at], &ramp);
+                    }
+                    // A drive that wanders (a jittering resonance) could fill it without end.
+                    if self.noise_cache.len() >= NOISE_CACHE_KEYS {
+                        self.noise_cache.clear();
+                    }
+                    self.noise_cache
+                        .push((key, self.laser_noise, self.beat.clone()));
+                }
             }
         }
-        self.noise_key = Some(key);
         let n = self.laser_noise;
         // CW: a² + b² = variance, a·b = lag covariance, (a + b)² the low-frequency variance.
         let cw_period = n.cw_period + detector_sd[0].powi(2);
@@ -497,26 +566,16 @@ impl FastOptics {
     /// to the next period.
     #[inline(always)]
     fn next_beat(&mut self) -> [f64; 2] {
-        let b = [0, 1].map(|d| {
-            let len = self.beat[d].len();
-            self.beat[d][((self.ramp_phase * len as f64) as usize).min(len - 1)]
-        });
-        self.ramp_phase += self.ramp_step;
-        if self.ramp_phase >= 1.0 {
-            self.ramp_phase -= 1.0;
-        }
+        let beats = [&self.beat[0][..], &self.beat[1][..]];
+        let b = beat_at_position(beats, self.ramp_phase);
+        self.ramp_phase = advance_position(self.ramp_phase, self.ramp_step);
         b
     }
 
     /// The laser noise's statistics with the CCW light at these orders (detuning, power).
     fn laser_noise_at(&mut self, ccw: &[(f64, f64)]) -> LaserNoise {
-        let h = self.table.step_hz;
         let r_ccw = response(&mut self.responder, ccw, 0.0);
-        let [cw_up, ccw_up] =
-            [&self.cw_orders[..], ccw].map(|o| response(&mut self.responder, o, h));
-        let [cw_down, ccw_down] =
-            [&self.cw_orders[..], ccw].map(|o| response(&mut self.responder, o, -h));
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let bias = [self.cw_bias, self.bias_of(ccw)];
         let sum = |r: &NoiseResponse| -> Vec<f64> {
             r.own[0]
                 .iter()
@@ -527,11 +586,6 @@ impl FastOptics {
         let v = self.substep_variance;
         let cw = &self.cw_response;
         let (r_cw, r_ccw_total) = (sum(cw), sum(&r_ccw));
-        let bias = [(cw_up, cw_down), (ccw_up, ccw_down)].map(|(up, down)| {
-            let slope =
-                (dot(&cw.own[0], &up.carry[0]) - dot(&cw.own[0], &down.carry[0])) / (2.0 * h);
-            self.lock_step_hz * v * slope
-        });
         LaserNoise {
             cw: v * dot(&r_cw, &r_cw),
             ccw: v * dot(&r_ccw_total, &r_ccw_total),
@@ -540,6 +594,17 @@ impl FastOptics {
             cw_lag: v * dot(&cw.own[0], &cw.carry[0]),
             bias,
         }
+    }
+
+    /// The mean error of a direction whose light is at these orders (detuning, power) from the
+    /// lock's correlation with the carried-over field: `lock_step`·σ²·Σ own_CW·∂carry/∂ν (see
+    /// [`Self::set_noise`]), the derivative over ±one grid step of the second period's laser.
+    fn bias_of(&mut self, orders: &[(f64, f64)]) -> f64 {
+        let h = self.table.step_hz;
+        let [up, down] = [h, -h].map(|step| response(&mut self.responder, orders, step));
+        let own = &self.cw_response.own[0];
+        let slope = (dot(own, &up.carry[0]) - dot(own, &down.carry[0])) / (2.0 * h);
+        self.lock_step_hz * self.substep_variance * slope
     }
 
     #[inline(always)]
@@ -612,7 +677,6 @@ impl FastOptics {
         let bias = self.laser_noise.bias;
         let mut previous = self.previous_draw;
         let beats = [&self.beat[0][..], &self.beat[1][..]];
-        let beat_len = beats.map(|b| b.len() as f64);
         let (mut phase, step) = (self.ramp_phase, self.ramp_step);
         let (mut y, mut integral) = (lock.filtered, lock.integral);
         let g1 = gain * (1.0 + beta);
@@ -633,12 +697,8 @@ impl FastOptics {
             let draw = normals[k % 4];
             let mut beat = [0.0; 2];
             if BEAT {
-                beat =
-                    [0, 1].map(|d| beats[d][((phase * beat_len[d]) as usize).min(BEAT_BINS - 1)]);
-                phase += step;
-                if phase >= 1.0 {
-                    phase -= 1.0;
-                }
+                beat = beat_at_position(beats, phase);
+                phase = advance_position(phase, step);
             }
             let cw_noise = mul_add(a, draw, mul_add(b, previous, bias[0]));
             let cw_beat = beat[0];
@@ -687,6 +747,28 @@ impl FastOptics {
         let noise = [cw_noise + bias[0] + beat[0], ccw_noise + bias[1] + beat[1]];
         [0, 1].map(|d| self.table_of(d).error(self.detuning_hz(drive, d)) + noise[d])
     }
+}
+
+/// A beat table's values (one per bin of the sawtooth's position in its period) at `position`
+/// in [0, 1).
+#[inline(always)]
+fn beat_at_position(beats: [&[f64]; 2], position: f64) -> [f64; 2] {
+    beats.map(|b| b[((position * b.len() as f64) as usize).min(b.len() - 1)])
+}
+
+/// A position in the sawtooth's period advanced by `step` (both in [0, 1)).
+#[inline(always)]
+fn advance_position(position: f64, step: f64) -> f64 {
+    let next = position + step;
+    if next >= 1.0 {
+        next - 1.0
+    } else {
+        next
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// The orders of a serrodyne spectrum, strongest first, until the rest carry less than
@@ -749,4 +831,334 @@ fn zero_near(table: &DiscriminantTable, guess: f64) -> f64 {
         }
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rfog_physics::serrodyne::RampWaveform;
+
+    /// The paper's gyro: 96.7 ns round trip (20 m at n = 1.449), R for finesse 39.6, the 144 kHz
+    /// triangle deviation, 206 round trips per modulation period.
+    fn timing() -> Timing {
+        Timing {
+            round_trip_s: 20.0 * 1.449 / 299_792_458.0,
+            substeps: 1,
+            steps_per_period: 206,
+            periods_per_sample: 502,
+        }
+    }
+    const R: f64 = 0.924;
+    const DEVIATION_HZ: f64 = 144e3;
+
+    fn table(linewidth_hz: f64, points: usize) -> DiscriminantTable {
+        DiscriminantTable::compute(timing(), R, DEVIATION_HZ, linewidth_hz, points)
+    }
+
+    fn fsr_hz() -> f64 {
+        1.0 / timing().round_trip_s
+    }
+
+    /// The paper's lock (gain 3.6e5 Hz, τ = τ1 = 0.4 ms), the laser starting `start_hz` off.
+    fn lock(start_hz: f64) -> Lock {
+        let mut lock = Lock::with_gains(4e-4, 3.6e5, 4e-4, timing().period_s());
+        lock.free_running_hz = start_hz;
+        lock
+    }
+
+    /// A sawtooth on the CCW modulator (single drive), falling so it reads as a positive rate.
+    fn ramp(frequency_hz: f64, amplitude_ratio: f64, flyback_s: f64) -> RampSignal {
+        RampSignal {
+            frequency_hz,
+            waveform: RampWaveform {
+                amplitude_ratio,
+                flyback_fraction: flyback_s * frequency_hz,
+            },
+            ramp_sign: 1.0,
+            direction_gain: [0.0, -1.0],
+        }
+    }
+
+    /// The table is the field engine's periodic steady state averaged over the laser's phase
+    /// noise: off the grid it gives what [`PhaseNoise::Expected`] gives for a steady detuning,
+    /// within its interpolation error (about 1e-6 of the peak signal at 4096 points).
+    #[test]
+    fn table_is_the_field_engines_expected_discriminant() {
+        let t = table(5e3, crate::gyro::FAST_TABLE_POINTS);
+        let mut field = FieldOptics::new(
+            timing(),
+            R,
+            DEVIATION_HZ,
+            (5e3, PhaseNoise::Expected),
+            0.0,
+            0,
+        );
+        let per_sample = 1.0 / timing().samples_per_half() as f64;
+        let mut peak: f64 = 0.0;
+        let mut worst: f64 = 0.0;
+        for detuning_hz in [
+            -2.5e6, -310e3, -97.3e3, -8.16e3, 1.7e3, 24.5e3, 141e3, 4.9e6,
+        ] {
+            let drive = PeriodDrive::steady(detuning_hz);
+            for _ in 0..3 {
+                field.run_period(&drive);
+            }
+            let s = field.run_period(&drive).sums[0];
+            let expected = [s[0] * per_sample, s[1] * per_sample];
+            let error = expected[0] - expected[1];
+            peak = peak.max(error.abs());
+            worst = worst.max((t.error(detuning_hz) - error).abs());
+            let at = t.at(detuning_hz);
+            for h in 0..2 {
+                assert!(
+                    (at[h] - expected[h]).abs() < 2e-5,
+                    "{detuning_hz}: {at:?} {expected:?}"
+                );
+            }
+        }
+        assert!(peak > 0.1, "the discriminant's peak {peak}");
+        // Interpolation on the tangents errs by O(step²·D''): 2e-6 of the peak at 16384 points.
+        assert!(worst < 5e-6 * peak, "table off by {worst} of {peak}");
+        // The discriminant is odd about the resonance (the laser's broadening is symmetric):
+        // its zero at 0 Hz to a fraction of a Hz, its slope negative (the up half falls as the
+        // light goes above the resonance, see `lock_slope`).
+        let zero = zero_near(&t, 100.0);
+        assert!(zero.abs() < 0.05, "zero at {zero} Hz");
+        let slope = (t.error(1e3) - t.error(-1e3)) / 2e3;
+        assert!(slope < -1e-6, "slope {slope}");
+        // Periodic in the FSR.
+        assert!((t.error(24.5e3 + fsr_hz()) - t.error(24.5e3)).abs() < 1e-12);
+    }
+
+    /// The spread table by FFT is the direct sum over the orders' bins within rounding.
+    #[test]
+    fn spread_by_fft_equals_the_direct_sum() {
+        let t = table(5e3, 4096);
+        for (f, a, flyback_s) in [
+            (8.16e3, 1.0, 1e-7),
+            (24.5e3, 0.95, 0.0),
+            (40.8e3, 1.05, 3e-7),
+        ] {
+            let spectrum = SerrodyneSpectrum::new(ramp(f, a, flyback_s).waveform, 4000);
+            let (fft, direct) = (t.spread(&spectrum, -f), t.spread_direct(&spectrum, -f));
+            let worst = fft
+                .points
+                .iter()
+                .zip(&direct.points)
+                .flat_map(|(p, q)| [(p[0] - q[0]).abs(), (p[1] - q[1]).abs()])
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-12, "{f} Hz, a = {a}: FFT off by {worst}");
+        }
+    }
+
+    /// The spread table is the serrodyne order sum Σ P_n·S(δ + n·shift) of the table, summed
+    /// here order by order at the exact shifts: equal at the grid points (where the binning is
+    /// the table's own interpolation) and within the interpolation error between them. An
+    /// ideal ramp is an exact shift; an amplitude error keeps the light's power.
+    #[test]
+    fn spread_is_the_serrodyne_order_sum() {
+        let t = table(5e3, crate::gyro::FAST_TABLE_POINTS);
+        for (f, a, flyback_s) in [
+            (8.16e3, 1.0, 1e-7),
+            (24.5e3, 0.95, 0.0),
+            (40.8e3, 1.0, 1e-7),
+        ] {
+            let shift = -f;
+            let spectrum = SerrodyneSpectrum::new(ramp(f, a, flyback_s).waveform, 4000);
+            let spread = t.spread(&spectrum, shift);
+            let sum = |d: f64, h: usize| spectrum.effective(|x| t.at(x)[h], d, shift, 1.0);
+            for k in [0usize, 7, 300, 8192, 16383] {
+                let d = k as f64 * t.step_hz;
+                for h in 0..2 {
+                    let (got, want) = (spread.points[k][h], sum(d, h));
+                    // Within the rounding of the lookup's offset (2^16 FSRs: 6e-8 of a step).
+                    assert!((got - want).abs() < 1e-9, "{f} {a} at {k}: {got} vs {want}");
+                }
+            }
+            // Between the points both interpolate, the spread table on its tangents and the sum
+            // linearly per order: they differ by O(step²·D''), a few 1e-6 of the peak signal
+            // (about 0.6) at 16384 points.
+            for d in [-3.3e5, -1.2e4, 517.0, 9.9e4] {
+                let want = sum(d, 0) - sum(d, 1);
+                let got = spread.error(d);
+                assert!(
+                    (got - want).abs() < 3e-6,
+                    "{f} {a} at {d} Hz: {got} vs {want}"
+                );
+            }
+        }
+        // a = 1 without flyback: all light in order 1, here a whole number of grid steps away.
+        let f = 13.0 * t.step_hz;
+        let ideal = SerrodyneSpectrum::new(ramp(f, 1.0, 0.0).waveform, 50);
+        let shifted = t.spread(&ideal, -f);
+        for d in [-5e4, 0.0, 3.1e4] {
+            assert!((shifted.error(d) - t.error(d - f)).abs() < 1e-9);
+        }
+        // a = 0.95: the orders' powers sum to one, so the mean over the FSR stays the table's.
+        let leaky = SerrodyneSpectrum::new(ramp(24.5e3, 0.95, 0.0).waveform, 2000);
+        let mean = |t: &DiscriminantTable| t.points.iter().map(|p| p[0]).sum::<f64>();
+        let ratio = mean(&t.spread(&leaky, -24.5e3)) / mean(&t);
+        assert!((ratio - leaky.captured_power()).abs() < 1e-9, "{ratio}");
+        assert!((leaky.captured_power() - 1.0).abs() < 1e-3);
+    }
+
+    /// The noise response's sum is the table's slope: a laser offset ν is the phase increment
+    /// 2πν·τ/M in every sub-step, and the first-order response to it is the discriminant's
+    /// slope at the lock point (the two come from different recursions: the adjoint of the mean
+    /// dynamics and the table's finite difference).
+    #[test]
+    fn noise_response_sums_to_the_discriminant_slope() {
+        let t = table(5e3, 8192);
+        let slope = (t.error(t.step_hz) - t.error(-t.step_hz)) / (2.0 * t.step_hz);
+        let optics = FastOptics::new(t, &lock(0.0), 1);
+        let r = &optics.cw_response;
+        let sum: f64 = r.own[0].iter().chain(&r.carry[0]).sum();
+        let substep_s = timing().round_trip_s / timing().substeps as f64;
+        let response_slope = sum * 2.0 * PI * substep_s;
+        assert!(
+            (response_slope / slope - 1.0).abs() < 1e-3,
+            "response {response_slope} vs table slope {slope}"
+        );
+    }
+
+    /// The per-period CW noise has the variance and lag-one covariance the laser's response
+    /// gives it (σ²·Σ(own² + carry²) and σ²·Σ own·carry), the CCW noise its low-frequency
+    /// variance and covariance with the CW noise, and the mean the lock's correlation adds.
+    #[test]
+    fn per_period_noise_has_the_responses_statistics() {
+        let mut optics = FastOptics::new(table(5e3, 4096), &lock(0.0), 11);
+        let offset_hz = -24.5e3;
+        let drive = PeriodDrive {
+            laser_prev_hz: optics.lock_point_hz,
+            laser_hz: optics.lock_point_hz,
+            resonance_hz: [0.0, -offset_hz],
+            ramp: None,
+            serrodyne: None,
+        };
+        optics.set_noise([0.0, 0.0], &drive);
+        let n = optics.laser_noise;
+        assert!(n.cw_period > 0.0 && n.ccw > 0.0 && n.covariance > 0.0);
+        let mean = [0, 1].map(|d| optics.table_of(d).error(optics.detuning_hz(&drive, d)));
+        let periods = 400_000;
+        let (mut m, mut var, mut lag, mut prev) = ([0.0; 2], [0.0; 2], 0.0, 0.0);
+        let (mut block, mut blocks) = ([0.0; 2], Vec::new());
+        for k in 0..periods {
+            let e = optics.run_period(&drive);
+            let dev = [e[0] - mean[0], e[1] - mean[1]];
+            for d in 0..2 {
+                m[d] += dev[d];
+                var[d] += dev[d] * dev[d];
+                block[d] += dev[d];
+            }
+            lag += dev[0] * prev;
+            prev = dev[0];
+            if k % 1000 == 999 {
+                blocks.push(block.map(|b| b / 1000.0));
+                block = [0.0; 2];
+            }
+        }
+        let p = periods as f64;
+        // The mean offset: the lock-correlation bias, within the mean's standard error (the
+        // low-frequency variance over the periods).
+        let se = (n.cw.max(n.ccw) / p).sqrt();
+        for (sum, bias) in m.iter().zip(n.bias) {
+            assert!((sum / p - bias).abs() < 5.0 * se, "{} vs {bias}", sum / p);
+        }
+        let cw_var = var[0] / p - (m[0] / p).powi(2);
+        assert!(
+            (cw_var / n.cw_period - 1.0).abs() < 0.02,
+            "{cw_var} vs {}",
+            n.cw_period
+        );
+        let cw_lag = lag / p - (m[0] / p).powi(2);
+        assert!(
+            (cw_lag / n.cw_lag - 1.0).abs() < 0.05,
+            "{cw_lag} vs {}",
+            n.cw_lag
+        );
+        // Block means of 1000 periods: the low-frequency variances and covariance per period.
+        let b = blocks.len() as f64;
+        let bm = [0, 1].map(|d| blocks.iter().map(|x| x[d]).sum::<f64>() / b);
+        let cov = |i: usize, j: usize| {
+            blocks
+                .iter()
+                .map(|x| (x[i] - bm[i]) * (x[j] - bm[j]))
+                .sum::<f64>()
+                / (b - 1.0)
+                * 1000.0
+        };
+        // 400 blocks: the variances' standard error is 7 %.
+        assert!(
+            (cov(0, 0) / n.cw - 1.0).abs() < 0.25,
+            "{} vs {}",
+            cov(0, 0),
+            n.cw
+        );
+        assert!(
+            (cov(1, 1) / n.ccw - 1.0).abs() < 0.25,
+            "{} vs {}",
+            cov(1, 1),
+            n.ccw
+        );
+        assert!((cov(0, 1) / n.covariance - 1.0).abs() < 0.25);
+    }
+
+    /// The steady loop is the per-period loop (run_period and the lock's update) rearranged:
+    /// without noise both give the same errors within rounding, the lock pulls the laser from
+    /// 20 kHz onto the table's zero, and the CCW error is then the table's at the sawtooth's
+    /// shift (an ideal ramp) or the spread table's (a real one).
+    #[test]
+    fn steady_loop_is_the_period_loop_and_locks_on_the_table() {
+        let fsr = fsr_hz();
+        for ramp in [ramp(24.5e3, 1.0, 0.0), ramp(24.5e3, 0.95, 0.0)] {
+            let t = table(0.0, crate::gyro::FAST_TABLE_POINTS);
+            let mut fast = FastOptics::new(t.clone(), &lock(20e3), 5);
+            fast.use_plain_arithmetic();
+            let mut reference = fast.clone();
+            let (mut lock_a, mut lock_b) = (lock(20e3), lock(20e3));
+            fast.set_ramp(Some(&ramp), fsr);
+            reference.set_ramp(Some(&ramp), fsr);
+            let resonance_hz = [0.0, 0.0];
+            let periods = 5000;
+            let steady = fast.run_steady(&mut lock_a, resonance_hz, periods);
+            let mut sums = [0.0; 2];
+            for _ in 0..periods {
+                let drive = PeriodDrive {
+                    laser_prev_hz: lock_b.laser_hz(),
+                    laser_hz: lock_b.laser_hz(),
+                    resonance_hz,
+                    ramp: None,
+                    serrodyne: None,
+                };
+                let e = reference.run_period(&drive);
+                lock_b.update(e[0]);
+                sums = [sums[0] + e[0], sums[1] + e[1]];
+            }
+            for d in 0..2 {
+                assert!(
+                    // Rounding: the steady loop keeps the light in grid steps.
+                    (steady[d] - sums[d]).abs() < 1e-7 * sums[1].abs(),
+                    "{d}: {steady:?} vs {sums:?}"
+                );
+            }
+            let (a, b) = (lock_a.laser_hz(), lock_b.laser_hz());
+            // Rounding of the 20 kHz start in grid steps.
+            assert!((a - b).abs() < 1e-4, "laser at {a} and {b} Hz");
+            // Locked: the laser on the table's zero, the CCW error the sawtooth's.
+            let zero = zero_near(&t, 0.0);
+            assert!(
+                (a - zero).abs() < 0.01,
+                "laser at {a} Hz, the table's zero at {zero}"
+            );
+            let ccw = fast.run_steady(&mut lock_a, resonance_hz, 1000)[1] / 1000.0;
+            let want = if ramp.waveform.amplitude_ratio == 1.0 {
+                t.error(-24.5e3)
+            } else {
+                let s = SerrodyneSpectrum::new(ramp.waveform, 2000);
+                s.effective(|x| t.error(x), 0.0, -24.5e3, 1.0)
+            };
+            // The spread table's orders are binned on the grid: O(step²·D''), see above.
+            assert!((ccw - want).abs() < 3e-6, "{ccw} vs {want}");
+        }
+    }
 }
