@@ -17,7 +17,29 @@
 //! when ideal (a = 1, no flyback); otherwise the direction it drives uses an effective table
 //! Σ P_n·S(δ + n·f) over the ramp's serrodyne orders (the beats between orders average out in
 //! the demodulator, as in `rfog_physics::serrodyne`), and the noise response the same sum over
-//! the strongest orders. The detector noise is the `field` engine's, from the same sums.
+//! the strongest orders. Those beats do not average out within one period, though: each
+//! period's error depends on where the sawtooth is in its own period when the period starts,
+//! a deterministic fluctuation of the output that the field engine computes (mean dynamics) at
+//! 16384 positions and the fast engine interpolates ([`FastOptics`]'s beat, zero mean; with
+//! all noise off its rms is within 1.5 % of the field engine's output fluctuation with a
+//! 0.1 µs flyback or a = 0.95, and the means within 2 ppm). The detector noise is the `field`
+//! engine's, from the same sums.
+//!
+//! Agreement with the field engine (`tests/engines.rs`, antithetic pairs, paper preset):
+//! - all noise off: means within 2 ppm at ±10..±50 °/s, ideal, a = 0.95 and 0.1 µs flyback,
+//!   the beat's rms within 1.5 %;
+//! - all noise on, ideal sawtooth: means within 10 ppm, noise within 3 %; at ±10 °/s the fast
+//!   engine's output is 8 ± 2 ppm larger in magnitude. That comes from the laser's phase noise
+//!   alone (detector noise alone: 0.2 ppm) and is odd in the rate: at 10 °/s the laser noise
+//!   lowers the output by 55 counts here (45 the curvature's rectification of the lock's jitter,
+//!   10 the lock/carry correlation below) and by 70 ± 4 in the field engine, whose lock jitter
+//!   has the same variance (ratio 1.03 ± 0.04). The missing 15 counts are a second-order term
+//!   of the laser noise that the per-period model leaves out; not the table, nor the jitter;
+//! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.5 ± 3.2 ppm at
+//!   +10 °/s with the flyback; the noise 1-3.7 % low at 30-50 °/s. The noise response here is
+//!   the orders' single-tone responses summed, while the beats between the orders respond to
+//!   the laser's phase too (oscillating within a period: no mean, but variance); the fix needs
+//!   the field engine's noise response with the sawtooth applied.
 
 use std::f64::consts::PI;
 
@@ -268,7 +290,7 @@ pub struct FastOptics {
     /// A non-ideal sawtooth (its beat with the modulation is computed by the field engine).
     ramp: Option<RampSignal>,
     /// The beat: each direction's error minus its mean against the sawtooth's position in its
-    /// period at the start of a modulation period, [`BEAT_BINS`] bins (one zero bin without).
+    /// period at the start of a modulation period, at [`BEAT_BINS`] positions (one zero without).
     beat: [Vec<f64>; 2],
     /// The sawtooth's position at the next period's start, and its advance per period.
     ramp_phase: f64,
@@ -290,11 +312,10 @@ struct LaserNoise {
     bias: [f64; 2],
 }
 
-/// Bins of the sawtooth's position for its beat with the modulation.
-const BEAT_BINS: usize = 512;
-
-/// Modulation periods the field engine runs to measure the beat (about 8 per bin).
-const BEAT_PERIODS: usize = 16 * BEAT_BINS;
+/// Positions of the sawtooth in its period at which the beat with the modulation is computed
+/// (two field periods each, about 35 ms of setup per sawtooth setting): with 4096 the beat's
+/// rms at 10 °/s with a 0.1 µs flyback was 17 % short of the field engine's, with 16384 1.3 %.
+const BEAT_BINS: usize = 16384;
 
 /// Operating points whose laser noise and beat [`FastOptics`] keeps per sawtooth.
 const NOISE_CACHE_KEYS: usize = 64;
@@ -497,11 +518,16 @@ impl FastOptics {
     /// serrodyne orders' cross terms, which the table's average over the sawtooth's position
     /// leaves out, make each period's error depend on where in its own period the sawtooth is
     /// (the flyback's transient falls in the up or the down half); the output sees that as a
-    /// deterministic fluctuation at the beat frequencies (for the paper's gyro at 30 °/s, with
-    /// all noise off: 3 640 counts rms with a 0.1 µs flyback, of which the binned beat here
-    /// carries 3 120; 1 450 with a = 0.95, all of it). Measured by the field engine (mean
-    /// dynamics) over [`BEAT_PERIODS`] periods, binned by the position; zero mean over a
-    /// uniform position, so the mean output stays the table's.
+    /// deterministic fluctuation at the beat frequencies. The cavity forgets within a period
+    /// (R^N ≈ 1e-7 for the paper's gyro), so a period's error is a function of the position at
+    /// its start alone: the field engine (mean dynamics) gives it at [`BEAT_BINS`] positions,
+    /// each after one period from the position before, and the fast engine interpolates
+    /// linearly. The function has steps as sharp as the flyback (a few 1e-4 of the period at
+    /// 8 kHz), and the output's sample mean picks out its harmonics near the multiples of the
+    /// denominator of the position's step per period (80 for 8.16 kHz against 50.2 kHz), so a
+    /// histogram of a few hundred bins (the first version) missed 40 % of the beat's rms at
+    /// 10 °/s and doubled it at 50 °/s. Zero mean over a uniform position, so the mean output
+    /// stays the table's.
     fn beat_at(&self, detuning_hz: [f64; 2], ramp: &RampSignal) -> [Vec<f64>; 2] {
         let o = self.table.origin;
         let mut field = FieldOptics::new(
@@ -513,52 +539,31 @@ impl FastOptics {
             0,
         );
         let per_sample = 1.0 / self.samples_per_half;
-        let mut sums = [vec![0.0; BEAT_BINS], vec![0.0; BEAT_BINS]];
-        let mut counts = vec![0usize; BEAT_BINS];
-        let mut position = 0.0;
-        for k in 0..BEAT_PERIODS + 8 {
-            let drive = PeriodDrive {
-                laser_prev_hz: 0.0,
-                laser_hz: 0.0,
-                resonance_hz: [-detuning_hz[0], -detuning_hz[1]],
-                ramp: Some((ramp, position)),
-                serrodyne: None,
-            };
-            let s = field.run_period(&drive).sums;
-            if k >= 8 {
-                let bin = ((position * BEAT_BINS as f64) as usize).min(BEAT_BINS - 1);
-                counts[bin] += 1;
-                for d in 0..2 {
-                    sums[d][bin] += (s[d][0] - s[d][1]) * per_sample;
-                }
-            }
-            position = (position + self.ramp_step).fract();
+        let drive = |position: f64| PeriodDrive {
+            laser_prev_hz: 0.0,
+            laser_hz: 0.0,
+            resonance_hz: [-detuning_hz[0], -detuning_hz[1]],
+            ramp: Some((ramp, position)),
+            serrodyne: None,
+        };
+        // From the cold cavity into the steady state first (R^N per period).
+        for k in (1..8).rev() {
+            field.run_period(&drive((-(k as f64) * self.ramp_step).rem_euclid(1.0)));
         }
-        sums.map(|sum| {
-            let mut beat: Vec<f64> = sum
-                .iter()
-                .zip(&counts)
-                .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
-                .collect();
-            // Empty bins (a sawtooth nearly synchronous with the modulation) take the nearest
-            // filled one's value.
-            for i in 0..BEAT_BINS {
-                if beat[i].is_nan() {
-                    beat[i] = (1..BEAT_BINS)
-                        .flat_map(|j| {
-                            [
-                                beat[(i + j) % BEAT_BINS],
-                                beat[(i + BEAT_BINS - j) % BEAT_BINS],
-                            ]
-                        })
-                        .find(|v| !v.is_nan())
-                        .unwrap_or(0.0);
-                }
+        let mut beat = [vec![0.0; BEAT_BINS], vec![0.0; BEAT_BINS]];
+        for i in 0..BEAT_BINS {
+            let position = i as f64 / BEAT_BINS as f64;
+            field.run_period(&drive((position - self.ramp_step).rem_euclid(1.0)));
+            let s = field.run_period(&drive(position)).sums;
+            for (b, s) in beat.iter_mut().zip(s) {
+                b[i] = (s[0] - s[1]) * per_sample;
             }
+        }
+        beat.map(|mut b| {
             // Over a long run the position is uniform in its period.
-            let mean = beat.iter().sum::<f64>() / BEAT_BINS as f64;
-            beat.iter_mut().for_each(|b| *b -= mean);
-            beat
+            let mean = b.iter().sum::<f64>() / BEAT_BINS as f64;
+            b.iter_mut().for_each(|v| *v -= mean);
+            b
         })
     }
 
@@ -749,11 +754,16 @@ impl FastOptics {
     }
 }
 
-/// A beat table's values (one per bin of the sawtooth's position in its period) at `position`
-/// in [0, 1).
+/// A beat table's value (given at the positions i/len of the sawtooth in its period, periodic)
+/// at `position` in [0, 1), interpolated linearly.
 #[inline(always)]
 fn beat_at_position(beats: [&[f64]; 2], position: f64) -> [f64; 2] {
-    beats.map(|b| b[((position * b.len() as f64) as usize).min(b.len() - 1)])
+    beats.map(|b| {
+        let x = position * b.len() as f64;
+        let i = (x as usize).min(b.len() - 1);
+        let next = if i + 1 == b.len() { 0 } else { i + 1 };
+        b[i] + (x - i as f64) * (b[next] - b[i])
+    })
 }
 
 /// A position in the sawtooth's period advanced by `step` (both in [0, 1)).
@@ -1160,5 +1170,53 @@ mod tests {
             // The spread table's orders are binned on the grid: O(step²·D''), see above.
             assert!((ccw - want).abs() < 3e-6, "{ccw} vs {want}");
         }
+    }
+
+    /// The beats between serrodyne orders average out over the sawtooth's position: the field
+    /// engine's period error averaged over uniform positions of a flyback ramp is the spread
+    /// table's Σ P_n·S(δ + n·f) (which the fast engine's mean output follows) within its
+    /// interpolation error, and the beat the fast engine adds has zero mean.
+    #[test]
+    fn beats_average_out_over_the_sawtooths_position() {
+        let t = table(5e3, crate::gyro::FAST_TABLE_POINTS);
+        let mut fast = FastOptics::new(t.clone(), &lock(0.0), 1);
+        let f = 24.5e3;
+        let ramp = ramp(f, 1.0, 1e-7);
+        fast.set_ramp(Some(&ramp), fsr_hz());
+        let spectrum = SerrodyneSpectrum::new(ramp.waveform, 2000);
+        let spread = t.spread(&spectrum, -f);
+        let mut field =
+            FieldOptics::new(timing(), R, DEVIATION_HZ, (5e3, PhaseNoise::Expected), f, 0);
+        let per_sample = 1.0 / timing().samples_per_half() as f64;
+        let positions = 2048;
+        let mut mean = 0.0;
+        for i in 0..positions {
+            let position = (i as f64 + 0.5) / positions as f64;
+            let drive = |u: f64| PeriodDrive {
+                laser_prev_hz: 0.0,
+                laser_hz: 0.0,
+                resonance_hz: [0.0, 0.0],
+                ramp: Some((&ramp, u)),
+                serrodyne: None,
+            };
+            field.run_period(&drive((position - fast.ramp_step).rem_euclid(1.0)));
+            let s = field.run_period(&drive(position)).sums[1];
+            mean += (s[0] - s[1]) * per_sample / positions as f64;
+        }
+        let want = spread.error(0.0);
+        assert!(want > 0.1, "{want}");
+        assert!(
+            (mean - want).abs() < 2e-6 * want,
+            "field {mean} vs spread table {want}"
+        );
+        let beat = fast.beat_at([fast.lock_point_hz, 0.0], &ramp);
+        let rms = (beat[1].iter().map(|b| b * b).sum::<f64>() / BEAT_BINS as f64).sqrt();
+        let beat_mean = beat[1].iter().sum::<f64>() / BEAT_BINS as f64;
+        assert!(rms > 1e-4 * want, "a flyback beats: rms {rms}");
+        assert!(beat_mean.abs() < 1e-12, "{beat_mean}");
+        assert!(
+            beat[0].iter().all(|&b| b.abs() < 1e-12),
+            "no ramp on CW, no CW beat"
+        );
     }
 }
