@@ -8,11 +8,21 @@
 //! engines take as a shift of the CCW resonance the other way (the field recursion is invariant
 //! under that substitution). A real one (the reset's amplitude error and flyback) runs on the
 //! `field` engine only, which applies its waveform to the CCW light ([`CcwLoop::serrodyne`],
-//! phase continuous across periods). The `fast` engine's serrodyne orders (Σ P_n·S(δ + n·f),
-//! the beats between orders averaged out, as for the sawtooth) do not hold here: with the
-//! carrier on resonance the beats are strong, the loop follows them and rectifies them, and the
-//! field engine's output moved by +2.6 % at 10 °/s for a 5 % short reset where the orders gave
-//! +0.08 %.
+//! phase continuous across periods).
+//!
+//! What a real reset does (`tests/closed_loop.rs`, where a delay-equation integration written
+//! apart reproduces the field engine's outputs, and the outputs converge in the sub-grids, so
+//! none of this is the sampling): averaged over where the reset falls in the triangle period,
+//! the beats between the serrodyne's orders vanish exactly and the orders' sum Σ P_n·e(n·f - f_in)
+//! holds (a = 0.95: about +850 ppm). But the reset's error depends strongly on its place
+//! relative to the triangle's turns (±300-450 Hz of equivalent shift at a = 0.95, 8.4 kHz), so
+//! where the input brings the shift near a rational multiple f_m·p/q of the modulation
+//! frequency the loop locks the reset to the triangle and the output sticks at f_m·p/q, over
+//! bands that grow with the reset's error: at a = 0.95 or a 100 ns flyback every paper rate
+//! within ±40 °/s sits at f_m/6, f_m/3, f_m/2 or 2f_m/3 (+2.58 %), where bands meet the state
+//! depends on the path. This is the closed-loop gyro's dead-zone mechanism (a reset synchronous
+//! with the demodulation), which the orders' average cannot show: hence the `fast` engine
+//! refuses a real reset.
 
 use rfog_config::CcwLockSection;
 use rfog_physics::serrodyne::RampWaveform;

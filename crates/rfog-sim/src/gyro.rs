@@ -204,8 +204,8 @@ impl Gyro {
                             section.amplitude_error, section.flyback_s
                         ),
                         message: "a real reset of the CCW serrodyne runs on the field engine \
-                                  only (the fast engine's serrodyne orders leave out the beats \
-                                  the closed loop rectifies)"
+                                  only (the fast engine's serrodyne orders leave out the lock \
+                                  of the reset to the modulation)"
                             .into(),
                     });
                 }

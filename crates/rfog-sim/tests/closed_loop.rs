@@ -4,7 +4,10 @@
 
 mod common;
 
+use std::f64::consts::PI;
+
 use common::*;
+use num_complex::Complex64;
 use rfog_config::GyroConfig;
 use rfog_physics::{Ramp, SawtoothSetting};
 use rfog_sim::{Engine, Gyro, Input};
@@ -92,76 +95,344 @@ fn scale_factor_is_the_sagnac_coefficient_times_the_word_gain_and_nonlinearity_v
     assert!(nl_open > 1e-3, "{nl_open}");
 }
 
-/// Sub-grids so that a step is at most half the flyback (at most 8), as `tests/sawtooth.rs`.
-fn substeps_for(flyback_s: f64) -> u32 {
-    if flyback_s == 0.0 {
-        return 1;
+/// The CCW ring of the closed-loop gyro as its delay equation in the laboratory frame, written
+/// apart from the field engine (no co-rotating frame, no runs, one `sin_cos` per sample): the
+/// light entering the ring is e^{iφ(t)}, φ = triangle + equivalent input's shift + serrodyne,
+/// and the ring field on a grid h = τ/M is E(t) = κ1·e^{iφ(t)} + R·E(t - τ) (laser on the CW
+/// resonance, which the CW lock holds with the noise off; table at rest). The demodulated error
+/// of a modulation period is the trapezoid rule's ∫I over the up half minus the down half, per
+/// sample of a half.
+struct DelayRing {
+    tau_s: f64,
+    r: f64,
+    steps_per_period: usize,
+    deviation_hz: f64,
+    substeps: usize,
+    amplitude_ratio: f64,
+    flyback_s: f64,
+}
+
+impl DelayRing {
+    fn new(config: &GyroConfig, amplitude_ratio: f64, flyback_s: f64, substeps: usize) -> Self {
+        let t = rfog_sim::Timing::new(config).unwrap();
+        Self {
+            tau_s: t.round_trip_s,
+            r: config.resonator().round_trip_amplitude,
+            steps_per_period: t.steps_per_period,
+            deviation_hz: config.modulator.triangle_deviation_hz,
+            substeps,
+            amplitude_ratio,
+            flyback_s,
+        }
     }
-    let tau = 20.0 * 1.449 / 299_792_458.0;
-    ((2.0 * tau / flyback_s).ceil() as u32).clamp(1, 8)
+
+    fn period_s(&self) -> f64 {
+        self.steps_per_period as f64 * self.tau_s
+    }
+
+    /// Phase of the light at `t_s` (from a period start, t ≥ -τ): the triangle, an input
+    /// shifting the CCW light by `input_hz`, and a serrodyne at `shift_hz` (rising ramp for a
+    /// positive shift) at `position` of its period at t = 0.
+    fn phase(&self, t_s: f64, input_hz: f64, shift_hz: f64, position: f64) -> f64 {
+        let period = self.period_s();
+        let x = t_s.rem_euclid(period);
+        let triangle = 2.0 * PI * self.deviation_hz * x.min(period - x);
+        let mut phase = triangle + 2.0 * PI * input_hz * t_s;
+        if shift_hz != 0.0 {
+            let f = shift_hz.abs();
+            let eps = self.flyback_s * f;
+            let u = (position + f * t_s).rem_euclid(1.0);
+            let shape = if u < 1.0 - eps {
+                u / (1.0 - eps)
+            } else {
+                (1.0 - u) / eps
+            };
+            phase += shift_hz.signum() * 2.0 * PI * self.amplitude_ratio * shape;
+        }
+        phase
+    }
+
+    /// Advances one modulation period (`field` holds the last round trip's M samples and the
+    /// period's start time's intensity); returns its demodulated error.
+    fn period(
+        &self,
+        field: &mut [Complex64],
+        last_intensity: &mut f64,
+        t0_s: f64,
+        input_hz: f64,
+        shift_hz: f64,
+        position: f64,
+    ) -> f64 {
+        let m = self.substeps;
+        let per = self.steps_per_period * m;
+        let h = self.tau_s / m as f64;
+        let kappa = 1.0 - self.r;
+        let mut sum = 0.0;
+        for k in 1..=per {
+            let t = k as f64 * h;
+            let phi = self.phase(t, 0.0, shift_hz, position) + 2.0 * PI * input_hz * t0_s;
+            let e = kappa * Complex64::from_polar(1.0, phi + 2.0 * PI * input_hz * t)
+                + self.r * field[k % m];
+            field[k % m] = e;
+            let i = e.norm_sqr();
+            let w = if k <= per / 2 { 1.0 } else { -1.0 };
+            sum += w * 0.5 * (*last_intensity + i);
+            *last_intensity = i;
+        }
+        sum / (per / 2) as f64
+    }
+}
+
+/// The closed CCW loop on the [`DelayRing`], from the loop's difference equations (accumulation
+/// filter, PI, the word rounded and held for the next period, the ramp's position carried over):
+/// the mean shift, Hz, over `measure` periods after `settle` at each input shift (the warm-up
+/// first, at no input), the inputs in order as the engine's table runs them.
+fn delay_ring_loop(
+    ring: &DelayRing,
+    section: &rfog_config::CcwLockSection,
+    warm_up: usize,
+    inputs_hz: &[f64],
+    (settle, measure): (usize, usize),
+) -> Vec<f64> {
+    let period_s = ring.period_s();
+    let alpha = 1.0 - (-period_s / section.accumulation_time_s).exp();
+    let per_integral = period_s / section.integral_time_s;
+    let cph = section.counts_per_hz();
+    let mut field = vec![Complex64::new(0.0, 0.0); ring.substeps];
+    let (mut last, mut filtered, mut integral, mut word, mut position) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut t0 = 0.0;
+    let mut step = |input_hz: f64| {
+        let shift = word / cph;
+        let e = ring.period(&mut field, &mut last, t0, input_hz, shift, position);
+        t0 += period_s;
+        position = (position + shift.abs() * period_s).fract();
+        let held = word;
+        filtered += alpha * (e - filtered);
+        integral += per_integral * filtered;
+        word = (section.proportional_gain_hz * (filtered + integral) * cph).round();
+        held / cph
+    };
+    for _ in 0..warm_up {
+        step(0.0);
+    }
+    inputs_hz
+        .iter()
+        .map(|&input| {
+            for _ in 0..settle {
+                step(input);
+            }
+            (0..measure).map(|_| step(input)).sum::<f64>() / measure as f64
+        })
+        .collect()
+}
+
+/// The nearest f_m·p/q (q ≤ 12) to `shift_hz` within `within_hz`, as (p, q).
+fn locked_to(shift_hz: f64, modulation_hz: f64, within_hz: f64) -> Option<(i64, i64)> {
+    (1..=12).find_map(|q| {
+        let p = (shift_hz.abs() / modulation_hz * q as f64).round() as i64;
+        let f = modulation_hz * p as f64 / q as f64;
+        ((shift_hz.abs() - f).abs() < within_hz).then_some((p, q))
+    })
+}
+
+/// (scale factor error, NL, worst point), ppm, of outputs in Hz against the ideal shifts.
+fn table_row(rates: &[f64], out_hz: &[f64], ideal_hz: &[f64]) -> (f64, f64, f64) {
+    let nominal = ideal_hz[rates.len() - 1] / rates[rates.len() - 1];
+    let (k, _, nl) = fit_and_nonlinearity(rates, out_hz);
+    let worst = out_hz
+        .iter()
+        .zip(ideal_hz)
+        .filter(|(_, i)| **i != 0.0)
+        .map(|(o, i)| (o / i - 1.0).abs())
+        .fold(0.0, f64::max);
+    ((k / nominal - 1.0) * 1e6, nl * 1e6, worst * 1e6)
+}
+
+/// The internal ramp's resets the table covers: (amplitude error, flyback s, sub-grids). A flyback
+/// needs sub-grids (`the_reset_outputs_converge_in_the_sub_grids`: converged at 4 for 50 ns).
+const RESETS: [(f64, f64, usize); 7] = [
+    (-1e-4, 0.0, 1),
+    (-0.01, 0.0, 1),
+    (-0.02, 0.0, 1),
+    (-0.05, 0.0, 1),
+    (0.05, 0.0, 1),
+    (0.0, 50e-9, 4),
+    (0.0, 100e-9, 4),
+];
+
+/// The closed-loop preset with a real reset, noise off, table at rest without Earth's rate.
+fn with_reset(amplitude_error: f64, flyback_s: f64, substeps: usize) -> GyroConfig {
+    closed(&[
+        "turntable.latitude_deg=0",
+        &format!("loop.ccw_lock.amplitude_error={amplitude_error}"),
+        &format!("loop.ccw_lock.flyback_s={flyback_s}"),
+        &format!("simulation.substeps_per_round_trip={substeps}"),
+    ])
+}
+
+/// The field engine's mean shift, Hz, at each rate by the equivalent input (settle 0.01 s,
+/// measure 0.02 s, in order).
+fn field_shifts(config: &GyroConfig, rates: &[f64]) -> Vec<f64> {
+    let cph = counts_per_hz(config);
+    let mut gyro = Gyro::new(config, Engine::Field, 1).unwrap();
+    rates
+        .iter()
+        .map(|&r| mean_counts(&mut gyro, equivalent(config, r), 0.02, 0.06) / cph)
+        .collect()
+}
+
+type ConvergenceCase = (f64, f64, &'static [f64], &'static [usize], f64);
+
+#[test]
+fn the_reset_outputs_converge_in_the_sub_grids() {
+    // Each sub-grid's recursion is exact; only the detection samples |E|² at M points per round
+    // trip. A reset 5 % short: the same outputs from M = 1 to 8, including the lock at
+    // f_m/6 = FSR/1236 that inputs from 10.0 to 10.3 °/s (8 159-8 404 Hz) all end in: the lock is
+    // the model's, not the sampling's. A 50 ns flyback (shorter than the 97 ns round trip)
+    // needs the sub-grids: converged from M = 4.
+    // (amplitude error, flyback s, rates °/s, sub-grids, tolerance)
+    let cases: [ConvergenceCase; 2] = [
+        (
+            -0.05,
+            0.0,
+            &[10.0, 10.1, 10.2, 10.3, 11.0],
+            &[1, 2, 4, 8],
+            50e-6,
+        ),
+        (0.0, 50e-9, &[-30.0, 30.0, 40.0], &[1, 2, 4, 8], 150e-6),
+    ];
+    for (amplitude_error, flyback_s, rates, substeps, tolerance) in cases {
+        let runs: Vec<Vec<f64>> = substeps
+            .iter()
+            .map(|&m| field_shifts(&with_reset(amplitude_error, flyback_s, m), rates))
+            .collect();
+        let reference = runs.last().unwrap();
+        println!(
+            "a {:.2}, flyback {:.0} ns: output, Hz",
+            1.0 + amplitude_error,
+            flyback_s * 1e9
+        );
+        for (m, run) in substeps.iter().zip(&runs) {
+            let cells: Vec<String> = rates
+                .iter()
+                .zip(run.iter().zip(reference))
+                .map(|(r, (f, g))| format!("{r} °/s {f:.2} ({:+.0} ppm)", (f / g - 1.0) * 1e6))
+                .collect();
+            println!("  M = {m}: {}", cells.join(", "));
+        }
+        let converged_from = if flyback_s > 0.0 { 4 } else { 1 };
+        for (m, run) in substeps
+            .iter()
+            .zip(&runs)
+            .filter(|(m, _)| **m >= converged_from)
+        {
+            for ((r, f), g) in rates.iter().zip(run).zip(reference) {
+                assert!(
+                    (f / g - 1.0).abs() < tolerance,
+                    "a {amplitude_error} flyback {flyback_s} M {m}, {r} °/s: {f} vs {g}"
+                );
+            }
+        }
+        if flyback_s == 0.0 {
+            let lock = rfog_sim::Timing::new(&closed(&[])).unwrap().modulation_hz() / 6.0;
+            for f in &reference[..4] {
+                assert!((f - lock).abs() < 1.0, "{f} Hz, not the lock at {lock} Hz");
+            }
+        }
+    }
 }
 
 #[test]
-fn the_internal_ramps_reset_errors_tabulated_on_the_field_engine() {
+fn the_internal_ramps_reset_errors_tabulated_and_checked_against_the_delay_equation() {
     // The field engine runs the serrodyne's waveform on the CCW light; noise off, equivalent
-    // input over ±50 °/s.
+    // input over ±50 °/s in ascending order (single ramp on PM2: the CCW light goes down by
+    // f_saw). The same loop on the delay equation integrated apart ([`DelayRing`]) gives every
+    // point where the loop has one state; with a reset 2 % or more off the loop locks the reset
+    // to the triangle (f = f_m·p/q) over wide bands, and where bands overlap the state it ends
+    // in depends on the path, so those rows are checked at their worst point only.
     let rates = paper_rates();
-    let mut rows = Vec::new();
-    for (amplitude_error, flyback_s) in [
-        (-1e-4, 0.0),
-        (-0.01, 0.0),
-        (-0.02, 0.0),
-        (-0.05, 0.0),
-        (0.05, 0.0),
-        (0.0, 50e-9),
-        (0.0, 100e-9),
-    ] {
-        let config = closed(&[
-            "turntable.latitude_deg=0",
-            &format!("loop.ccw_lock.amplitude_error={amplitude_error}"),
-            &format!("loop.ccw_lock.flyback_s={flyback_s}"),
-            &format!(
-                "simulation.substeps_per_round_trip={}",
-                substeps_for(flyback_s)
-            ),
-        ]);
-        let cph = counts_per_hz(&config);
-        let nominal = config.coil().split_hz(1.0) * cph;
-        let mut gyro = Gyro::new(&config, Engine::Field, 1).unwrap();
-        let out: Vec<f64> = rates
+    let probe = closed(&[]);
+    let timing = rfog_sim::Timing::new(&probe).unwrap();
+    let fm = timing.modulation_hz();
+    let k = timing.periods_per_sample;
+    let section = probe.lock.ccw_lock.clone().unwrap();
+    // The CCW light's shift by the input, Hz (gain × ramp sign × frequency); the loop's shift
+    // that puts it back on its resonance is its negative.
+    let inputs: Vec<f64> = rates
+        .iter()
+        .map(|&r| {
+            let s = probe
+                .sawtooth()
+                .setting_for_rate(r, probe.sawtooth_amplitude_vpp());
+            let ramp = rfog_sim::waveform::RampSignal::new(&s, &probe).unwrap();
+            ramp.map_or(0.0, |r| r.direction_gain[1] * r.ramp_sign * r.frequency_hz)
+        })
+        .collect();
+    let ideal: Vec<f64> = inputs.iter().map(|s| -s).collect();
+    let warm_up = (probe.simulation.warm_up_s / timing.period_s()).ceil() as usize;
+    // Zero rate is left out of the comparison: there the engine's word sits at 0 (no ramp at
+    // all), while a loop hovering about 0 flips the ramp's direction (README).
+    let moving: Vec<usize> = (0..rates.len()).filter(|&i| rates[i] != 0.0).collect();
+    let pick = |v: &[f64]| moving.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    let (rates_m, ideal_m) = (pick(&rates), pick(&ideal));
+    println!(
+        "internal ramp          | field engine: SF ppm  NL ppm  worst ppm | delay equation: SF  NL  worst | locked (field)"
+    );
+    for (amplitude_error, flyback_s, substeps) in RESETS {
+        let config = with_reset(amplitude_error, flyback_s, substeps);
+        let field = field_shifts(&config, &rates);
+        let ring = DelayRing::new(&config, 1.0 + amplitude_error, flyback_s, substeps);
+        let delay = delay_ring_loop(&ring, &section, warm_up, &inputs, (2 * k, 6 * k));
+        let a = table_row(&rates, &field, &ideal);
+        let (field_m, delay_m) = (pick(&field), pick(&delay));
+        let am = table_row(&rates_m, &field_m, &ideal_m);
+        let bm = table_row(&rates_m, &delay_m, &ideal_m);
+        let locks: Vec<String> = field
             .iter()
-            .map(|&r| mean_counts(&mut gyro, equivalent(&config, r), 0.01, 0.02))
+            .zip(&rates)
+            .filter(|(_, r)| **r != 0.0)
+            .filter_map(|(f, r)| locked_to(*f, fm, 0.05).map(|(p, q)| format!("{r}:{p}/{q}")))
             .collect();
-        let (k, _, nl) = fit_and_nonlinearity(&rates, &out);
-        let worst = rates
-            .iter()
-            .zip(&out)
-            .filter(|(r, _)| **r != 0.0)
-            .map(|(r, o)| (o / (config.coil().split_hz(*r) * cph) - 1.0).abs())
-            .fold(0.0, f64::max);
-        rows.push((
-            amplitude_error,
-            flyback_s,
-            (k / nominal - 1.0) * 1e6,
-            nl * 1e6,
-            worst * 1e6,
-        ));
-    }
-    println!("internal ramp          SF error ppm   NL ppm   worst point ppm");
-    for (a, f, sf, nl, worst) in &rows {
         println!(
-            "a {:+.4} flyback {:>3.0} ns  {sf:+10.1}  {nl:8.1}  {worst:8.1}",
-            1.0 + a,
-            f * 1e9
+            "a {:.4} flyback {:>3.0} ns | {:+9.1} {:8.1} {:8.1} (without 0 °/s: {:+9.1} {:8.1}) | {:+9.1} {:8.1} {:8.1} | {}",
+            1.0 + amplitude_error,
+            flyback_s * 1e9,
+            a.0,
+            a.1,
+            a.2,
+            am.0,
+            am.1,
+            bm.0,
+            bm.1,
+            bm.2,
+            locks.join(" ")
         );
+        if amplitude_error.abs() <= 0.01 {
+            // One state per point: every point within 3 Hz (+100 ppm) of the delay equation's,
+            // against deviations from the ideal shift of 10-130 Hz; SF error and NL within 10 %
+            // (+20 ppm).
+            for ((r, f), d) in rates_m.iter().zip(&field_m).zip(&delay_m) {
+                assert!(
+                    (f - d).abs() < 3.0 + 1e-4 * f.abs(),
+                    "a {amplitude_error} flyback {flyback_s}, {r} °/s: field {f} Hz, delay equation {d} Hz"
+                );
+            }
+            for (x, y, what) in [(am.0, bm.0, "SF error"), (am.1, bm.1, "NL")] {
+                assert!(
+                    (x - y).abs() < 0.1 * y.abs() + 20.0,
+                    "a {amplitude_error} flyback {flyback_s}: {what} {x} ppm vs {y} ppm"
+                );
+            }
+        } else {
+            // The worst point, a lock to f_m·p/q, within 5 % of the delay equation's.
+            assert!(
+                (a.2 - bm.2).abs() < 0.05 * bm.2,
+                "a {amplitude_error}: worst point {} ppm vs {} ppm",
+                a.2,
+                bm.2
+            );
+        }
     }
-    // A reset error of 1e-4 is the ideal shift to within 1 ppm at every rate: the waveform
-    // reduces to the exact shift.
-    assert!(rows[0].4 < 1.0, "{:?}", rows[0]);
-    // Larger errors are tabulated, not asserted: their worst points (+2.58 % at 10 °/s for four
-    // different resets) are the loop locked to f = FSR/1236, a ramp period of a whole number of
-    // round trips, where the reset falls at the same place of the round-trip sampling grid each
-    // time; that lock-in is most likely an artefact of the grid (README, "Closed-loop output").
 }
 
 /// The CCW loop's shift per period after an input step at t = 0, relative to before, at the
