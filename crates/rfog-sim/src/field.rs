@@ -433,9 +433,9 @@ impl FieldOptics {
                     &mut ccw[base + start..base + end],
                 );
                 if noisy {
-                    kernel_recorded::<true>(&mut cavity, m, self.input_amplitude, noise, out)
+                    kernel::<true, _>(&mut cavity, m, self.input_amplitude, noise, out)
                 } else {
-                    kernel_recorded::<false>(&mut cavity, m, self.input_amplitude, noise, out)
+                    kernel::<false, _>(&mut cavity, m, self.input_amplitude, noise, out)
                 }
             } else {
                 advance(
@@ -624,9 +624,9 @@ fn advance(
     }
     let _ = fused;
     if noisy {
-        kernel::<true>(cavity, m, input, noise)
+        kernel::<true, _>(cavity, m, input, noise, ())
     } else {
-        kernel::<false>(cavity, m, input, noise)
+        kernel::<false, _>(cavity, m, input, noise, ())
     }
 }
 
@@ -670,13 +670,34 @@ fn kernel_fma(
     unpack(acc)
 }
 
-/// [`kernel`], also writing each step's |G|² of both directions.
-fn kernel_recorded<const NOISY: bool>(
+/// Where [`kernel`] puts each step's |G|² of both directions: nowhere (`()`, compiled away), or
+/// into the per-sample record (CW, CCW).
+trait Recorder {
+    fn record(&mut self, step: usize, intensity: [f64; 2]);
+}
+
+impl Recorder for () {
+    #[inline(always)]
+    fn record(&mut self, _: usize, _: [f64; 2]) {}
+}
+
+impl Recorder for (&mut [f64], &mut [f64]) {
+    #[inline(always)]
+    fn record(&mut self, step: usize, [cw, ccw]: [f64; 2]) {
+        self.0[step] = cw;
+        self.1[step] = ccw;
+    }
+}
+
+/// The inner loop: `G = m·rot(d)·G + κ1` and Σ|G|² for both directions over a run, each step's
+/// |G|² also handed to `recorder`.
+#[inline(always)]
+fn kernel<const NOISY: bool, R: Recorder>(
     cavity: &mut Cavity,
     (m_re, m_im): ([f64; 2], [f64; 2]),
     input: f64,
     noise: &[f64],
-    (cw, ccw): (&mut [f64], &mut [f64]),
+    mut recorder: R,
 ) -> [f64; 2] {
     let (mut g_re, mut g_im) = (cavity.re, cavity.im);
     let mut acc = [0.0f64; 2];
@@ -698,40 +719,7 @@ fn kernel_recorded<const NOISY: bool>(
             p[l] = re * re + im * im;
             acc[l] += p[l];
         }
-        cw[i] = p[0];
-        ccw[i] = p[1];
-    }
-    cavity.re = g_re;
-    cavity.im = g_im;
-    acc
-}
-
-/// The inner loop: `G = m·rot(d)·G + κ1` and Σ|G|² for both directions over a run.
-#[inline(always)]
-fn kernel<const NOISY: bool>(
-    cavity: &mut Cavity,
-    (m_re, m_im): ([f64; 2], [f64; 2]),
-    input: f64,
-    noise: &[f64],
-) -> [f64; 2] {
-    let (mut g_re, mut g_im) = (cavity.re, cavity.im);
-    let mut acc = [0.0f64; 2];
-    for &d in noise {
-        let (mut a_re, mut a_im) = (m_re, m_im);
-        if NOISY {
-            let (c, s) = (1.0 - 0.5 * d * d, -d);
-            for l in 0..2 {
-                a_re[l] = m_re[l] * c - m_im[l] * s;
-                a_im[l] = m_re[l] * s + m_im[l] * c;
-            }
-        }
-        for l in 0..2 {
-            let re = a_re[l] * g_re[l] - a_im[l] * g_im[l] + input;
-            let im = a_re[l] * g_im[l] + a_im[l] * g_re[l];
-            g_re[l] = re;
-            g_im[l] = im;
-            acc[l] += re * re + im * im;
-        }
+        recorder.record(i, p);
     }
     cavity.re = g_re;
     cavity.im = g_im;
