@@ -725,3 +725,247 @@ fn kernel<const NOISY: bool, R: Recorder>(
     cavity.im = g_im;
     acc
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_complex::Complex64;
+    use rfog_physics::serrodyne::RampWaveform;
+
+    /// The paper's ring: 20 m at n = 1.449, R = 0.924, 206 round trips per modulation period.
+    const TAU_S: f64 = 20.0 * 1.449 / 299_792_458.0;
+    const R: f64 = 0.924;
+
+    fn timing(substeps: usize) -> Timing {
+        Timing {
+            round_trip_s: TAU_S,
+            substeps,
+            steps_per_period: 206,
+            periods_per_sample: 1,
+        }
+    }
+
+    fn optics(
+        substeps: usize,
+        deviation_hz: f64,
+        noise: (f64, PhaseNoise),
+        seed: u64,
+    ) -> FieldOptics {
+        FieldOptics::new(timing(substeps), R, deviation_hz, noise, 50e3, seed)
+    }
+
+    /// Mean intensity per sample of each half, after `settle` periods of `drive`.
+    fn halves(o: &mut FieldOptics, drive: &PeriodDrive, settle: usize) -> [f64; 2] {
+        for _ in 0..settle {
+            o.run_period(drive);
+        }
+        let s = o.run_period(drive).sums;
+        let n = o.timing.samples_per_half() as f64;
+        [s[0][0] / n, s[0][1] / n]
+    }
+
+    #[test]
+    fn steady_state_is_the_airy_function_of_the_detuning() {
+        // No triangle: |G|² = (1-R)²/|1 - R·e^{iθ}|², θ = 2πτ·(ν_res - ν), every sample alike.
+        for m in [1, 3] {
+            for detuning_hz in [0.0, 20e3, -150e3, 1.3e6, -4e6] {
+                let mut o = optics(m, 0.0, (0.0, PhaseNoise::Off), 0);
+                let [up, down] = halves(&mut o, &PeriodDrive::steady(detuning_hz), 2);
+                let theta = -2.0 * PI * TAU_S * detuning_hz;
+                let airy = (1.0 - R).powi(2) / (1.0 - 2.0 * R * theta.cos() + R * R);
+                assert!(
+                    (up / airy - 1.0).abs() < 1e-12,
+                    "M {m}, {detuning_hz} Hz: {up} vs {airy}"
+                );
+                assert!(
+                    (down / airy - 1.0).abs() < 1e-12,
+                    "M {m}, {detuning_hz} Hz: {down}"
+                );
+            }
+        }
+    }
+
+    /// The periods' half sums by the delay equation in the laboratory frame, sample by sample
+    /// (one `sin_cos` each, no runs or breakpoints): E(t) = κ1·e^{iΦ(t)} + R·e^{iψ}·E(t - τ),
+    /// each half's sum of |E|², closed into the trapezoid rule on the last sub-grid.
+    fn direct_half_sums(
+        t: Timing,
+        deviation_hz: f64,
+        drive: &PeriodDrive,
+        periods: usize,
+    ) -> Vec<[[f64; 2]; 2]> {
+        let (m, n) = (t.substeps, t.steps_per_period);
+        let h = t.round_trip_s / m as f64;
+        let period = t.period_s();
+        let phase = |time: f64, d: usize| {
+            let x = time.rem_euclid(period);
+            let mut p = 2.0 * PI * drive.laser_hz * time + triangle_phase(x, period, deviation_hz);
+            for (ramp, u0) in drive.ramp.into_iter().chain(drive.serrodyne) {
+                let u = (u0 + time * ramp.frequency_hz).rem_euclid(1.0);
+                p += ramp.direction_gain[d] * ramp.phase_at(u);
+            }
+            p
+        };
+        let mut field = vec![[Complex64::new(0.0, 0.0); 2]; m];
+        let mut last = [0.0; 2];
+        let mut out = Vec::new();
+        for p in 0..periods {
+            let mut sums = [[0.0; 2]; 2];
+            // Sample k of the period (1 ≤ k ≤ M·N) at k·h; sub-grid (k-1) mod M; half by step.
+            for k in 1..=m * n {
+                let time = (p * m * n + k) as f64 * h;
+                let j = (k - 1) % m;
+                let step = (k - 1) / m;
+                let half = usize::from(step >= n / 2);
+                for d in 0..2 {
+                    let psi = 2.0 * PI * t.round_trip_s * drive.resonance_hz[d];
+                    let e = (1.0 - R) * Complex64::from_polar(1.0, phase(time, d))
+                        + R * Complex64::from_polar(1.0, psi) * field[j][d];
+                    field[j][d] = e;
+                    let i = e.norm_sqr();
+                    sums[d][half] += i;
+                    if j + 1 == m {
+                        // The turns fall on this sub-grid: half of the sample before the half
+                        // in, half of its last sample out.
+                        if step == 0 || step == n / 2 {
+                            sums[d][half] += 0.5 * last[d];
+                        }
+                        if step + 1 == n / 2 || step + 1 == n {
+                            sums[d][half] -= 0.5 * i;
+                        }
+                        last[d] = i;
+                    }
+                }
+            }
+            out.push(sums);
+        }
+        out
+    }
+
+    #[test]
+    fn the_recursion_gives_the_direct_evaluation_of_the_delay_equation() {
+        // Triangle, a sawtooth with a 60 ns flyback (breakpoints inside round trips) on both
+        // directions with opposite gains, resonances split and a detuned laser, 1 and 4
+        // sub-grids, three periods from a cold cavity.
+        let ramp = RampSignal {
+            frequency_hz: 23_456.7,
+            waveform: RampWaveform {
+                amplitude_ratio: 0.97,
+                flyback_fraction: 60e-9 * 23_456.7,
+            },
+            ramp_sign: 1.0,
+            direction_gain: [1.0, -1.0],
+        };
+        for m in [1, 4] {
+            let t = timing(m);
+            let mut o = optics(m, 144e3, (0.0, PhaseNoise::Off), 0);
+            let base = PeriodDrive {
+                laser_prev_hz: 31e3,
+                laser_hz: 31e3,
+                resonance_hz: [-4e3, 4e3],
+                ramp: None,
+                serrodyne: None,
+            };
+            let direct = direct_half_sums(
+                t,
+                144e3,
+                &PeriodDrive {
+                    ramp: Some((&ramp, 0.3)),
+                    ..base
+                },
+                3,
+            );
+            let mut position = 0.3;
+            for (p, expect) in direct.iter().enumerate() {
+                let drive = PeriodDrive {
+                    ramp: Some((&ramp, position)),
+                    ..base
+                };
+                let got = o.run_period(&drive).sums;
+                for d in 0..2 {
+                    for h in 0..2 {
+                        let (a, b) = (got[d][h], expect[d][h]);
+                        assert!(
+                            (a - b).abs() < 1e-9 * b.abs(),
+                            "M {m}, period {p}, direction {d}, half {h}: {a} vs {b}"
+                        );
+                    }
+                }
+                position = (position + t.period_s() * ramp.frequency_hz).fract();
+            }
+        }
+    }
+
+    #[test]
+    fn expected_is_the_mean_of_sampled_realizations() {
+        // A 500 kHz laser broadens the resonance enough that the mean intensity differs from
+        // the noiseless one by many standard errors; the average of 1000 seeded realizations
+        // must then be the expected recursion's within 4 standard errors (and not the
+        // noiseless one).
+        let drive = PeriodDrive {
+            resonance_hz: [-60e3, 30e3],
+            ..PeriodDrive::steady(0.0)
+        };
+        let linewidth = 500e3;
+        let sums = |noise: PhaseNoise, seed: u64| {
+            let mut o = optics(2, 144e3, (linewidth, noise), seed);
+            for _ in 0..2 {
+                o.run_period(&drive);
+            }
+            // Ten periods' sums (one realization of their total).
+            let mut total = [[0.0; 2]; 2];
+            for _ in 0..10 {
+                let s = o.run_period(&drive).sums;
+                for d in 0..2 {
+                    for h in 0..2 {
+                        total[d][h] += s[d][h];
+                    }
+                }
+            }
+            total
+        };
+        let expected = sums(PhaseNoise::Expected, 0);
+        let off = sums(PhaseNoise::Off, 0);
+        let n = 1000;
+        let draws: Vec<[[f64; 2]; 2]> = (0..n)
+            .map(|s| sums(PhaseNoise::Sampled, 1000 + s))
+            .collect();
+        for d in 0..2 {
+            for h in 0..2 {
+                let mean = draws.iter().map(|s| s[d][h]).sum::<f64>() / n as f64;
+                let var =
+                    draws.iter().map(|s| (s[d][h] - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+                let se = (var / n as f64).sqrt();
+                let e = expected[d][h];
+                assert!(
+                    (mean - e).abs() < 4.0 * se,
+                    "direction {d} half {h}: mean {mean} ± {se} vs expected {e}"
+                );
+                assert!(
+                    (off[d][h] - e).abs() > 10.0 * se,
+                    "direction {d} half {h}: broadening {} within {se}",
+                    off[d][h] - e
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn demodulation_weights_close_each_half_into_the_trapezoid_rule() {
+        let n = 8;
+        // Plain sub-grids: +1 over the up half, -1 over the down half, nothing outside.
+        let plain: Vec<f64> = (0..2 * n).map(|k| demod_weight(k, 1, n, false)).collect();
+        assert_eq!(
+            plain,
+            [[0.0; 8], [1.0, 1.0, 1.0, 1.0, -1.0, -1.0, -1.0, -1.0]].concat()
+        );
+        // The closing sub-grid: the previous period's last sample +1/2, the up half's last 0
+        // (+1/2 - 1/2), the down half's last -1/2; the weights still sum to zero.
+        let closing: Vec<f64> = (0..2 * n).map(|k| demod_weight(k, 1, n, true)).collect();
+        let mut expect = vec![0.0; 2 * n];
+        expect[7] = 0.5;
+        expect[8..16].copy_from_slice(&[1.0, 1.0, 1.0, 0.0, -1.0, -1.0, -1.0, -0.5]);
+        assert_eq!(closing, expect);
+        assert_eq!(closing.iter().sum::<f64>(), 0.0);
+    }
+}
