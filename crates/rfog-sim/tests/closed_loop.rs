@@ -1,5 +1,6 @@
 //! The closed-loop gyro (`examples/paper-closed-loop.toml`, `loop.ccw = "closed"`): scale factor
-//! and nonlinearity against the Sagnac coefficient, the internal ramp's reset errors, step
+//! and nonlinearity against the Sagnac coefficient, the internal ramp's reset errors (their
+//! convergence in the sub-grids, and the same loop on the ring's delay equation), step
 //! responses against `rfog_physics::ClosedLoopRfog`, the two engines, the open mode unchanged.
 
 mod common;
@@ -130,26 +131,30 @@ impl DelayRing {
         self.steps_per_period as f64 * self.tau_s
     }
 
-    /// Phase of the light at `t_s` (from a period start, t ≥ -τ): the triangle, an input
-    /// shifting the CCW light by `input_hz`, and a serrodyne at `shift_hz` (rising ramp for a
-    /// positive shift) at `position` of its period at t = 0.
-    fn phase(&self, t_s: f64, input_hz: f64, shift_hz: f64, position: f64) -> f64 {
+    /// Phase of the light at `t_s` into a period, but the input's: the triangle and a
+    /// serrodyne at `shift_hz` whose phase accumulator (signed, in [0, 1)) stands at
+    /// `accumulator` at the period's start. The ramp's output is 2πa times the accumulator,
+    /// returning over the flyback fraction ε at the wrap: from 2πa down for a rising
+    /// accumulator, from 0 up for a falling one (so a change of the word's sign, or a word of
+    /// 0, leaves the phase where it is).
+    fn phase(&self, t_s: f64, shift_hz: f64, accumulator: f64) -> f64 {
         let period = self.period_s();
         let x = t_s.rem_euclid(period);
         let triangle = 2.0 * PI * self.deviation_hz * x.min(period - x);
-        let mut phase = triangle + 2.0 * PI * input_hz * t_s;
-        if shift_hz != 0.0 {
-            let f = shift_hz.abs();
-            let eps = self.flyback_s * f;
-            let u = (position + f * t_s).rem_euclid(1.0);
-            let shape = if u < 1.0 - eps {
-                u / (1.0 - eps)
+        let eps = self.flyback_s * shift_hz.abs();
+        let acc = (accumulator + shift_hz * t_s).rem_euclid(1.0);
+        let shape = if shift_hz >= 0.0 {
+            if acc < 1.0 - eps {
+                acc / (1.0 - eps)
             } else {
-                (1.0 - u) / eps
-            };
-            phase += shift_hz.signum() * 2.0 * PI * self.amplitude_ratio * shape;
-        }
-        phase
+                (1.0 - acc) / eps
+            }
+        } else if acc >= eps {
+            (acc - eps) / (1.0 - eps)
+        } else {
+            1.0 - acc / eps
+        };
+        triangle + 2.0 * PI * self.amplitude_ratio * shape
     }
 
     /// Advances one modulation period (`field` holds the last round trip's M samples and the
@@ -161,7 +166,7 @@ impl DelayRing {
         t0_s: f64,
         input_hz: f64,
         shift_hz: f64,
-        position: f64,
+        accumulator: f64,
     ) -> f64 {
         let m = self.substeps;
         let per = self.steps_per_period * m;
@@ -170,7 +175,7 @@ impl DelayRing {
         let mut sum = 0.0;
         for k in 1..=per {
             let t = k as f64 * h;
-            let phi = self.phase(t, 0.0, shift_hz, position) + 2.0 * PI * input_hz * t0_s;
+            let phi = self.phase(t, shift_hz, accumulator) + 2.0 * PI * input_hz * t0_s;
             let e = kappa * Complex64::from_polar(1.0, phi + 2.0 * PI * input_hz * t)
                 + self.r * field[k % m];
             field[k % m] = e;
@@ -184,7 +189,8 @@ impl DelayRing {
 }
 
 /// The closed CCW loop on the [`DelayRing`], from the loop's difference equations (accumulation
-/// filter, PI, the word rounded and held for the next period, the ramp's position carried over):
+/// filter, PI, the word rounded and held for the next period, the ramp's accumulator carried
+/// over):
 /// the mean shift, Hz, over `measure` periods after `settle` at each input shift (the warm-up
 /// first, at no input), the inputs in order as the engine's table runs them.
 fn delay_ring_loop(
@@ -199,13 +205,14 @@ fn delay_ring_loop(
     let per_integral = period_s / section.integral_time_s;
     let cph = section.counts_per_hz();
     let mut field = vec![Complex64::new(0.0, 0.0); ring.substeps];
-    let (mut last, mut filtered, mut integral, mut word, mut position) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut last, mut filtered, mut integral, mut word, mut accumulator) =
+        (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut t0 = 0.0;
     let mut step = |input_hz: f64| {
         let shift = word / cph;
-        let e = ring.period(&mut field, &mut last, t0, input_hz, shift, position);
+        let e = ring.period(&mut field, &mut last, t0, input_hz, shift, accumulator);
         t0 += period_s;
-        position = (position + shift.abs() * period_s).fract();
+        accumulator = (accumulator + shift * period_s).rem_euclid(1.0);
         let held = word;
         filtered += alpha * (e - filtered);
         integral += per_integral * filtered;
@@ -224,6 +231,32 @@ fn delay_ring_loop(
             (0..measure).map(|_| step(input)).sum::<f64>() / measure as f64
         })
         .collect()
+}
+
+/// Whether the loop can hold its shift at `shift_hz` = f_m·p/q against the input `input_hz`
+/// on the [`DelayRing`]: the reset then falls at the same places of the triangle period every
+/// q periods, and the mean error over them, as a function of the accumulator's start θ in
+/// [0, 1/q) (every placement), must take both signs (64 placements, each after a period to
+/// settle). Returns (min, max) of that error.
+fn lock_range(ring: &DelayRing, input_hz: f64, shift_hz: f64, q: usize) -> (f64, f64) {
+    let period_s = ring.period_s();
+    (0..64)
+        .map(|i| {
+            let mut field = vec![Complex64::new(0.0, 0.0); ring.substeps];
+            let mut last = 0.0;
+            let mut accumulator = i as f64 / 64.0 / q as f64;
+            let mut sum = 0.0;
+            for p in 0..=q {
+                let t0 = p as f64 * period_s;
+                let e = ring.period(&mut field, &mut last, t0, input_hz, shift_hz, accumulator);
+                accumulator = (accumulator + shift_hz * period_s).rem_euclid(1.0);
+                if p > 0 {
+                    sum += e;
+                }
+            }
+            sum / q as f64
+        })
+        .fold((f64::MAX, f64::MIN), |(lo, hi), e| (lo.min(e), hi.max(e)))
 }
 
 /// The nearest f_m·p/q (q ≤ 12) to `shift_hz` within `within_hz`, as (p, q).
@@ -347,9 +380,10 @@ fn the_internal_ramps_reset_errors_tabulated_and_checked_against_the_delay_equat
     // The field engine runs the serrodyne's waveform on the CCW light; noise off, equivalent
     // input over ±50 °/s in ascending order (single ramp on PM2: the CCW light goes down by
     // f_saw). The same loop on the delay equation integrated apart ([`DelayRing`]) gives every
-    // point where the loop has one state; with a reset 2 % or more off the loop locks the reset
-    // to the triangle (f = f_m·p/q) over wide bands, and where bands overlap the state it ends
-    // in depends on the path, so those rows are checked at their worst point only.
+    // point where the loop has one state (resets within 1 %, flybacks). With a reset 2 % or more
+    // off, lock bands of the reset to the triangle (f = f_m·p/q) meet and the state a point
+    // ends in depends on the path (the descending order ends elsewhere): there every lock
+    // either model ends in is checked to be one the delay equation allows.
     let rates = paper_rates();
     let probe = closed(&[]);
     let timing = rfog_sim::Timing::new(&probe).unwrap();
@@ -370,11 +404,6 @@ fn the_internal_ramps_reset_errors_tabulated_and_checked_against_the_delay_equat
         .collect();
     let ideal: Vec<f64> = inputs.iter().map(|s| -s).collect();
     let warm_up = (probe.simulation.warm_up_s / timing.period_s()).ceil() as usize;
-    // Zero rate is left out of the comparison: there the engine's word sits at 0 (no ramp at
-    // all), while a loop hovering about 0 flips the ramp's direction (README).
-    let moving: Vec<usize> = (0..rates.len()).filter(|&i| rates[i] != 0.0).collect();
-    let pick = |v: &[f64]| moving.iter().map(|&i| v[i]).collect::<Vec<_>>();
-    let (rates_m, ideal_m) = (pick(&rates), pick(&ideal));
     println!(
         "internal ramp          | field engine: SF ppm  NL ppm  worst ppm | delay equation: SF  NL  worst | locked (field)"
     );
@@ -384,9 +413,7 @@ fn the_internal_ramps_reset_errors_tabulated_and_checked_against_the_delay_equat
         let ring = DelayRing::new(&config, 1.0 + amplitude_error, flyback_s, substeps);
         let delay = delay_ring_loop(&ring, &section, warm_up, &inputs, (2 * k, 6 * k));
         let a = table_row(&rates, &field, &ideal);
-        let (field_m, delay_m) = (pick(&field), pick(&delay));
-        let am = table_row(&rates_m, &field_m, &ideal_m);
-        let bm = table_row(&rates_m, &delay_m, &ideal_m);
+        let b = table_row(&rates, &delay, &ideal);
         let locks: Vec<String> = field
             .iter()
             .zip(&rates)
@@ -394,43 +421,79 @@ fn the_internal_ramps_reset_errors_tabulated_and_checked_against_the_delay_equat
             .filter_map(|(f, r)| locked_to(*f, fm, 0.05).map(|(p, q)| format!("{r}:{p}/{q}")))
             .collect();
         println!(
-            "a {:.4} flyback {:>3.0} ns | {:+9.1} {:8.1} {:8.1} (without 0 °/s: {:+9.1} {:8.1}) | {:+9.1} {:8.1} {:8.1} | {}",
+            "a {:.4} flyback {:>3.0} ns | {:+9.1} {:8.1} {:8.1} | {:+9.1} {:8.1} {:8.1} | {}",
             1.0 + amplitude_error,
             flyback_s * 1e9,
             a.0,
             a.1,
             a.2,
-            am.0,
-            am.1,
-            bm.0,
-            bm.1,
-            bm.2,
+            b.0,
+            b.1,
+            b.2,
             locks.join(" ")
         );
+        // Every lock either model ends in is one the delay equation allows.
+        for (what, out) in [("field engine", &field), ("delay equation", &delay)] {
+            for ((r, f), input) in rates.iter().zip(out.iter()).zip(&inputs) {
+                if let Some((p, q)) = locked_to(*f, fm, 0.05).filter(|(p, _)| *p != 0) {
+                    let lock = f.signum() * fm * p as f64 / q as f64;
+                    let (lo, hi) = lock_range(&ring, *input, lock, q as usize);
+                    assert!(
+                        lo < 0.0 && hi > 0.0,
+                        "a {amplitude_error} flyback {flyback_s}, {r} °/s: the {what} locked at \
+                         f_m·{p}/{q}, where the error takes only one sign ({lo}, {hi})"
+                    );
+                }
+            }
+        }
+        if amplitude_error.abs() > 0.01 {
+            // Several states: the same rates in descending order end elsewhere.
+            let reversed: Vec<f64> = rates.iter().rev().copied().collect();
+            let mut down = field_shifts(&config, &reversed);
+            down.reverse();
+            let c = table_row(&rates, &down, &ideal);
+            let moved = field
+                .iter()
+                .zip(&down)
+                .filter(|(u, d)| (*u - *d).abs() > 10.0)
+                .count();
+            println!(
+                "    descending: {:+9.1} {:8.1} {:8.1}, {moved} of {} points elsewhere",
+                c.0,
+                c.1,
+                c.2,
+                rates.len()
+            );
+            assert!(
+                moved > 0,
+                "a {amplitude_error}: one state per point after all"
+            );
+        }
+        if amplitude_error == RESETS[0].0 {
+            // The check can fail: with a reset 1e-4 short, f_m/6 is no lock for 10 °/s (its
+            // 8 159 Hz is 211 Hz away).
+            let (lo, hi) = lock_range(&ring, inputs[6], fm / 6.0, 6);
+            assert!(
+                lo * hi > 0.0,
+                "a lock at f_m/6 with a nearly ideal reset: {lo} {hi}"
+            );
+        }
         if amplitude_error.abs() <= 0.01 {
             // One state per point: every point within 3 Hz (+100 ppm) of the delay equation's,
-            // against deviations from the ideal shift of 10-130 Hz; SF error and NL within 10 %
-            // (+20 ppm).
-            for ((r, f), d) in rates_m.iter().zip(&field_m).zip(&delay_m) {
+            // against deviations from the ideal shift of 10-130 Hz (flyback) and 3-10 Hz; SF
+            // error and NL within 10 % (+20 ppm).
+            for ((r, f), d) in rates.iter().zip(&field).zip(&delay) {
                 assert!(
                     (f - d).abs() < 3.0 + 1e-4 * f.abs(),
                     "a {amplitude_error} flyback {flyback_s}, {r} °/s: field {f} Hz, delay equation {d} Hz"
                 );
             }
-            for (x, y, what) in [(am.0, bm.0, "SF error"), (am.1, bm.1, "NL")] {
+            for (x, y, what) in [(a.0, b.0, "SF error"), (a.1, b.1, "NL")] {
                 assert!(
                     (x - y).abs() < 0.1 * y.abs() + 20.0,
                     "a {amplitude_error} flyback {flyback_s}: {what} {x} ppm vs {y} ppm"
                 );
             }
-        } else {
-            // The worst point, a lock to f_m·p/q, within 5 % of the delay equation's.
-            assert!(
-                (a.2 - bm.2).abs() < 0.05 * bm.2,
-                "a {amplitude_error}: worst point {} ppm vs {} ppm",
-                a.2,
-                bm.2
-            );
         }
     }
 }
