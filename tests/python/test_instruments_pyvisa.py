@@ -211,6 +211,21 @@ def test_pyvisa_vxi11_instr_on_a_given_core_port(emulate):
     inst.close()
 
 
+def test_pyvisa_vxi11_an_unread_reply_is_lost_with_query_interrupted(emulate):
+    # IEEE 488.2: over VXI-11 the instrument holds its reply until it is read; a new query
+    # discards it and queues -410, so the next read returns the second reply alone.
+    core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
+    host, port = core.rsplit(":", 1)
+    rm = pyvisa.ResourceManager("@py")
+    inst = rm.open_resource(f"TCPIP::{host},{port}::INSTR", read_termination="\n")
+    inst.timeout = 3000
+    inst.write("*IDN?")
+    assert inst.query("VOLT:UNIT?") == "VPP"
+    assert inst.query("SYST:ERR?") == '-410,"Query INTERRUPTED"'
+    assert inst.query("SYST:ERR?") == '+0,"No error"'
+    inst.close()
+
+
 def test_pymeasure_agilent33500_over_vxi11(emulate):
     core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
     host, port = core.rsplit(":", 1)

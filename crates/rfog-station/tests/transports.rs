@@ -91,6 +91,40 @@ fn vxi11_through_the_portmapper_and_directly() {
     assert!(server.received().iter().any(|l| l == "VOLT:UNIT VPP"));
 }
 
+#[test]
+fn vxi11_an_unread_reply_is_discarded_with_query_interrupted() {
+    let (device, _) = generator(Dialect::Keysight);
+    let server = serve_vxi11(
+        TcpListener::bind("127.0.0.1:0").unwrap(),
+        TcpListener::bind("127.0.0.1:0").unwrap(),
+        device,
+        Faults::default(),
+    )
+    .unwrap();
+    let mut link = Vxi11Client::connect(
+        "127.0.0.1",
+        "inst0",
+        CorePort::Direct(server.core.port()),
+        Duration::from_secs(2),
+    )
+    .unwrap();
+    // Two queries, the first reply never read: IEEE 488.2 discards it (-410), so the read
+    // gets the second reply alone, terminated on its own.
+    link.write_message(b"*IDN?\n").unwrap();
+    link.write_message(b"VOLT:UNIT?\n").unwrap();
+    let reply = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
+    assert_eq!(reply.trim(), "VPP");
+    link.write_message(b"SYST:ERR?\n").unwrap();
+    let error = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
+    assert_eq!(error.trim(), "-410,\"Query INTERRUPTED\"");
+    link.write_message(b"SYST:ERR?\n").unwrap();
+    let error = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
+    assert!(
+        error.starts_with("+0,") || error.starts_with("0,"),
+        "{error}"
+    );
+}
+
 /// Serves `device` on the master side of a pty, line by line; returns the slave's path.
 fn serve_on_pty(device: Arc<Mutex<EmulatedGenerator>>) -> String {
     let (master, slave) = serialport::TTYPort::pair().unwrap();

@@ -17,6 +17,11 @@ pub trait LineDevice: Send {
     fn inject_error(&mut self);
     /// Make the next readback of the main setting wrong by 1 % (fault injection).
     fn inject_wrong_readback(&mut self);
+    /// A new program message arrived while a response was still unread, on an interface where
+    /// the instrument holds its output queue until the controller reads it (VXI-11, GPIB): the
+    /// response is discarded and the instrument queues -410 "Query INTERRUPTED" (IEEE 488.2
+    /// §6.3.2.3), where it has an error queue.
+    fn query_interrupted(&mut self);
 }
 
 /// A running emulator; stops when dropped.

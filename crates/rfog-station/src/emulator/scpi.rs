@@ -36,6 +36,7 @@ impl ScpiError {
             -222 => "Data out of range",
             -224 => "Illegal parameter value",
             -350 => "Queue overflow",
+            -410 => "Query INTERRUPTED",
             _ => "Error",
         };
         let message = if detail.is_empty() {

@@ -693,6 +693,10 @@ impl LineDevice for EmulatedGenerator {
     fn inject_wrong_readback(&mut self) {
         self.wrong_readback = true;
     }
+
+    fn query_interrupted(&mut self) {
+        self.status.push(ScpiError::new(-410, ""));
+    }
 }
 
 #[cfg(test)]

@@ -122,4 +122,11 @@ impl LineDevice for EmulatedTable {
     fn inject_wrong_readback(&mut self) {
         self.wrong_readback = true;
     }
+
+    fn query_interrupted(&mut self) {
+        // The ACL queues the IEEE 488.2 error; the Aerosmith controller has no error queue.
+        if self.dialect == TableDialect::Acutronic {
+            self.errors.push("-410,\"Query INTERRUPTED\"".into());
+        }
+    }
 }

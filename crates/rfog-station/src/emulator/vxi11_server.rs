@@ -3,6 +3,10 @@
 //! device_clear, destroy_link, ...), each on its own TCP listener, so that VISA clients reach the
 //! emulator as `TCPIP::HOST::INSTR`. Real instruments run the portmapper on port 111; here its
 //! address is configurable (pyvisa-py looks on 111, or takes the core port as `HOST,PORT`).
+//!
+//! The output queue is the instrument's, as IEEE 488.2 has it: a response waits for
+//! device_read, and a new program message sent before it is read discards it with -410
+//! (Query INTERRUPTED) in the error queue, so a driver that does not read its replies is seen.
 
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -250,6 +254,14 @@ fn serve_core(
                         if flags & FLAG_END != 0 {
                             let message = String::from_utf8_lossy(&buffers.input).into_owned();
                             buffers.input.clear();
+                            if !buffers.output.is_empty() {
+                                // The unread response is lost, as on a real instrument.
+                                buffers.output.clear();
+                                device
+                                    .lock()
+                                    .expect("emulated device lock")
+                                    .query_interrupted();
+                            }
                             match state.line(device, &message) {
                                 LineOutcome::Disconnect => return Ok(()),
                                 LineOutcome::Reply(Some(answer)) => {
