@@ -2,6 +2,8 @@
 //! a checksum. The decoder resynchronizes by dropping a byte after a bad frame and counts
 //! checksum errors, resyncs and sequence gaps; the encoder (for emulators) writes the same frames.
 
+use std::sync::OnceLock;
+
 use serde::{Deserialize, Serialize};
 
 use rfog_run::LinkStats;
@@ -108,15 +110,18 @@ pub enum ChecksumKind {
 }
 
 impl ChecksumKind {
-    /// The CRC a shorthand kind stands for.
-    fn shorthand(self) -> Option<Crc> {
-        let name = match self {
-            Self::Crc16Ccitt => "CRC-16/IBM-3740",
-            Self::Crc16Modbus => "CRC-16/MODBUS",
-            Self::Crc32 => "CRC-32/ISO-HDLC",
+    /// The CRC a shorthand kind stands for, looked up in the catalogue once per process.
+    fn shorthand(self) -> Option<&'static Crc> {
+        static CCITT: OnceLock<Option<Crc>> = OnceLock::new();
+        static MODBUS: OnceLock<Option<Crc>> = OnceLock::new();
+        static CRC32: OnceLock<Option<Crc>> = OnceLock::new();
+        let (slot, name) = match self {
+            Self::Crc16Ccitt => (&CCITT, "CRC-16/IBM-3740"),
+            Self::Crc16Modbus => (&MODBUS, "CRC-16/MODBUS"),
+            Self::Crc32 => (&CRC32, "CRC-32/ISO-HDLC"),
             Self::Sum8 | Self::Xor8 | Self::Sum16 | Self::Crc => return None,
         };
-        Crc::by_name(name)
+        slot.get_or_init(|| Crc::by_name(name)).as_ref()
     }
 }
 
@@ -162,8 +167,8 @@ impl ChecksumSpec {
     }
 
     /// The CRC computed, for CRC kinds.
-    fn crc_algorithm(&self) -> Option<Crc> {
-        self.kind.shorthand().or_else(|| self.crc.clone())
+    fn crc_algorithm(&self) -> Option<&Crc> {
+        self.kind.shorthand().or(self.crc.as_ref())
     }
 
     /// Bytes the checksum takes in the frame.

@@ -267,13 +267,11 @@ impl Crc {
     }
 
     /// The crate's engine for these parameters. It needs a `'static` algorithm; each distinct
-    /// parameter set (a handful per process: the frame specs in use) is made once and kept.
+    /// parameter set (a handful per process: the frame specs in use) is made once and kept,
+    /// found again by its parameters without allocating (this runs for every frame).
     fn engine(&self) -> &'static crc::Crc<u64> {
         static ENGINES: OnceLock<Mutex<Engines>> = OnceLock::new();
-        let key = Crc {
-            name: None,
-            ..self.clone()
-        };
+        let key = self.params();
         let mut engines = ENGINES
             .get_or_init(Mutex::default)
             .lock()
@@ -295,10 +293,25 @@ impl Crc {
         engines.push((key, engine));
         engine
     }
+
+    /// The parameters that define the algorithm (width, poly, init, refin, refout, xorout).
+    fn params(&self) -> CrcParams {
+        (
+            self.width,
+            self.poly,
+            self.init,
+            self.refin,
+            self.refout,
+            self.xorout,
+        )
+    }
 }
 
+/// A CRC's defining parameters: width, poly, init, refin, refout, xorout.
+type CrcParams = (u8, u64, u64, bool, bool, u64);
+
 /// The engines made so far, by their parameters.
-type Engines = Vec<(Crc, &'static crc::Crc<u64>)>;
+type Engines = Vec<(CrcParams, &'static crc::Crc<u64>)>;
 
 impl TryFrom<CrcText> for Crc {
     type Error = String;
