@@ -201,12 +201,18 @@ def test_pyvisa_vxi11_instr_through_the_portmapper_on_111(emulate):
     inst.close()
 
 
-def test_pyvisa_vxi11_instr_on_a_given_core_port(emulate):
+def open_vxi11_on_core_port(emulate):
+    """A Keysight emulator's VXI-11 INSTR resource, opened by its core port (`HOST,PORT`)."""
     core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
     host, port = core.rsplit(":", 1)
     rm = pyvisa.ResourceManager("@py")
     inst = rm.open_resource(f"TCPIP::{host},{port}::INSTR", read_termination="\n")
     inst.timeout = 3000
+    return inst
+
+
+def test_pyvisa_vxi11_instr_on_a_given_core_port(emulate):
+    inst = open_vxi11_on_core_port(emulate)
     drive_ramp_over(inst)
     inst.close()
 
@@ -214,11 +220,7 @@ def test_pyvisa_vxi11_instr_on_a_given_core_port(emulate):
 def test_pyvisa_vxi11_an_unread_reply_is_lost_with_query_interrupted(emulate):
     # IEEE 488.2: over VXI-11 the instrument holds its reply until it is read; a new query
     # discards it and queues -410, so the next read returns the second reply alone.
-    core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
-    host, port = core.rsplit(":", 1)
-    rm = pyvisa.ResourceManager("@py")
-    inst = rm.open_resource(f"TCPIP::{host},{port}::INSTR", read_termination="\n")
-    inst.timeout = 3000
+    inst = open_vxi11_on_core_port(emulate)
     inst.write("*IDN?")
     assert inst.query("VOLT:UNIT?") == "VPP"
     assert inst.query("SYST:ERR?") == '-410,"Query INTERRUPTED"'

@@ -10,7 +10,7 @@ use std::time::Duration;
 use rfog_physics::signal_generator::RampLimits;
 use rfog_physics::{Ramp, SawtoothSetting};
 use rfog_station::emulator::sg::EmulatedGenerator;
-use rfog_station::emulator::vxi11_server::serve_vxi11;
+use rfog_station::emulator::vxi11_server::{serve_vxi11, Vxi11Handle};
 use rfog_station::emulator::{Faults, LineDevice};
 use rfog_station::sg::{Dialect, RampSource, ScpiGenerator};
 use rfog_station::transport::vxi11::{CorePort, Vxi11Client};
@@ -42,8 +42,8 @@ const RAMP: SawtoothSetting = SawtoothSetting {
     ramp: Ramp::Rising,
 };
 
-#[test]
-fn vxi11_through_the_portmapper_and_directly() {
+/// A Keysight generator served over VXI-11 on loopback, with what it delivered to the bench.
+fn vxi11_generator() -> (Vxi11Handle, Delivered) {
     let (device, delivered) = generator(Dialect::Keysight);
     let server = serve_vxi11(
         TcpListener::bind("127.0.0.1:0").unwrap(),
@@ -52,6 +52,20 @@ fn vxi11_through_the_portmapper_and_directly() {
         Faults::default(),
     )
     .unwrap();
+    (server, delivered)
+}
+
+/// Sends one message on a VXI-11 link and reads the reply, without its terminator.
+fn query(link: &mut Vxi11Client, message: &str) -> String {
+    link.write_message(format!("{message}\n").as_bytes())
+        .unwrap();
+    let reply = link.read_message(Some(b'\n')).unwrap();
+    String::from_utf8(reply).unwrap().trim_end().to_owned()
+}
+
+#[test]
+fn vxi11_through_the_portmapper_and_directly() {
+    let (server, delivered) = vxi11_generator();
     // The portmapper names the core channel; a link to inst0 carries SCPI.
     let mut link = Vxi11Client::connect(
         "127.0.0.1",
@@ -60,9 +74,7 @@ fn vxi11_through_the_portmapper_and_directly() {
         Duration::from_secs(2),
     )
     .unwrap();
-    link.write_message(b"*IDN?\n").unwrap();
-    let idn = link.read_message(Some(b'\n')).unwrap();
-    assert!(String::from_utf8_lossy(&idn).contains("33522B"));
+    assert!(query(&mut link, "*IDN?").contains("33522B"));
     drop(link);
     // An unknown device name is refused by create_link.
     let e = Vxi11Client::connect(
@@ -93,14 +105,7 @@ fn vxi11_through_the_portmapper_and_directly() {
 
 #[test]
 fn vxi11_an_unread_reply_is_discarded_with_query_interrupted() {
-    let (device, _) = generator(Dialect::Keysight);
-    let server = serve_vxi11(
-        TcpListener::bind("127.0.0.1:0").unwrap(),
-        TcpListener::bind("127.0.0.1:0").unwrap(),
-        device,
-        Faults::default(),
-    )
-    .unwrap();
+    let (server, _) = vxi11_generator();
     let mut link = Vxi11Client::connect(
         "127.0.0.1",
         "inst0",
@@ -111,18 +116,9 @@ fn vxi11_an_unread_reply_is_discarded_with_query_interrupted() {
     // Two queries, the first reply never read: IEEE 488.2 discards it (-410), so the read
     // gets the second reply alone, terminated on its own.
     link.write_message(b"*IDN?\n").unwrap();
-    link.write_message(b"VOLT:UNIT?\n").unwrap();
-    let reply = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
-    assert_eq!(reply.trim(), "VPP");
-    link.write_message(b"SYST:ERR?\n").unwrap();
-    let error = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
-    assert_eq!(error.trim(), "-410,\"Query INTERRUPTED\"");
-    link.write_message(b"SYST:ERR?\n").unwrap();
-    let error = String::from_utf8(link.read_message(Some(b'\n')).unwrap()).unwrap();
-    assert!(
-        error.starts_with("+0,") || error.starts_with("0,"),
-        "{error}"
-    );
+    assert_eq!(query(&mut link, "VOLT:UNIT?"), "VPP");
+    assert_eq!(query(&mut link, "SYST:ERR?"), "-410,\"Query INTERRUPTED\"");
+    assert_eq!(query(&mut link, "SYST:ERR?"), "+0,\"No error\"");
 }
 
 /// Serves `device` on the master side of a pty, line by line; returns the slave's path.
