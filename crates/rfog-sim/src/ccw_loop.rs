@@ -14,9 +14,9 @@
 //! apart reproduces the field engine's outputs, and the outputs converge in the sub-grids, so
 //! none of this is the sampling): averaged over where the reset falls in the triangle period,
 //! the beats between the serrodyne's orders vanish exactly and the orders' sum Σ P_n·e(n·f - f_in)
-//! holds (a = 0.95: about +850 ppm). But the reset's error depends strongly on its place
-//! relative to the triangle's turns (from -670 to +260 Hz of equivalent shift at a = 0.95 and
-//! f_m/6 = 8.4 kHz, -8 Hz on average), so
+//! holds (a = 0.95: about +830 ppm). But the reset's error depends strongly on its place
+//! relative to the triangle's turns (from -680 to +260 Hz of equivalent shift at a = 0.95 and
+//! f_m/6 = 8.4 kHz, -7 Hz on average), so
 //! where the input brings the shift near a rational multiple f_m·p/q of the modulation
 //! frequency the loop locks the reset to the triangle and the output sticks at f_m·p/q, over
 //! bands that grow with the reset's error: at a = 0.95 or a 100 ns flyback every paper rate

@@ -259,7 +259,7 @@ fn lock_range(ring: &DelayRing, input_hz: f64, shift_hz: f64, q: usize) -> (f64,
         .fold((f64::MAX, f64::MIN), |(lo, hi), e| (lo.min(e), hi.max(e)))
 }
 
-/// The nearest f_m·p/q (q ≤ 12) to `shift_hz` within `within_hz`, as (p, q).
+/// The f_m·p/q of smallest denominator q ≤ 12 within `within_hz` of |shift_hz|, as (p, q).
 fn locked_to(shift_hz: f64, modulation_hz: f64, within_hz: f64) -> Option<(i64, i64)> {
     (1..=12).find_map(|q| {
         let p = (shift_hz.abs() / modulation_hz * q as f64).round() as i64;
@@ -312,6 +312,82 @@ fn field_shifts(config: &GyroConfig, rates: &[f64]) -> Vec<f64> {
         .iter()
         .map(|&r| mean_counts(&mut gyro, equivalent(config, r), 0.02, 0.06) / cph)
         .collect()
+}
+
+#[test]
+fn averaged_over_the_resets_placements_the_serrodyne_orders_sum_holds() {
+    // With the shift at f = f_m/6 the reset falls at one place of the triangle period; over all
+    // places (the accumulator's start θ in [0, 1/6)) the beats between the serrodyne's orders
+    // average out exactly, leaving Σ P_n·e(n·f - f_in), P_n = sinc²(a - n), each order a pure
+    // tone (the field is linear in the light). A reset 5 % short at 10 °/s on the delay
+    // equation: the two agree, and the reset moves the mean by -8 Hz of equivalent shift only,
+    // where its placements range over some 900 Hz.
+    let config = closed(&[]);
+    let fm = rfog_sim::Timing::new(&config).unwrap().modulation_hz();
+    let (a, f, q) = (0.95, fm / 6.0, 6);
+    let input = -config.coil().split_hz(10.0);
+    let ring = DelayRing::new(&config, a, 0.0, 1);
+    let tone = DelayRing::new(&config, 0.0, 0.0, 1);
+    // Mean error over q periods after one to settle, the serrodyne's accumulator from θ.
+    let error = |ring: &DelayRing, input_hz: f64, shift_hz: f64, theta: f64| {
+        let mut field = vec![Complex64::new(0.0, 0.0)];
+        let (mut last, mut accumulator, mut sum) = (0.0, theta, 0.0);
+        for p in 0..=q {
+            let t0 = p as f64 * ring.period_s();
+            let e = ring.period(&mut field, &mut last, t0, input_hz, shift_hz, accumulator);
+            accumulator = (accumulator + shift_hz * ring.period_s()).rem_euclid(1.0);
+            if p > 0 {
+                sum += e;
+            }
+        }
+        sum / q as f64
+    };
+    // Error per Hz of the light above its resonance, from pure tones.
+    let slope = (error(&tone, 5.0, 0.0, 0.0) - error(&tone, -5.0, 0.0, 0.0)) / 10.0;
+    let placements = 384;
+    let errors: Vec<f64> = (0..placements)
+        .map(|i| error(&ring, input, f, i as f64 / placements as f64 / q as f64))
+        .collect();
+    let mean = errors.iter().sum::<f64>() / placements as f64;
+    let sinc = |x: f64| {
+        if x == 0.0 {
+            1.0
+        } else {
+            (PI * x).sin() / (PI * x)
+        }
+    };
+    let orders: f64 = (-60..=60)
+        .map(|n| sinc(a - n as f64).powi(2) * error(&tone, input + n as f64 * f, 0.0, 0.0))
+        .sum();
+    let ideal = error(&tone, input + f, 0.0, 0.0);
+    let hz = |e: f64| e / slope;
+    // The reset's part of each placement's equivalent shift (the ideal reset's taken off).
+    let (lo, hi) = errors
+        .iter()
+        .map(|&e| hz(e) - hz(ideal))
+        .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+    println!(
+        "a = 0.95 at f_m/6, 10 °/s: placements' mean {:.2} Hz, orders' sum {:.2} Hz, ideal reset \
+         {:.2} Hz (equivalent shift); the reset's part from {lo:.1} to {hi:.1} Hz",
+        hz(mean),
+        hz(orders),
+        hz(ideal),
+    );
+    let moved = hz(orders) - hz(ideal);
+    assert!(
+        moved < -4.0 && moved > -16.0,
+        "the orders move the mean by {moved} Hz"
+    );
+    assert!(
+        (hz(mean) - hz(orders)).abs() < 0.2 * moved.abs(),
+        "placements' mean {} Hz vs orders' sum {} Hz",
+        hz(mean),
+        hz(orders)
+    );
+    assert!(
+        lo < -300.0 && hi > 100.0,
+        "the reset's part from {lo} to {hi} Hz"
+    );
 }
 
 type ConvergenceCase = (f64, f64, &'static [f64], &'static [usize], f64);
