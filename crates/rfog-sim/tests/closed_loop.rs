@@ -157,8 +157,9 @@ impl DelayRing {
         triangle + 2.0 * PI * self.amplitude_ratio * shape
     }
 
-    /// Advances one modulation period (`field` holds the last round trip's M samples and the
-    /// period's start time's intensity); returns its demodulated error.
+    /// Advances one modulation period starting `t0_s` into the run (`field` holds the last
+    /// round trip's M samples, `last_intensity` the last sample's |E|²); returns its demodulated
+    /// error.
     fn period(
         &self,
         field: &mut [Complex64],
@@ -190,8 +191,7 @@ impl DelayRing {
 
 /// The closed CCW loop on the [`DelayRing`], from the loop's difference equations (accumulation
 /// filter, PI, the word rounded and held for the next period, the ramp's accumulator carried
-/// over):
-/// the mean shift, Hz, over `measure` periods after `settle` at each input shift (the warm-up
+/// over): the mean shift, Hz, over `measure` periods after `settle` at each input shift (the warm-up
 /// first, at no input), the inputs in order as the engine's table runs them.
 fn delay_ring_loop(
     ring: &DelayRing,
