@@ -36,10 +36,15 @@
 //!   has the same variance (ratio 1.03 ± 0.04). The missing 15 counts are a second-order term
 //!   of the laser noise that the per-period model leaves out; not the table, nor the jitter;
 //! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.5 ± 3.2 ppm at
-//!   +10 °/s with the flyback; the noise 1-3.7 % low at 30-50 °/s. The noise response here is
-//!   the orders' single-tone responses summed, while the beats between the orders respond to
-//!   the laser's phase too (oscillating within a period: no mean, but variance); the fix needs
-//!   the field engine's noise response with the sawtooth applied.
+//!   +10 °/s with the flyback; the noise 1-3.7 % low at 30-50 °/s (ideal: 2-3 %). At 30 °/s
+//!   the output's noise is the CCW noise that the CW noise (which the lock follows) does not
+//!   explain, 3 % of the CCW variance; at a fixed laser the field engine gives it 2 % (ideal)
+//!   and 4 % (a = 0.95) above this model's (10⁶ periods, about ±3 %). The noise response here
+//!   is linear about the mean dynamics and, for a real sawtooth, the orders' single-tone
+//!   responses summed: the beats between the orders respond to the laser's phase too
+//!   (oscillating within a period: no mean, but variance). Closing that needs the field
+//!   engine's noise response with the sawtooth applied (`FieldOptics::noise_response` takes
+//!   no ramp today).
 
 use std::f64::consts::PI;
 
