@@ -36,7 +36,8 @@
 //!   has the same variance (ratio 1.03 ± 0.04). The missing 15 counts are a second-order term
 //!   of the laser noise that the per-period model leaves out; not the table, nor the jitter;
 //! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.5 ± 3.2 ppm at
-//!   +10 °/s with the flyback; the noise 1-3.7 % low at 30-50 °/s (ideal: 2-3 %). At 30 °/s
+//!   +10 °/s with the flyback; the noise 1-1.5 % low at ±10 °/s, 2.4-3.7 % at ±30/±50 °/s
+//!   (ideal: 2-3 %). At 30 °/s
 //!   the output's noise is the CCW noise that the CW noise (which the lock follows) does not
 //!   explain, 3 % of the CCW variance; at a fixed laser the field engine gives it 2 % (ideal)
 //!   and 4 % (a = 0.95) above this model's (10⁶ periods, about ±3 %). The noise response here
