@@ -19,6 +19,14 @@
 //! to the multiplier by a second-order rotation (1 - d²/2, -d): its modulus error d⁴/8 ≈ 1e-6 of
 //! the round-trip loss for a 5 kHz laser, its phase error d³/6 has zero mean.
 //!
+//! Speed of the step loop: the recursion is a chain of dependent complex multiply-adds, so its
+//! latency, not its arithmetic, sets the pace. With FMA and 256-bit vectors the kernel looks
+//! ahead two steps, `G[k] = κ1·(1 + b_k) + b_k·b_{k-1}·G[k-2]` with `b` the noise-rotated
+//! multipliers, the products and the odd steps' fields computed beside the chain: every step's
+//! field and |G|² is still computed, the sums are the one-step recursion's within rounding
+//! (tested), and the engine runs about 35× real time instead of 27× on one core
+//! (`examples/bench.rs`).
+//!
 //! Detection: each half's sum of samples is closed into the trapezoid rule for the detected
 //! intensity's integral over the half (half the sample at each turn, taken from the sub-grid
 //! whose samples fall on the turns), an in-step integration of the photocurrent: the
@@ -185,7 +193,10 @@ impl FieldOptics {
             bounds: Vec::with_capacity(8 + 2 * ramp_breakpoints),
             rng: NoiseSource::new(seed, "laser phase noise"),
             steps_done: 0,
-            fused: rfog_physics::cpu::features().fma,
+            fused: {
+                let f = rfog_physics::cpu::features();
+                f.fma && f.avx2
+            },
             samples: None,
         }
     }
@@ -604,10 +615,10 @@ pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> 
     }
 }
 
-/// Runs the step loop, with fused multiply-add when the CPU has it: the recursion's latency
-/// chain is then one multiply and one fused multiply-add per step instead of a multiply and two
-/// adds. FMA rounds differently in the last bit, so results are bit-identical for a seed on one
-/// machine, and equal within rounding across machines.
+/// Runs the step loop: with fused multiply-add and 256-bit vectors when the CPU has them
+/// ([`kernel_fma`], the look-ahead recursion), else the plain one-step [`kernel`]. FMA rounds
+/// differently in the last bit, so results are bit-identical for a seed on one machine, and
+/// equal within rounding across machines.
 #[inline(always)]
 fn advance(
     fused: bool,
@@ -619,7 +630,7 @@ fn advance(
 ) -> [f64; 2] {
     #[cfg(target_arch = "x86_64")]
     if fused {
-        // SAFETY: `fused` is true only when the CPU reported FMA (`rfog_physics::cpu`).
+        // SAFETY: `fused` is true only when the CPU reported FMA and AVX2 (`rfog_physics::cpu`).
         return unsafe { kernel_fma(noisy, cavity, m, input, noise) };
     }
     let _ = fused;
@@ -630,10 +641,17 @@ fn advance(
     }
 }
 
-/// The kernel with explicit two-lane (CW, CCW) FMA vectors, so the compiler keeps the
-/// recursion's latency chain at one multiply and one fused multiply-add per step.
+/// The kernel with a two-step look-ahead, in explicit FMA vectors (CW, CCW in the lanes).
+///
+/// The one-step recursion `G[k] = κ1 + a_k·G[k-1]` is latency-bound: each step waits for the
+/// previous one's multiply and fused multiply-add. Substituting it into itself gives
+/// `G[k] = κ1·(1 + a_k) + a_k·a_{k-1}·G[k-2]`: the chain then advances two steps per
+/// multiply-add, while the two-step multiplier and addend, the odd step's field
+/// `G[k-1] = κ1 + a_{k-1}·G[k-2]` and both steps' |G|² are computed beside it (both steps'
+/// noise rotations and intensities in one 256-bit vector). Every step's field is still
+/// computed, so the sums are those of the one-step recursion within rounding.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "fma")]
+#[target_feature(enable = "avx,fma")]
 fn kernel_fma(
     noisy: bool,
     cavity: &mut Cavity,
@@ -645,16 +663,59 @@ fn kernel_fma(
     let lanes = |v: [f64; 2]| _mm_set_pd(v[1], v[0]);
     let unpack = |v: __m128d| [_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v))];
     let (mr, mi) = (lanes(m_re), lanes(m_im));
+    let half = _mm_set1_pd(0.5);
+    let (hr, hi) = (_mm_mul_pd(half, mr), _mm_mul_pd(half, mi));
+    // The multiplier rotated by a step's noise increment d, m·(1 - d²/2 - i·d), written so
+    // that it is two fused operations per component:
+    // re = m_re + d·(m_im - d·m_re/2), im = m_im - d·(m_re + d·m_im/2).
+    // The same for both steps of a pair: lanes [CW, CCW] of the first step, then of the second.
+    let (mr2, mi2) = (_mm256_set_m128d(mr, mr), _mm256_set_m128d(mi, mi));
+    let (hr2, hi2) = (_mm256_set_m128d(hr, hr), _mm256_set_m128d(hi, hi));
     let (mut gr, mut gi) = (lanes(cavity.re), lanes(cavity.im));
     let vin = _mm_set1_pd(input);
-    let mut acc = _mm_setzero_pd();
-    for &d in noise {
+    let mut acc2 = _mm256_setzero_pd();
+    let pairs = noise.chunks_exact(2);
+    let rest = pairs.remainder();
+    for pair in pairs {
         let (ar, ai) = if noisy {
-            let c = _mm_set1_pd(1.0 - 0.5 * d * d);
-            let s = _mm_set1_pd(-d);
+            let d = _mm256_set_m128d(_mm_set1_pd(pair[1]), _mm_set1_pd(pair[0]));
             (
-                _mm_fmsub_pd(mr, c, _mm_mul_pd(mi, s)),
-                _mm_fmadd_pd(mr, s, _mm_mul_pd(mi, c)),
+                _mm256_fmadd_pd(d, _mm256_fnmadd_pd(hr2, d, mi2), mr2),
+                _mm256_fnmadd_pd(d, _mm256_fmadd_pd(hi2, d, mr2), mi2),
+            )
+        } else {
+            (mr2, mi2)
+        };
+        let (a1r, a1i) = (_mm256_castpd256_pd128(ar), _mm256_castpd256_pd128(ai));
+        let (a2r, a2i) = (
+            _mm256_extractf128_pd::<1>(ar),
+            _mm256_extractf128_pd::<1>(ai),
+        );
+        // The two-step multiplier a2·a1 and addend κ1·(1 + a2), off the chain.
+        let pr = _mm_fmsub_pd(a2r, a1r, _mm_mul_pd(a2i, a1i));
+        let pi = _mm_fmadd_pd(a2r, a1i, _mm_mul_pd(a2i, a1r));
+        let cr = _mm_fmadd_pd(vin, a2r, vin);
+        let ci = _mm_mul_pd(vin, a2i);
+        // The odd step, off the chain, and the chain's two-step advance.
+        let g1r = _mm_fmadd_pd(a1r, gr, _mm_fnmadd_pd(a1i, gi, vin));
+        let g1i = _mm_fmadd_pd(a1r, gi, _mm_mul_pd(a1i, gr));
+        let g2r = _mm_fmadd_pd(pr, gr, _mm_fnmadd_pd(pi, gi, cr));
+        let g2i = _mm_fmadd_pd(pr, gi, _mm_fmadd_pd(pi, gr, ci));
+        gr = g2r;
+        gi = g2i;
+        let (re, im) = (_mm256_set_m128d(g2r, g1r), _mm256_set_m128d(g2i, g1i));
+        acc2 = _mm256_add_pd(acc2, _mm256_fmadd_pd(re, re, _mm256_mul_pd(im, im)));
+    }
+    let mut acc = _mm_add_pd(
+        _mm256_castpd256_pd128(acc2),
+        _mm256_extractf128_pd::<1>(acc2),
+    );
+    for &d in rest {
+        let (ar, ai) = if noisy {
+            let d = _mm_set1_pd(d);
+            (
+                _mm_fmadd_pd(d, _mm_fnmadd_pd(hr, d, mi), mr),
+                _mm_fnmadd_pd(d, _mm_fmadd_pd(hi, d, mr), mi),
             )
         } else {
             (mr, mi)
@@ -967,5 +1028,111 @@ mod tests {
         expect[8..16].copy_from_slice(&[1.0, 1.0, 1.0, 0.0, -1.0, -1.0, -1.0, -0.5]);
         assert_eq!(closing, expect);
         assert_eq!(closing.iter().sum::<f64>(), 0.0);
+    }
+
+    /// The look-ahead kernel gives the one-step recursion's fields and sums within rounding:
+    /// runs of every length parity (the pairs and the odd step after them), with and without
+    /// noise, from a warm cavity, against the plain one-step [`kernel`] on the same increments.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn look_ahead_kernel_is_the_one_step_recursion() {
+        let f = rfog_physics::cpu::features();
+        if !(f.fma && f.avx2) {
+            eprintln!("this CPU has no FMA and AVX2: only the plain kernel exists here");
+            return;
+        }
+        let mut rng = NoiseSource::new(7, "look-ahead test");
+        // Increments far larger than a 5 kHz laser's (~0.02 rad per round trip) so that the
+        // rotation matters, and a multiplier near resonance (slow decay, long memory).
+        let mut noise = vec![0.0; 206];
+        rng.fill_centred_uniform(&mut noise, 0.3);
+        let m = (
+            [R * 0.1f64.cos(), R * (-0.2f64).cos()],
+            [R * 0.1f64.sin(), R * (-0.2f64).sin()],
+        );
+        let warm = Cavity {
+            re: [0.7, -0.2],
+            im: [0.3, 0.9],
+            power: [0.0; 2],
+        };
+        let mut differed = false;
+        for len in [0, 1, 2, 3, 4, 5, 7, 103, 206] {
+            for noisy in [false, true] {
+                let (mut fast, mut plain) = (warm, warm);
+                let steps = &noise[..len];
+                // SAFETY: the CPU reported FMA and AVX2 above.
+                let got = unsafe { kernel_fma(noisy, &mut fast, m, 1.0 - R, steps) };
+                let expect = if noisy {
+                    kernel::<true, _>(&mut plain, m, 1.0 - R, steps, ())
+                } else {
+                    kernel::<false, _>(&mut plain, m, 1.0 - R, steps, ())
+                };
+                for l in 0..2 {
+                    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale;
+                    let scale = expect[l].abs().max(1.0);
+                    assert!(
+                        close(got[l], expect[l], scale),
+                        "{len} steps, noisy {noisy}, direction {l}: sum {} vs {}",
+                        got[l],
+                        expect[l]
+                    );
+                    for (a, b) in [(fast.re[l], plain.re[l]), (fast.im[l], plain.im[l])] {
+                        assert!(
+                            close(a, b, 1.0),
+                            "{len} steps, noisy {noisy}: field {a} vs {b}"
+                        );
+                    }
+                    differed |= got[l] != expect[l];
+                }
+            }
+        }
+        // Bit-identical sums throughout would mean the two kernels are one.
+        assert!(differed, "the look-ahead kernel did not run");
+    }
+
+    /// The engine's fused path (the look-ahead kernel) and its plain path agree within rounding
+    /// over periods with the laser's phase noise on, a detuned laser and a sawtooth whose
+    /// flyback puts breakpoints inside round trips (single-step and odd-length runs), for one
+    /// and three sub-grids.
+    #[test]
+    fn fused_and_plain_periods_agree_with_noise_on() {
+        let ramp = RampSignal {
+            frequency_hz: 23_456.7,
+            waveform: RampWaveform {
+                amplitude_ratio: 0.97,
+                flyback_fraction: 60e-9 * 23_456.7,
+            },
+            ramp_sign: 1.0,
+            direction_gain: [1.0, -1.0],
+        };
+        for m in [1, 3] {
+            let t = timing(m);
+            // A 50 kHz laser: ten times the paper's, so that the noise dominates the rounding.
+            let mut fused = optics(m, 144e3, (50e3, PhaseNoise::Sampled), 11);
+            let mut plain = fused.clone();
+            plain.use_plain_arithmetic();
+            let mut position = 0.3;
+            for p in 0..20 {
+                let drive = PeriodDrive {
+                    laser_prev_hz: 31e3,
+                    laser_hz: 31e3,
+                    resonance_hz: [-4e3, 4e3],
+                    ramp: Some((&ramp, position)),
+                    serrodyne: None,
+                };
+                let (a, b) = (fused.run_period(&drive).sums, plain.run_period(&drive).sums);
+                for d in 0..2 {
+                    for h in 0..2 {
+                        assert!(
+                            (a[d][h] - b[d][h]).abs() <= 1e-12 * b[d][h].abs(),
+                            "M {m}, period {p}, direction {d}, half {h}: {} vs {}",
+                            a[d][h],
+                            b[d][h]
+                        );
+                    }
+                }
+                position = (position + t.period_s() * ramp.frequency_hz).fract();
+            }
+        }
     }
 }
