@@ -24,8 +24,13 @@
 //! ahead two steps, `G[k] = κ1·(1 + b_k) + b_k·b_{k-1}·G[k-2]` with `b` the noise-rotated
 //! multipliers, the products and the odd steps' fields computed beside the chain: every step's
 //! field and |G|² is still computed, the sums are the one-step recursion's within rounding
-//! (tested), and the engine runs about 35× real time instead of 27× on one core
-//! (`examples/bench.rs`).
+//! (tested). Measured with `examples/bench.rs` (paper preset, on-CPU time, medians of 9
+//! alternating runs on a shared machine): 33.6× real time against 24.3× for the one-step
+//! kernel. The step loop is then bound by its arithmetic (about ten vector operations per step
+//! on two FMA ports: the noise rotation, the fields, the intensities and the look-ahead's
+//! products), not by its latency: by operation count a deeper look-ahead would not pay. The
+//! per-sample record (for a per-sample ADC) takes the same kernel. On a CPU without FMA and
+//! AVX2 the plain one-step kernel runs.
 //!
 //! Detection: each half's sum of samples is closed into the trapezoid rule for the detected
 //! intensity's integral over the half (half the sample at each turn, taken from the sub-grid
@@ -443,20 +448,11 @@ impl FieldOptics {
                     &mut cw[base + start..base + end],
                     &mut ccw[base + start..base + end],
                 );
-                if noisy {
-                    kernel::<true, _>(&mut cavity, m, self.input_amplitude, noise, out)
-                } else {
-                    kernel::<false, _>(&mut cavity, m, self.input_amplitude, noise, out)
-                }
+                let input = self.input_amplitude;
+                advance(self.fused, noisy, &mut cavity, m, input, noise, out)
             } else {
-                advance(
-                    self.fused,
-                    noisy,
-                    &mut cavity,
-                    m,
-                    self.input_amplitude,
-                    noise,
-                )
+                let input = self.input_amplitude;
+                advance(self.fused, noisy, &mut cavity, m, input, noise, ())
             };
             if closing {
                 let after = cavity.intensity(expected);
@@ -620,24 +616,25 @@ pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> 
 /// differently in the last bit, so results are bit-identical for a seed on one machine, and
 /// equal within rounding across machines.
 #[inline(always)]
-fn advance(
+fn advance<R: Recorder>(
     fused: bool,
     noisy: bool,
     cavity: &mut Cavity,
     m: ([f64; 2], [f64; 2]),
     input: f64,
     noise: &[f64],
+    recorder: R,
 ) -> [f64; 2] {
     #[cfg(target_arch = "x86_64")]
     if fused {
         // SAFETY: `fused` is true only when the CPU reported FMA and AVX2 (`rfog_physics::cpu`).
-        return unsafe { kernel_fma(noisy, cavity, m, input, noise) };
+        return unsafe { kernel_fma(noisy, cavity, m, input, noise, recorder) };
     }
     let _ = fused;
     if noisy {
-        kernel::<true, _>(cavity, m, input, noise, ())
+        kernel::<true, _>(cavity, m, input, noise, recorder)
     } else {
-        kernel::<false, _>(cavity, m, input, noise, ())
+        kernel::<false, _>(cavity, m, input, noise, recorder)
     }
 }
 
@@ -652,12 +649,13 @@ fn advance(
 /// computed, so the sums are those of the one-step recursion within rounding.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,fma")]
-fn kernel_fma(
+fn kernel_fma<R: Recorder>(
     noisy: bool,
     cavity: &mut Cavity,
     (m_re, m_im): ([f64; 2], [f64; 2]),
     input: f64,
     noise: &[f64],
+    mut recorder: R,
 ) -> [f64; 2] {
     use std::arch::x86_64::*;
     let lanes = |v: [f64; 2]| _mm_set_pd(v[1], v[0]);
@@ -676,7 +674,7 @@ fn kernel_fma(
     let mut acc2 = _mm256_setzero_pd();
     let pairs = noise.chunks_exact(2);
     let rest = pairs.remainder();
-    for pair in pairs {
+    for (i, pair) in pairs.enumerate() {
         let (ar, ai) = if noisy {
             let d = _mm256_set_m128d(_mm_set1_pd(pair[1]), _mm_set1_pd(pair[0]));
             (
@@ -704,7 +702,12 @@ fn kernel_fma(
         gr = g2r;
         gi = g2i;
         let (re, im) = (_mm256_set_m128d(g2r, g1r), _mm256_set_m128d(g2i, g1i));
-        acc2 = _mm256_add_pd(acc2, _mm256_fmadd_pd(re, re, _mm256_mul_pd(im, im)));
+        let power = _mm256_fmadd_pd(re, re, _mm256_mul_pd(im, im));
+        acc2 = _mm256_add_pd(acc2, power);
+        if R::RECORDS {
+            recorder.record(2 * i, unpack(_mm256_castpd256_pd128(power)));
+            recorder.record(2 * i + 1, unpack(_mm256_extractf128_pd::<1>(power)));
+        }
     }
     let mut acc = _mm_add_pd(
         _mm256_castpd256_pd128(acc2),
@@ -724,20 +727,25 @@ fn kernel_fma(
         let im = _mm_fmadd_pd(ar, gi, _mm_mul_pd(ai, gr));
         gr = re;
         gi = im;
-        acc = _mm_add_pd(acc, _mm_fmadd_pd(re, re, _mm_mul_pd(im, im)));
+        let power = _mm_fmadd_pd(re, re, _mm_mul_pd(im, im));
+        acc = _mm_add_pd(acc, power);
+        recorder.record(noise.len() - 1, unpack(power));
     }
     cavity.re = unpack(gr);
     cavity.im = unpack(gi);
     unpack(acc)
 }
 
-/// Where [`kernel`] puts each step's |G|² of both directions: nowhere (`()`, compiled away), or
+/// Where the kernels ([`kernel`], [`kernel_fma`]) put each step's |G|² of both directions: nowhere (`()`, compiled away), or
 /// into the per-sample record (CW, CCW).
 trait Recorder {
+    /// Whether [`Recorder::record`] keeps anything (so the kernels can skip unpacking).
+    const RECORDS: bool = true;
     fn record(&mut self, step: usize, intensity: [f64; 2]);
 }
 
 impl Recorder for () {
+    const RECORDS: bool = false;
     #[inline(always)]
     fn record(&mut self, _: usize, _: [f64; 2]) {}
 }
@@ -1060,13 +1068,36 @@ mod tests {
             for noisy in [false, true] {
                 let (mut fast, mut plain) = (warm, warm);
                 let steps = &noise[..len];
+                let mut fast_record = [vec![f64::NAN; len], vec![f64::NAN; len]];
+                let mut plain_record = [vec![f64::NAN; len], vec![f64::NAN; len]];
+                let [a, b] = &mut fast_record;
                 // SAFETY: the CPU reported FMA and AVX2 above.
-                let got = unsafe { kernel_fma(noisy, &mut fast, m, 1.0 - R, steps) };
-                let expect = if noisy {
-                    kernel::<true, _>(&mut plain, m, 1.0 - R, steps, ())
-                } else {
-                    kernel::<false, _>(&mut plain, m, 1.0 - R, steps, ())
+                let got = unsafe {
+                    kernel_fma(
+                        noisy,
+                        &mut fast,
+                        m,
+                        1.0 - R,
+                        steps,
+                        (&mut a[..], &mut b[..]),
+                    )
                 };
+                let [a, b] = &mut plain_record;
+                let record = (&mut a[..], &mut b[..]);
+                let expect = if noisy {
+                    kernel::<true, _>(&mut plain, m, 1.0 - R, steps, record)
+                } else {
+                    kernel::<false, _>(&mut plain, m, 1.0 - R, steps, record)
+                };
+                // Every step's intensity recorded, equal within rounding (NaN never is).
+                for l in 0..2 {
+                    for (k, (a, b)) in fast_record[l].iter().zip(&plain_record[l]).enumerate() {
+                        assert!(
+                            (a - b).abs() <= 1e-12,
+                            "{len} steps, noisy {noisy}, direction {l}, step {k}: {a} vs {b}"
+                        );
+                    }
+                }
                 for l in 0..2 {
                     let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale;
                     let scale = expect[l].abs().max(1.0);
