@@ -31,6 +31,7 @@
 pub mod allan;
 pub mod budget;
 mod error;
+pub mod least_squares;
 pub mod linearize;
 pub mod noise_terms;
 pub mod peak;
@@ -45,6 +46,7 @@ pub use allan::{
     Sampling, Taus,
 };
 pub use error::{AnalysisError, Result};
+pub use least_squares::{linear_fit, LinearFit};
 pub use noise_terms::{
     absent_terms, bias_stability, noise_terms, AbsentTerm, AbsentTerms, BiasStability, NoiseTerms,
     Term,

@@ -76,75 +76,22 @@ pub fn poly_fit(x: &[f64], y: &[f64], degree: usize) -> Result<PolyFit> {
     }
     let n = x.len();
     let x0 = x.iter().sum::<f64>() / n as f64;
-    // Normal equations A·c = b in the centred powers.
-    let mut a = vec![0.0; p * p];
-    let mut b = vec![0.0; p];
-    for (&xi, &yi) in x.iter().zip(y) {
-        let u = xi - x0;
-        let powers: Vec<f64> = (0..p).map(|k| u.powi(k as i32)).collect();
-        for i in 0..p {
-            b[i] += powers[i] * yi;
-            for j in 0..p {
-                a[i * p + j] += powers[i] * powers[j];
-            }
+    // The centred powers (for conditioning), solved by QR.
+    let columns: Vec<Vec<f64>> = (0..p)
+        .map(|k| x.iter().map(|&xi| (xi - x0).powi(k as i32)).collect())
+        .collect();
+    let fit = crate::least_squares::linear_fit(&columns, y, "polynomial fit").map_err(|_| {
+        AnalysisError::Fit {
+            what: "polynomial fit",
+            message: format!("the {n} settings do not determine a degree-{degree} curve"),
         }
-    }
-    let inverse = invert(&a, p).ok_or(AnalysisError::Fit {
-        what: "polynomial fit",
-        message: format!("the {n} settings do not determine a degree-{degree} curve"),
     })?;
-    let coefficients: Vec<f64> = (0..p)
-        .map(|i| (0..p).map(|j| inverse[i * p + j] * b[j]).sum())
-        .collect();
-    let mut fit = PolyFit {
+    Ok(PolyFit {
         x0,
-        coefficients,
-        covariance: Vec::new(),
-        residual_std: 0.0,
-    };
-    let rss: f64 = x
-        .iter()
-        .zip(y)
-        .map(|(&xi, &yi)| (yi - fit.at(xi)).powi(2))
-        .sum();
-    let variance = rss / (n - p) as f64;
-    fit.residual_std = variance.sqrt();
-    fit.covariance = inverse.iter().map(|v| v * variance).collect();
-    Ok(fit)
-}
-
-/// Inverse of a small symmetric positive matrix by Gauss-Jordan with partial pivoting; `None`
-/// when singular.
-fn invert(a: &[f64], p: usize) -> Option<Vec<f64>> {
-    let mut m = a.to_vec();
-    let mut inv: Vec<f64> = (0..p * p)
-        .map(|k| if k / p == k % p { 1.0 } else { 0.0 })
-        .collect();
-    let scale = a.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
-    for col in 0..p {
-        let pivot =
-            (col..p).max_by(|&i, &j| m[i * p + col].abs().total_cmp(&m[j * p + col].abs()))?;
-        if m[pivot * p + col].abs() <= 1e-14 * scale {
-            return None;
-        }
-        for k in 0..p {
-            m.swap(col * p + k, pivot * p + k);
-            inv.swap(col * p + k, pivot * p + k);
-        }
-        let d = m[col * p + col];
-        for k in 0..p {
-            m[col * p + k] /= d;
-            inv[col * p + k] /= d;
-        }
-        for row in (0..p).filter(|&r| r != col) {
-            let f = m[row * p + col];
-            for k in 0..p {
-                m[row * p + k] -= f * m[col * p + k];
-                inv[row * p + k] -= f * inv[col * p + k];
-            }
-        }
-    }
-    Some(inv)
+        coefficients: fit.coefficients,
+        covariance: fit.covariance,
+        residual_std: fit.residual_std,
+    })
 }
 
 /// The maximum of a swept response.

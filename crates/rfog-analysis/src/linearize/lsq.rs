@@ -4,6 +4,23 @@
 /// Solves min ‖A·c − y‖ for the column-major `a` (`rows` × `cols`), returning the coefficients,
 /// or `None` when A is rank-deficient (a column in the span of the others).
 pub(crate) fn solve(a: &[f64], rows: usize, cols: usize, y: &[f64]) -> Option<Vec<f64>> {
+    least_squares(a, rows, cols, y).map(|s| s.coefficients)
+}
+
+/// A least-squares solution with what its uncertainty needs.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Solution {
+    /// The coefficients c minimizing ‖A·c − y‖.
+    pub coefficients: Vec<f64>,
+    /// (AᵀA)⁻¹ = R⁻¹·R⁻ᵀ, row-major `cols`²: the coefficients' covariance per unit variance of y.
+    pub unscaled_covariance: Vec<f64>,
+    /// ‖A·c − y‖², the residual sum of squares (the tail of Qᵀy).
+    pub residual_ss: f64,
+}
+
+/// [`solve`] with the coefficients' unscaled covariance and the residual sum of squares, from
+/// the same QR factorization.
+pub(crate) fn least_squares(a: &[f64], rows: usize, cols: usize, y: &[f64]) -> Option<Solution> {
     debug_assert_eq!(a.len(), rows * cols);
     debug_assert_eq!(y.len(), rows);
     if rows < cols {
@@ -52,7 +69,30 @@ pub(crate) fn solve(a: &[f64], rows: usize, cols: usize, y: &[f64]) -> Option<Ve
         }
         c[k] = s / a[k * rows + k];
     }
-    Some(c)
+    // R⁻¹ (upper triangular) by back substitution, column by column; then R⁻¹·R⁻ᵀ.
+    let r = |i: usize, j: usize| a[j * rows + i];
+    let mut r_inv = vec![0.0; cols * cols]; // row-major
+    for j in 0..cols {
+        r_inv[j * cols + j] = 1.0 / r(j, j);
+        for i in (0..j).rev() {
+            let s: f64 = (i + 1..=j).map(|k| r(i, k) * r_inv[k * cols + j]).sum();
+            r_inv[i * cols + j] = -s / r(i, i);
+        }
+    }
+    let unscaled_covariance = (0..cols * cols)
+        .map(|ij| {
+            let (i, j) = (ij / cols, ij % cols);
+            (i.max(j)..cols)
+                .map(|k| r_inv[i * cols + k] * r_inv[j * cols + k])
+                .sum()
+        })
+        .collect();
+    let residual_ss = y[cols..rows].iter().map(|v| v * v).sum();
+    Some(Solution {
+        coefficients: c,
+        unscaled_covariance,
+        residual_ss,
+    })
 }
 
 #[cfg(test)]
@@ -76,6 +116,21 @@ mod tests {
         let a = [1.0, 1.0, 1.0, 0.0, 1.0, 2.0];
         let c = solve(&a, 3, 2, &[0.0, 1.0, 3.0]).unwrap();
         assert!((c[1] - 1.5).abs() < 1e-12 && (c[0] + 1.0 / 6.0).abs() < 1e-12);
+        // Its covariance per unit variance, (AᵀA)⁻¹ with AᵀA = [[3, 3], [3, 5]] (det 6), and
+        // the residuals (1/6, -1/3, 1/6) by hand.
+        let s = least_squares(&a, 3, 2, &[0.0, 1.0, 3.0]).unwrap();
+        for (got, want) in s
+            .unscaled_covariance
+            .iter()
+            .zip([5.0 / 6.0, -0.5, -0.5, 0.5])
+        {
+            assert!((got - want).abs() < 1e-12, "{:?}", s.unscaled_covariance);
+        }
+        assert!(
+            (s.residual_ss - 1.0 / 6.0).abs() < 1e-12,
+            "{}",
+            s.residual_ss
+        );
         // Two equal columns: rank-deficient.
         assert!(solve(&[1.0, 2.0, 3.0, 1.0, 2.0, 3.0], 3, 2, &[1.0, 2.0, 3.0]).is_none());
     }

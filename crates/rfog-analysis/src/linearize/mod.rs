@@ -22,7 +22,7 @@
 
 mod export;
 mod fixed;
-mod lsq;
+pub(crate) mod lsq;
 mod model;
 mod table;
 
