@@ -85,7 +85,7 @@ mod tests {
     fn bad_designs_are_errors() {
         let one = vec![1.0; 3];
         assert!(linear_fit(&[one.clone(), one.clone()], &[1.0, 2.0, 3.0], "t").is_err());
-        assert!(linear_fit(&[one.clone()], &[1.0, 2.0], "t").is_err());
+        assert!(linear_fit(std::slice::from_ref(&one), &[1.0, 2.0], "t").is_err());
         assert!(linear_fit(&[one.clone(), vec![0.0, 1.0]], &[1.0, 2.0, 3.0], "t").is_err());
         assert!(linear_fit(&[one, vec![0.0, 1.0, 2.0]], &[1.0, f64::NAN, 3.0], "t").is_err());
         assert!(linear_fit(&[vec![0.0, 1.0, 2.0]], &[1.0, 2.0, 3.0], "t").is_ok());
