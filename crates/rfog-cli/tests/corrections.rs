@@ -132,6 +132,153 @@ fn flyback_precompensation_restores_the_ideal_scale_factor_and_nonlinearity() {
     assert!(plan.contains("[plan.flyback]"), "{plan}");
 }
 
+#[test]
+fn a_measured_flyback_is_within_its_uncertainty_and_its_compensation_restores_k_and_nl() {
+    // The fast engine: its flyback deficits are the field engine's within 9 ppm of the shift
+    // (0.3 µs, noise off, 10/30/50 °/s: 0.994874/0.986313/0.977617 against
+    // 0.994883/0.986311/0.977619), and the calibration needs an hour of gyro time. The
+    // configuration's flyback is 0 (nominal): only the calibration knows the true one.
+    let runs = tempfile::tempdir().unwrap();
+    let common = [
+        "plan.methods=[\"equivalent\"]",
+        "plan.rates_deg_s=[-46, -31, -17, -8, 0, 6, 19, 34, 48]",
+        "plan.dwell_s=60",
+        "plan.bench.engine=\"fast\"",
+        "simulation.seed=23",
+    ];
+    let calibration = [
+        "plan.flyback_calibration.dwell_s=100",
+        "plan.flyback_calibration.settle_s=0.5",
+    ];
+    let with = |more: &[&str]| sets(&[&common[..], more].concat());
+    let dirs = run_all(
+        runs.path(),
+        &[
+            with(&[]),
+            with(&[&["truth.flyback_s=1e-7"][..], &calibration[..]].concat()),
+            with(&[&["truth.flyback_s=3e-7"][..], &calibration[..]].concat()),
+        ],
+    );
+    let (k0, nl0) = k_nl(&dirs[0], "equivalent");
+    for (true_s, dir) in [(1e-7, &dirs[1]), (3e-7, &dirs[2])] {
+        let f = &json(&dir.join("run.json"))["flyback_calibration"];
+        let (t, u) = (
+            f["flyback_s"].as_f64().unwrap(),
+            f["u_flyback_s"].as_f64().unwrap(),
+        );
+        let (k, nl) = k_nl(dir, "equivalent");
+        let ppm = (k / k0 - 1.0) * 1e6;
+        println!(
+            "true flyback {:.0} ns: measured {:.2} ± {:.2} ns ({:+.2} u); K {ppm:+.1} ppm, NL \
+             {:.4} % against the ideal sawtooth's K {k0:.1}, NL {:.4} %",
+            true_s * 1e9,
+            t * 1e9,
+            u * 1e9,
+            (t - true_s) / u,
+            100.0 * nl,
+            100.0 * nl0
+        );
+        assert!((t - true_s).abs() < 3.0 * u, "{t} ± {u}");
+        assert!(u < 1e-9, "a useful calibration: {u}");
+        assert!(ppm.abs() < 100.0, "{true_s}: {ppm} ppm");
+        assert!((nl - nl0).abs() < 100e-6, "{true_s}: {nl} vs {nl0}");
+        // Every frequency (16, up and down) in the journal and the samples.
+        let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+        assert_eq!(journal.matches("\"flyback_point\"").count(), 32);
+        assert_eq!(journal.matches("\"flyback_fit\"").count(), 1);
+        let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+        let swept = samples
+            .lines()
+            .filter(|l| l.contains(",calibration,"))
+            .count();
+        // Settle and dwell of every frequency, counted at the configured 100 Hz output rate.
+        let per_point = 50 + 10_000;
+        assert_eq!(swept, 32 * per_point);
+        assert_eq!(f["points"].as_array().unwrap().len(), 32);
+    }
+}
+
+#[test]
+fn a_flyback_too_long_to_compensate_stops_the_run_with_the_outputs_off_and_keeps_the_sweep() {
+    // 3 µs: 12 % of a 40 kHz ramp's period, beyond what pre-compensation can do.
+    let runs = tempfile::tempdir().unwrap();
+    let mut c = rfog_with_history("xdg-corrections");
+    let out = c
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs.path())
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "plan.bench.engine=\"fast\"",
+            "plan.groups=1",
+            "plan.static_before_s=0",
+            "truth.flyback_s=3e-6",
+            "plan.flyback_calibration.points=5",
+            "plan.flyback_calibration.dwell_s=0.3",
+            "plan.flyback_calibration.settle_s=0.1",
+        ]))
+        .arg("--set")
+        .arg(format!(
+            "plan.history_db=\"{}\"",
+            runs.path().join("history.db").display()
+        ))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let all = text(&out);
+    assert!(
+        all.contains("calibration of the flyback time") && all.contains("pre-compensation"),
+        "{all}"
+    );
+    let dir = only_run_dir(runs.path());
+    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    assert_eq!(journal.matches("\"flyback_point\"").count(), 20);
+    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
+    assert!(!journal.contains("\"step_started\""), "no step ran");
+    let f = &json(&dir.join("run.json"))["flyback_calibration"];
+    let t = f["flyback_s"].as_f64().unwrap();
+    assert!(
+        (t / 3e-6 - 1.0).abs() < 0.05,
+        "measured, recorded, refused: {t}"
+    );
+}
+
+#[test]
+fn flyback_calibrations_that_cannot_apply_are_refused_before_anything_runs() {
+    // A push-pull drive has no open-loop flyback model.
+    let runs = tempfile::tempdir().unwrap();
+    let mut c = rfog_with_history("xdg-corrections");
+    let out = c
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs.path())
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "modulator.drive=\"push_pull\"",
+            "plan.flyback_calibration.points=6",
+        ]))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let all = text(&out);
+    assert!(
+        all.contains("plan.flyback_calibration") && all.contains("sensing"),
+        "{all}"
+    );
+    assert!(!runs.path().exists() || std::fs::read_dir(runs.path()).unwrap().count() == 0);
+    // With [plan.flyback] too: which flyback would it compensate?
+    let out = rfog_with_history("xdg-corrections")
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(runs.path())
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "plan.flyback.flyback_s=1e-7",
+            "plan.flyback_calibration.points=6",
+        ]))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out).contains("drop [plan.flyback]"), "{}", text(&out));
+}
+
 /// Statistical standard uncertainty of the group's K from its plateaus' scatter alone (standard
 /// error std/√n of each mean, propagated through the least-squares slope): what the noise of a
 /// run moves K by, without the nonlinearity that the fit residual also holds.

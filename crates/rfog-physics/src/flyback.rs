@@ -33,6 +33,10 @@ pub fn effective_shift_hz(frequency_hz: f64, flyback_s: f64) -> f64 {
     frequency_hz * order_one_power(flyback_s * frequency_hz)
 }
 
+/// Flyback times below this (1 ps) are taken as none: they lower the shift by less than
+/// 2·t_f·f = 2e-7 at 100 kHz, and the orders out to 3/t_f would not fit in memory.
+pub const NEGLIGIBLE_FLYBACK_S: f64 = 1e-12;
+
 /// Largest flyback fraction the compensation works to: past the maximum of f·P₁(t_f·f) (near
 /// ε = 0.2) a higher frequency no longer gives a larger shift.
 pub const MAX_FLYBACK_FRACTION: f64 = 0.1;
@@ -70,16 +74,37 @@ pub fn spectral_shift_hz(
     fsr_hz: f64,
     discriminant: impl Fn(f64) -> f64,
 ) -> Option<f64> {
-    if flyback_s == 0.0 {
+    if flyback_s < NEGLIGIBLE_FLYBACK_S {
         return Some(frequency_hz);
     }
-    let reach_hz = (3.0 / flyback_s).max(4.0 * fsr_hz);
+    open_loop_spectrum(frequency_hz, flyback_s, fsr_hz).open_loop_shift_hz(
+        discriminant,
+        frequency_hz,
+        0.5 * frequency_hz,
+    )
+}
+
+/// The serrodyne spectrum of a full ramp at `frequency_hz` (> 0) with flyback `flyback_s`, out
+/// to three times the flyback's sweep rate and four FSRs of a ring of `fsr_hz`: the orders
+/// [`spectral_shift_hz`] balances. Its `effective(d, 0, f, -1)` is the open-loop error the
+/// ramp gives on the sensing direction.
+pub fn open_loop_spectrum(frequency_hz: f64, flyback_s: f64, fsr_hz: f64) -> SerrodyneSpectrum {
+    // A flyback below a picosecond spreads its (negligible) light beyond any reach.
+    let flyback_s = if flyback_s < NEGLIGIBLE_FLYBACK_S {
+        0.0
+    } else {
+        flyback_s
+    };
+    let reach_hz = if flyback_s > 0.0 {
+        (3.0 / flyback_s).max(4.0 * fsr_hz)
+    } else {
+        4.0 * fsr_hz
+    };
     let ramp = RampWaveform {
         amplitude_ratio: 1.0,
         flyback_fraction: flyback_s * frequency_hz,
     };
-    let spectrum = SerrodyneSpectrum::new(ramp, (reach_hz / frequency_hz).ceil() as i64);
-    spectrum.open_loop_shift_hz(discriminant, frequency_hz, 0.5 * frequency_hz)
+    SerrodyneSpectrum::new(ramp, (reach_hz / frequency_hz).ceil() as i64)
 }
 
 /// The ramp frequency, Hz, whose spectral shift ([`spectral_shift_hz`]) with a flyback of
@@ -114,7 +139,10 @@ fn solve(
     if flyback_s == 0.0 || target_hz == 0.0 {
         return Ok(target_hz);
     }
-    let f_max = MAX_FLYBACK_FRACTION / flyback_s;
+    // The compensation raises the frequency by about 2·t_f·f (at most 20 % within the largest
+    // flyback fraction): the search stays within 1.5 times the target, where the shift still
+    // rises (far beyond it the discriminant's extremum would refuse a short flyback).
+    let f_max = (MAX_FLYBACK_FRACTION / flyback_s).min(1.5 * target_hz);
     if f_max <= target_hz {
         return Err(refuse());
     }
@@ -238,6 +266,10 @@ mod tests {
             precompensated_frequency_hz(8160.0, 0.0, 10.344e6, d).unwrap(),
             8160.0
         );
+        // A short flyback at a high rate: the search stays where the shift rises.
+        let f = precompensated_frequency_hz(38_347.0, 2.7e-8, ring.fsr_hz, d).unwrap();
+        let shift = spectral_shift_hz(f, 2.7e-8, ring.fsr_hz, d).unwrap();
+        assert!((shift - 38_347.0).abs() < 1e-6 * 38_347.0, "{f} {shift}");
     }
 
     #[test]

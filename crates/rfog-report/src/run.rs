@@ -429,11 +429,9 @@ pub fn model_from_run(dir: &Path) -> Result<ReportModel, ReportError> {
         });
     }
     let (plan, record) = stored_plan(dir)?;
-    // The settings as the run set them: at the calibrated amplitude, if it measured one.
-    let plan = match &record.calibration {
-        Some(c) => plan.with_amplitude(c.v_2pi_vpp),
-        None => plan,
-    };
+    // The settings as the run set them: at the calibrated amplitude and pre-compensating the
+    // measured flyback, if it measured them.
+    let plan = plan.as_recorded(&record).map_err(ReadError::from)?;
     let results: RunResults = current_results(dir)?;
     let events = read_journal(dir)?;
     let steps = step_traces(dir, &events)?;

@@ -1,6 +1,8 @@
 //! Corrections of the equivalent input that a plan asks for, and what the run measured for them:
-//! flyback pre-compensation (`[plan.flyback]`) and the in-situ calibration of the sawtooth
-//! amplitude V_2π (`[plan.calibration]`), whose result the run records in `run.json`.
+//! flyback pre-compensation (`[plan.flyback]`), the in-situ calibration of the sawtooth
+//! amplitude V_2π (`[plan.calibration]`) and the measurement of the flyback time that
+//! pre-compensates it (`[plan.flyback_calibration]`), whose results the run records in
+//! `run.json`.
 
 use serde::{Deserialize, Serialize};
 
@@ -96,4 +98,80 @@ impl AmplitudeResult {
     pub fn v_pi_v(&self) -> f64 {
         0.5 * self.v_2pi_vpp
     }
+}
+
+/// `[plan.flyback_calibration]`: before the equivalent steps (after the amplitude calibration,
+/// whose error would read as flyback), measure the generator's flyback time from the gyro's
+/// output alone and pre-compensate the run's ramp frequencies for it, as `[plan.flyback]`
+/// does for a configured one. `points` ramp frequencies, the equivalents of rates evenly
+/// spaced from `to_deg_s`/`points` to `to_deg_s`, as rising and as falling ramps, are set in
+/// ascending and then descending order (each twice), and the nominal gyro's model of the
+/// output, with gain, offset, linear drift and an even term fitted, gives t_f (see
+/// `rfog_station::flyback_calibration`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlybackCalibration {
+    /// Highest equivalent rate swept, °/s; default the plan's largest |rate| (the flyback's
+    /// deficit grows with the frequency).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_deg_s: Option<f64>,
+    /// Ramp frequencies swept, each as a rising and a falling ramp, each set twice.
+    #[serde(default = "default_flyback_points")]
+    pub points: usize,
+    /// Gyro time dropped after each frequency change, s; default the plan's `settle_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle_s: Option<f64>,
+    /// Gyro time recorded at each frequency, s; default the plan's `dwell_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dwell_s: Option<f64>,
+}
+
+fn default_flyback_points() -> usize {
+    8
+}
+
+/// One ramp frequency of the flyback calibration, as recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FlybackPoint {
+    /// Sweep: 1 ascending, 2 descending.
+    pub sweep: u32,
+    /// Equivalent rate of the frequency (uncompensated), °/s.
+    pub rate_deg_s: f64,
+    /// Ramp frequency set, Hz.
+    pub frequency_hz: f64,
+    /// Gyro time of the dwell's middle since the calibration began, s (for the drift term).
+    pub time_s: f64,
+    /// Mean output over the dwell.
+    pub mean: f64,
+    /// Standard deviation of the dwell's samples.
+    pub std: f64,
+    /// Samples in the dwell.
+    pub n: usize,
+}
+
+/// What the flyback calibration measured: `run.json`'s `flyback_calibration`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlybackResult {
+    /// The measured flyback time, s (what the run pre-compensates, when positive).
+    pub flyback_s: f64,
+    /// Its standard uncertainty, s: the fit's and the model's own, in quadrature.
+    pub u_flyback_s: f64,
+    /// The fit's part of it, s (its covariance, scaled by its residual scatter).
+    pub u_fit_flyback_s: f64,
+    /// The flyback the configuration states (`signal_generator.flyback_s`), s.
+    pub nominal_flyback_s: f64,
+    /// Sawtooth amplitude of the sweep, Vpp (the calibrated V_2π, if measured first).
+    pub amplitude_vpp: f64,
+    /// The fitted gain of the nominal model's output, output units per unit of the nominal
+    /// discriminant.
+    pub gain: f64,
+    /// The fitted linear drift of the output, output units per s.
+    pub drift_per_s: f64,
+    /// Residual standard deviation of the fit, output units.
+    pub residual_std: f64,
+    /// Mean standard error of the points' means (std/√n), output units: a residual scatter far
+    /// above it says the model misses something.
+    pub point_standard_error: f64,
+    /// Every frequency recorded, in order.
+    pub points: Vec<FlybackPoint>,
 }

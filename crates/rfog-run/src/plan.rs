@@ -188,6 +188,10 @@ pub struct Plan {
     /// (`[plan.calibration]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<crate::calibration::AmplitudeCalibration>,
+    /// Measurement of the flyback time before the equivalent steps, which the run then
+    /// pre-compensates (`[plan.flyback_calibration]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flyback_calibration: Option<crate::calibration::FlybackCalibration>,
     /// The bench (`[plan.bench]`): kept as TOML here and interpreted by the test station
     /// (`rfog-station`), so that reading a run needs no instrument code. Empty: the simulated bench.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
@@ -587,17 +591,12 @@ impl LoadedPlan {
                 setting.frequency_hz = set_hz;
                 return Ok(setting);
             }
-            // The nominal gyro's discriminant (the periodic steady state of the triangle's
-            // square-wave FM, sampled per round trip): what the test engineer knows of the ring.
-            let ring = self.config.resonator();
-            let deviation_hz = self.config.modulator.triangle_deviation_hz;
-            let half_period_round_trips =
-                (0.5 * ring.fsr_hz / self.config.modulator.triangle_frequency_hz).round() as u32;
+            let (fsr_hz, discriminant) = self.nominal_discriminant();
             setting.frequency_hz = rfog_physics::flyback::precompensated_frequency_hz(
                 setting.frequency_hz,
                 flyback_s,
-                ring.fsr_hz,
-                |x| ring.square_fm_demod_periodic(x, deviation_hz, half_period_round_trips.max(1)),
+                fsr_hz,
+                discriminant,
             )?;
             cache.lock().unwrap_or_else(|e| e.into_inner()).push((
                 ideal_hz,
@@ -606,6 +605,21 @@ impl LoadedPlan {
             ));
         }
         Ok(setting)
+    }
+
+    /// The nominal gyro's open-loop discriminant against the light's detuning, Hz (the periodic
+    /// steady state of the triangle's square-wave FM, sampled per round trip), and its ring's
+    /// free spectral range, Hz: what the test engineer knows of the ring, which the flyback
+    /// pre-compensation models the output with.
+    pub fn nominal_discriminant(&self) -> (f64, impl Fn(f64) -> f64 + Copy) {
+        let ring = self.config.resonator();
+        let deviation_hz = self.config.modulator.triangle_deviation_hz;
+        let half_period_round_trips =
+            ((0.5 * ring.fsr_hz / self.config.modulator.triangle_frequency_hz).round() as u32)
+                .max(1);
+        (ring.fsr_hz, move |x| {
+            ring.square_fm_demod_periodic(x, deviation_hz, half_period_round_trips)
+        })
     }
 
     /// The flyback time the plan pre-compensates, s (`None` without `[plan.flyback]`).
@@ -622,6 +636,61 @@ impl LoadedPlan {
         let mut plan = self.clone();
         plan.config.signal_generator.amplitude_vpp = Some(amplitude_vpp);
         plan
+    }
+
+    /// This plan pre-compensating a measured flyback of `flyback_s` (`[plan.flyback]` with it;
+    /// a negative measurement compensates nothing), with every rate's sawtooth checked against
+    /// the pre-compensation's reach and the generator's limits: what the sequencer runs after
+    /// a flyback calibration.
+    pub fn with_flyback(&self, flyback_s: f64) -> Result<LoadedPlan, PlanError> {
+        let mut plan = self.clone();
+        plan.plan.flyback = Some(crate::calibration::FlybackCompensation {
+            flyback_s: Some(flyback_s.max(0.0)),
+        });
+        let limits = plan.config.ramp_limits();
+        for &rate in &plan.plan.rates_deg_s {
+            let s = plan
+                .sawtooth_at(rate, plan.config.sawtooth_amplitude_vpp())
+                .map_err(|e| plan.invalid("flyback_calibration", format!("{rate} °/s: {e}")))?;
+            limits.check(&s).map_err(|e| {
+                plan.invalid(
+                    "flyback_calibration",
+                    format!("{rate} °/s pre-compensated: {e} (signal_generator.max_*)"),
+                )
+            })?;
+        }
+        Ok(plan)
+    }
+
+    /// This plan as a run with `record` ran it: at the V_2π its amplitude calibration measured
+    /// and pre-compensating the flyback its flyback calibration measured, if it has them.
+    pub fn as_recorded(&self, record: &crate::run_dir::RunRecord) -> Result<LoadedPlan, PlanError> {
+        let plan = match &record.calibration {
+            Some(c) => self.with_amplitude(c.v_2pi_vpp),
+            None => self.clone(),
+        };
+        match &record.flyback_calibration {
+            Some(f) => plan.with_flyback(f.flyback_s),
+            None => Ok(plan),
+        }
+    }
+
+    /// The equivalent rates whose ramp frequencies the flyback calibration sets, °/s, ascending
+    /// (each is set again in descending order): `points` from `to_deg_s`/`points` to `to_deg_s`,
+    /// and as many falling ramps at the same frequencies.
+    pub fn flyback_calibration_rates_deg_s(&self) -> Option<Vec<f64>> {
+        self.plan.flyback_calibration.map(|c| {
+            let top = c.to_deg_s.unwrap_or_else(|| {
+                self.plan
+                    .rates_deg_s
+                    .iter()
+                    .fold(0.0_f64, |m, r| m.max(r.abs()))
+            });
+            let positive = (1..=c.points).map(|i| top * i as f64 / c.points as f64);
+            let mut rates: Vec<f64> = positive.clone().rev().map(|r| -r).collect();
+            rates.extend(positive);
+            rates
+        })
     }
 
     /// The ramp frequency's rate of the amplitude calibration, °/s: the configured one, else the
@@ -662,6 +731,7 @@ impl LoadedPlan {
                     .map_err(|e| self.invalid("flyback", format!("{rate} °/s: {e}")))?;
             }
         }
+        self.validate_flyback_calibration()?;
         let Some(c) = p.calibration else {
             return Ok(());
         };
@@ -725,6 +795,80 @@ impl LoadedPlan {
                 format!(
                     "the sweep up to {widest:.3} Vpp at {rate} °/s: {e} (signal_generator.max_*)"
                 ),
+            )
+        })?;
+        Ok(())
+    }
+
+    /// `[plan.flyback_calibration]` against the drive, `[plan.flyback]` and the generator.
+    fn validate_flyback_calibration(&self) -> Result<(), PlanError> {
+        let p = &self.plan;
+        let Some(c) = p.flyback_calibration else {
+            return Ok(());
+        };
+        if !p.methods.contains(&Method::Equivalent) {
+            return Err(self.invalid(
+                "flyback_calibration",
+                "measures the sawtooth's flyback: the plan has no equivalent method".into(),
+            ));
+        }
+        if p.flyback.is_some() {
+            return Err(self.invalid(
+                "flyback_calibration",
+                "measures the flyback and pre-compensates the one it measured: drop \
+                 [plan.flyback] (which compensates a configured one)"
+                    .into(),
+            ));
+        }
+        let on_sensing = self.config.drive() == rfog_physics::Drive::Single
+            && self.config.modulator.single_ramp_direction == rfog_physics::Direction::Ccw;
+        if !on_sensing {
+            return Err(self.invalid(
+                "flyback_calibration",
+                "the flyback model is that of the ramp on the open-loop (sensing) direction: it \
+                 needs modulator.drive = \"single\" with single_ramp_direction = \"ccw\""
+                    .into(),
+            ));
+        }
+        if !(5..=101).contains(&c.points) {
+            return Err(self.invalid(
+                "flyback_calibration.points",
+                format!(
+                    "{} must be from 5 to 101 (the fit has four coefficients and each \
+                     frequency is set twice)",
+                    c.points
+                ),
+            ));
+        }
+        for (key, v) in [("settle_s", c.settle_s), ("dwell_s", c.dwell_s)] {
+            if let Some(v) = v {
+                if !(0.0..=1e4).contains(&v) {
+                    return Err(self.invalid(
+                        &format!("flyback_calibration.{key}"),
+                        format!("{v} must be from 0 to 10000 s"),
+                    ));
+                }
+            }
+        }
+        if self.samples_in(c.dwell_s.unwrap_or(p.dwell_s)) < 2 {
+            return Err(self.invalid(
+                "flyback_calibration.dwell_s",
+                "holds fewer than two samples".into(),
+            ));
+        }
+        let rates = self.flyback_calibration_rates_deg_s().unwrap_or_default();
+        let top = rates.last().copied().unwrap_or(0.0);
+        if !(top.is_finite() && top > 0.0) {
+            return Err(self.invalid(
+                "flyback_calibration.to_deg_s",
+                format!("{top} must be positive (rising ramps)"),
+            ));
+        }
+        let s = self.sawtooth_for(top);
+        self.config.ramp_limits().check(&s).map_err(|e| {
+            self.invalid(
+                "flyback_calibration",
+                format!("the sweep up to {top} °/s: {e} (signal_generator.max_*)"),
             )
         })?;
         Ok(())

@@ -130,6 +130,11 @@ pub struct RunRecord {
     /// with its uncertainty and the sweep. Written once it is done.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<crate::calibration::AmplitudeResult>,
+    /// What the plan's flyback calibration (`[plan.flyback_calibration]`) measured: the
+    /// flyback time the run pre-compensates, with its uncertainty and the sweep. Written once
+    /// it is done.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flyback_calibration: Option<crate::calibration::FlybackResult>,
 }
 
 /// What a step is.
@@ -154,8 +159,8 @@ pub enum StepPhase {
     Settle,
     /// Recorded for the plateau.
     Dwell,
-    /// The amplitude calibration's sweep before the equivalent steps (`[plan.calibration]`),
-    /// tagged with the first equivalent step.
+    /// A calibration's sweep before the equivalent steps (`[plan.calibration]`,
+    /// `[plan.flyback_calibration]`), tagged with the first equivalent step.
     Calibration,
 }
 
@@ -273,6 +278,20 @@ pub enum JournalEvent {
         u_v_2pi_vpp: f64,
         utc: String,
     },
+    /// One ramp frequency of the flyback calibration was recorded
+    /// (`[plan.flyback_calibration]`).
+    FlybackPoint {
+        #[serde(flatten)]
+        point: crate::calibration::FlybackPoint,
+        attempt: u32,
+        utc: String,
+    },
+    /// The flyback calibration's fit: the run's flyback time (also in `run.json`).
+    FlybackFit {
+        flyback_s: f64,
+        u_flyback_s: f64,
+        utc: String,
+    },
     /// Every step is done.
     Completed { utc: String },
 }
@@ -286,7 +305,8 @@ pub fn next_attempt(events: &[JournalEvent]) -> u32 {
             | JournalEvent::StepStarted { attempt, .. }
             | JournalEvent::StepDone { attempt, .. }
             | JournalEvent::StepRetried { attempt, .. }
-            | JournalEvent::CalibrationPoint { attempt, .. } => Some(*attempt),
+            | JournalEvent::CalibrationPoint { attempt, .. }
+            | JournalEvent::FlybackPoint { attempt, .. } => Some(*attempt),
             _ => None,
         })
         .max()

@@ -10,9 +10,10 @@
 
 use std::sync::atomic::AtomicBool;
 
+use rfog_physics::SawtoothSetting;
 use rfog_run::calibration::{AmplitudeResult, SweepPoint};
 use rfog_run::run_dir::{utc_now, JournalEvent, RunDir, RunRecord, SampleTag, StepPhase};
-use rfog_run::steps::step_list;
+use rfog_run::steps::{step_list, StepPlan};
 use rfog_run::{LoadedPlan, Method};
 
 use crate::sequencer::{check_interrupt, Bench, SequenceError};
@@ -33,11 +34,7 @@ pub fn calibrate_amplitude(
         .plan
         .calibration
         .expect("calibrate_amplitude is called for plans with [plan.calibration]");
-    // The sweep belongs to the first equivalent step (validated: there is one).
-    let step = step_list(plan)
-        .into_iter()
-        .find(|s| s.method == Method::Equivalent)
-        .expect("validated: the plan has equivalent steps");
+    let step = first_equivalent_step(plan);
     let station = |source| SequenceError::Station {
         step: step.index,
         source,
@@ -51,8 +48,6 @@ pub fn calibrate_amplitude(
         .expect("the plan has [plan.calibration]");
     let settle = plan.samples_in(c.settle_s.unwrap_or(plan.plan.settle_s));
     let dwell = plan.samples_in(c.dwell_s.unwrap_or(plan.plan.dwell_s));
-    let rate_hz = bench.gyro.sample_rate_hz();
-    let chunk = plan.samples_in(0.1).max(1);
     let nominal_vpp = plan.config.sawtooth_amplitude_vpp();
     let tag = SampleTag {
         step: step.index,
@@ -62,7 +57,6 @@ pub fn calibrate_amplitude(
         phase: StepPhase::Calibration,
         attempt,
     };
-    let mut buffer = Vec::with_capacity(chunk);
     let mut points: Vec<SweepPoint> = Vec::new();
     let mut centre_vpp = nominal_vpp;
     let mut frequency_hz = 0.0;
@@ -82,31 +76,14 @@ pub fn calibrate_amplitude(
                 .check(&setting)
                 .map_err(|e| fault(format!("{amplitude_vpp:.3} Vpp: {e}")))?;
             frequency_hz = setting.frequency_hz;
-            generator(bench, step.index)?
-                .apply(&setting)
-                .map_err(station)?;
-            let mut stale = Vec::new();
-            bench.gyro.drain(&mut stale).map_err(station)?;
-            run.record(&tag, &mut stale, rate_hz)?;
-            let mut stats = rfog_analysis::RunningStats::default();
-            for (total, keep) in [(settle, false), (dwell, true)] {
-                let mut got = 0;
-                while got < total {
-                    check_interrupt(interrupt, &step)?;
-                    let k = chunk.min(total - got);
-                    buffer.clear();
-                    bench.gyro.read(&mut buffer, k).map_err(station)?;
-                    if keep {
-                        buffer.iter().for_each(|s| stats.push(s.output));
-                    }
-                    run.record(&tag, &mut buffer, rate_hz)?;
-                    got += k;
-                }
-            }
-            // The amplitude must have held through the dwell.
-            generator(bench, step.index)?
-                .confirm(&setting)
-                .map_err(station)?;
+            let stats = record_setting(
+                bench,
+                run,
+                (&step, &tag),
+                &setting,
+                [settle, dwell],
+                interrupt,
+            )?;
             let point = SweepPoint {
                 pass,
                 amplitude_vpp,
@@ -173,8 +150,66 @@ pub fn calibrate_amplitude(
     Ok(result)
 }
 
+/// The step a calibration's sweep belongs to: the first equivalent one (validated: there is
+/// one).
+pub(crate) fn first_equivalent_step(plan: &LoadedPlan) -> StepPlan {
+    step_list(plan)
+        .into_iter()
+        .find(|s| s.method == Method::Equivalent)
+        .expect("validated: the plan has equivalent steps")
+}
+
+/// Sets `setting` on the generator and records `settle_dwell` samples of the gyro under
+/// `tag` (what arrived while setting it too), then confirms the setting held: the dwell's
+/// statistics.
+pub(crate) fn record_setting(
+    bench: &mut Bench,
+    run: &mut RunDir,
+    (step, tag): (&StepPlan, &SampleTag),
+    setting: &SawtoothSetting,
+    [settle, dwell]: [usize; 2],
+    interrupt: &AtomicBool,
+) -> Result<rfog_analysis::RunningStats, SequenceError> {
+    let station = |source| SequenceError::Station {
+        step: tag.step,
+        source,
+    };
+    let rate_hz = bench.gyro.sample_rate_hz();
+    let chunk = ((0.1 * rate_hz).round() as usize).max(1);
+    generator(bench, tag.step)?
+        .apply(setting)
+        .map_err(station)?;
+    let mut stale = Vec::new();
+    bench.gyro.drain(&mut stale).map_err(station)?;
+    run.record(tag, &mut stale, rate_hz)?;
+    let mut stats = rfog_analysis::RunningStats::default();
+    let mut buffer = Vec::with_capacity(chunk);
+    for (total, keep) in [(settle, false), (dwell, true)] {
+        let mut got = 0;
+        while got < total {
+            check_interrupt(interrupt, step)?;
+            let k = chunk.min(total - got);
+            buffer.clear();
+            bench.gyro.read(&mut buffer, k).map_err(station)?;
+            if keep {
+                buffer.iter().for_each(|s| stats.push(s.output));
+            }
+            run.record(tag, &mut buffer, rate_hz)?;
+            got += k;
+        }
+    }
+    // The setting must have held through the dwell.
+    generator(bench, tag.step)?
+        .confirm(setting)
+        .map_err(station)?;
+    Ok(stats)
+}
+
 /// The bench's generator, or the fault that it has none.
-fn generator(bench: &mut Bench, step: usize) -> Result<&mut Box<dyn RampSource>, SequenceError> {
+pub(crate) fn generator(
+    bench: &mut Bench,
+    step: usize,
+) -> Result<&mut Box<dyn RampSource>, SequenceError> {
     bench
         .generator
         .as_mut()

@@ -51,6 +51,7 @@ pub mod bench_spec;
 pub mod calibration;
 pub mod emulator;
 mod error;
+pub mod flyback_calibration;
 pub mod frame;
 pub mod gyro;
 pub mod runner;

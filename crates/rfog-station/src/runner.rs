@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 
 use crate::calibration::calibrate_amplitude;
 use crate::error::StationError;
+use crate::flyback_calibration::calibrate_flyback;
 use crate::sequencer::{run_steps, Bench, Progress, SequenceError};
 use rfog_run::plan::{sha256_hex, PlanError};
 use rfog_run::run_dir::{
@@ -73,6 +74,7 @@ pub fn new_run(
         sample_rate_hz: bench.gyro.sample_rate_hz(),
         instruments,
         calibration: None,
+        flyback_calibration: None,
     };
     let mut run = RunDir::create(&dir, &plan_toml, &record)?;
     run.journal(&JournalEvent::RunStarted {
@@ -90,8 +92,10 @@ pub fn new_run(
 }
 
 /// The plan the steps run: with `[plan.calibration]`, the sawtooth amplitude measured now (or
-/// already in the run's record, on a resume). A calibration that fails is journaled as the
-/// run's abort, with the outputs off.
+/// already in the run's record, on a resume), and with `[plan.flyback_calibration]` (after the
+/// amplitude, whose error would read as flyback) the flyback measured now or recorded,
+/// pre-compensated. A calibration that fails is journaled as the run's abort, with the outputs
+/// off.
 fn calibrated(
     plan: &LoadedPlan,
     bench: &mut Bench,
@@ -100,32 +104,48 @@ fn calibrated(
     attempt: u32,
     interrupt: &AtomicBool,
 ) -> Result<LoadedPlan, SequenceError> {
-    if let Some(done) = &record.calibration {
-        return Ok(plan.with_amplitude(done.v_2pi_vpp));
-    }
-    if plan.plan.calibration.is_none() {
-        return Ok(plan.clone());
-    }
-    match calibrate_amplitude(plan, bench, run, record, attempt, interrupt) {
-        Ok(result) => Ok(plan.with_amplitude(result.v_2pi_vpp)),
-        Err(e) => {
-            let outputs_off = bench.safe_off();
-            let step = match &e {
-                SequenceError::Station { step, .. }
-                | SequenceError::Calibration { step, .. }
-                | SequenceError::Interrupted { step }
-                | SequenceError::InputLost { step, .. } => Some(*step),
-                SequenceError::RunDir(_) | SequenceError::NotSafe => None,
+    let result = (|| {
+        let mut plan = match &record.calibration {
+            Some(done) => plan.with_amplitude(done.v_2pi_vpp),
+            None if plan.plan.calibration.is_some() => {
+                let result = calibrate_amplitude(plan, bench, run, record, attempt, interrupt)?;
+                plan.with_amplitude(result.v_2pi_vpp)
+            }
+            None => plan.clone(),
+        };
+        if plan.plan.flyback_calibration.is_some() {
+            let flyback_s = match &record.flyback_calibration {
+                Some(done) => done.flyback_s,
+                None => calibrate_flyback(&plan, bench, run, record, attempt, interrupt)?.flyback_s,
             };
-            run.journal(&JournalEvent::Aborted {
-                step,
-                reason: e.to_string(),
-                outputs_off,
-                utc: utc_now(),
-            })?;
-            Err(e)
+            let step = crate::calibration::first_equivalent_step(&plan).index;
+            plan = plan
+                .with_flyback(flyback_s)
+                .map_err(|e| SequenceError::FlybackCalibration {
+                    step,
+                    reason: e.to_string(),
+                })?;
         }
-    }
+        Ok(plan)
+    })();
+    result.or_else(|e| {
+        let outputs_off = bench.safe_off();
+        let step = match &e {
+            SequenceError::Station { step, .. }
+            | SequenceError::Calibration { step, .. }
+            | SequenceError::FlybackCalibration { step, .. }
+            | SequenceError::Interrupted { step }
+            | SequenceError::InputLost { step, .. } => Some(*step),
+            SequenceError::RunDir(_) | SequenceError::NotSafe => None,
+        };
+        run.journal(&JournalEvent::Aborted {
+            step,
+            reason: e.to_string(),
+            outputs_off,
+            utc: utc_now(),
+        })?;
+        Err(e)
+    })
 }
 
 /// Creates a new, empty run directory `NAME` (or `NAME-2`, `NAME-3`, ...) under `runs_dir`.

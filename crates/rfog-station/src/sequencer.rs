@@ -131,6 +131,9 @@ pub enum SequenceError {
     /// The amplitude calibration (`[plan.calibration]`) found no V_2π.
     #[error("step {step}: calibration of the sawtooth amplitude: {reason}")]
     Calibration { step: usize, reason: String },
+    /// The flyback calibration (`[plan.flyback_calibration]`) found no flyback time.
+    #[error("step {step}: calibration of the flyback time: {reason}")]
+    FlybackCalibration { step: usize, reason: String },
     /// The run directory could not be written.
     #[error(transparent)]
     RunDir(#[from] RunDirError),
