@@ -3,8 +3,10 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use rfog_budget::{run_budget, BudgetOptions};
+use rfog_config::{GyroConfig, Uncertainty, UncertaintyDistribution, UncertaintySource};
 use rfog_report::format::{fixed, significant};
 use rfog_run::budget::{MethodBudget, RunBudget};
+use rfog_run::run_dir::RunRecord;
 use rfog_run::Method;
 
 use crate::common::{print_json, print_table, ConfigArgs};
@@ -237,17 +239,13 @@ pub struct BudgetJob(std::thread::JoinHandle<Result<RunBudget, rfog_budget::Budg
 impl BudgetJob {
     /// Starts the budget of `plan`'s methods and rates on its own thread (it needs only the
     /// configuration, and its twin runs take a few seconds of the second core); `None` when
-    /// the configuration has no `[uncertainty]`.
-    pub fn start(plan: &rfog_run::LoadedPlan) -> Option<Self> {
+    /// the configuration has no `[uncertainty]`. With `record`, the budget is that of the run
+    /// as it ran: a V_2π its amplitude calibration measured replaces the datasheet V_π (with
+    /// the calibration's uncertainty), and a flyback its flyback calibration measured is the
+    /// one pre-compensated (with the calibration's uncertainty).
+    pub fn start(plan: &rfog_run::LoadedPlan, record: Option<&RunRecord>) -> Option<Self> {
         plan.config.uncertainty.as_ref()?;
-        let mut config = plan.config.clone();
-        // A pre-compensated flyback (`[plan.flyback]`) leaves only the difference between the
-        // configured flyback and the one compensated for: budgeting the configured flyback's
-        // whole deficit would correct K for it a second time.
-        if let Some(compensated_s) = plan.compensated_flyback_s() {
-            let sg = &mut config.signal_generator;
-            sg.flyback_s = (sg.flyback_s - compensated_s).max(0.0);
-        }
+        let config = budget_config(plan, record);
         let options = BudgetOptions {
             rates_deg_s: plan.plan.rates_deg_s.clone(),
             methods: plan.plan.methods.clone(),
@@ -272,6 +270,43 @@ impl BudgetJob {
             Err(_) => eprintln!("rfog: budget: its thread panicked; the results have no budget"),
         }
     }
+}
+
+/// The configuration the budget of a run of `plan` takes, with what `record`'s calibrations
+/// measured in place of the configured values.
+fn budget_config(plan: &rfog_run::LoadedPlan, record: Option<&RunRecord>) -> GyroConfig {
+    let measured = |u: f64| Uncertainty {
+        u,
+        source: UncertaintySource::Measured,
+        distribution: UncertaintyDistribution::Normal,
+    };
+    let mut config = plan.config.clone();
+    let mut compensated_s = plan.compensated_flyback_s();
+    if let Some(r) = record {
+        if let Some(c) = &r.calibration {
+            config.modulator.v_pi_v = c.v_pi_v();
+            config.signal_generator.amplitude_vpp = Some(c.v_2pi_vpp);
+            if let Some(u) = config.uncertainty.as_mut() {
+                u.v_pi_v = measured(0.5 * c.u_v_2pi_vpp);
+            }
+        }
+        if let Some(f) = &r.flyback_calibration {
+            // The flyback is the one measured, and compensated: what is left is its uncertainty.
+            config.signal_generator.flyback_s = f.flyback_s.max(0.0);
+            compensated_s = Some(f.flyback_s.max(0.0));
+            if let Some(u) = config.uncertainty.as_mut() {
+                u.flyback_s = measured(f.u_flyback_s);
+            }
+        }
+    }
+    // A pre-compensated flyback leaves only the difference between the configured flyback and
+    // the one compensated for: budgeting the configured flyback's whole deficit would correct
+    // K for it a second time.
+    if let Some(compensated_s) = compensated_s {
+        let sg = &mut config.signal_generator;
+        sg.flyback_s = (sg.flyback_s - compensated_s).max(0.0);
+    }
+    config
 }
 
 /// Prints each method's K with its stated uncertainty and the methods' En number.

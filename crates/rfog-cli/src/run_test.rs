@@ -66,10 +66,72 @@ struct ProgressPrinter {
     history: Option<PathBuf>,
     /// The run directory's lock, taken while the run holds it and kept to the last file.
     lock: Option<RunLock>,
+    /// The run's budget: running, or waiting for the plan's calibrations.
+    budget: RunBudgetJob,
+}
+
+/// The budget beside a run: started at once for a plan without calibrations, else once the
+/// run has recorded what they measured (the budget takes the measured V_2π and flyback).
+enum RunBudgetJob {
+    /// No budget (no `[uncertainty]`, or one already in the run directory).
+    None,
+    /// Waiting for the calibrations of this plan.
+    Pending(Box<LoadedPlan>),
+    /// Computing.
+    Running(BudgetJob),
+}
+
+impl RunBudgetJob {
+    /// The budget of `plan` for the run in `dir` (if it has begun): started now if the plan
+    /// calibrates nothing or the record has every calibration it asks for, else pending.
+    fn start(plan: &LoadedPlan, dir: Option<&Path>) -> Self {
+        let record = dir.and_then(|d| rfog_run::run_dir::read_record(d).ok());
+        let p = &plan.plan;
+        let calibrated = |r: &rfog_run::RunRecord| {
+            (p.calibration.is_none() || r.calibration.is_some())
+                && (p.flyback_calibration.is_none() || r.flyback_calibration.is_some())
+        };
+        let waits = p.calibration.is_some() || p.flyback_calibration.is_some();
+        match record {
+            _ if plan.config.uncertainty.is_none() => RunBudgetJob::None,
+            Some(r) if calibrated(&r) => {
+                BudgetJob::start(plan, Some(&r)).map_or(RunBudgetJob::None, RunBudgetJob::Running)
+            }
+            _ if waits => RunBudgetJob::Pending(Box::new(plan.clone())),
+            _ => BudgetJob::start(plan, None).map_or(RunBudgetJob::None, RunBudgetJob::Running),
+        }
+    }
+
+    /// Starts a pending budget once the run in `dir` has its calibrations.
+    fn poll(&mut self, dir: &Path) {
+        if let RunBudgetJob::Pending(plan) = self {
+            let next = RunBudgetJob::start(plan, Some(dir));
+            if !matches!(next, RunBudgetJob::Pending(_)) {
+                *self = next;
+            }
+        }
+    }
+
+    /// Waits for the budget (starting a pending one with what the run recorded) and writes it
+    /// into `dir`.
+    fn finish(self, dir: &Path) {
+        let job = match self {
+            RunBudgetJob::None => None,
+            RunBudgetJob::Running(job) => Some(job),
+            RunBudgetJob::Pending(plan) => {
+                let record = rfog_run::run_dir::read_record(dir).ok();
+                BudgetJob::start(&plan, record.as_ref())
+            }
+        };
+        if let Some(job) = job {
+            job.finish(dir);
+        }
+    }
 }
 
 impl Progress for ProgressPrinter {
     fn journaled(&mut self, dir: &Path) {
+        self.budget.poll(dir);
         if self.lock.is_none() {
             match lock_run_dir(dir) {
                 Ok(lock) => self.lock = Some(lock),
@@ -151,10 +213,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         live: std::io::stderr().is_terminal(),
         history: None,
         lock: None,
+        budget: RunBudgetJob::None,
     };
     let mut transfer = None;
-    // The budget runs beside the run, on its own thread (it needs only the configuration).
-    let mut budget = None;
     let outcome = match &args.resume {
         Some(dir) => {
             // One writer per run, and the whole journal must read, before anything else.
@@ -163,7 +224,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
             let (plan, _) = stored_plan(dir)?;
             progress.history = history_db(&plan, args.db.as_deref());
             if !dir.join(rfog_run::budget::BUDGET_FILE).exists() {
-                budget = BudgetJob::start(&plan);
+                progress.budget = RunBudgetJob::start(&plan, Some(dir));
             }
             if events
                 .iter()
@@ -194,7 +255,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
                     &plan.plan.methods,
                 )?);
             }
-            budget = BudgetJob::start(&plan);
+            // The budget runs beside the run, on its own thread (it needs only the
+            // configuration, and what the calibrations measure).
+            progress.budget = RunBudgetJob::start(&plan, None);
             let runs_dir = args.runs_dir.clone().unwrap_or_else(|| plan.runs_dir());
             let mut bench = bench_for(&plan, 1)?;
             new_run(&plan, &mut bench, &runs_dir, &mut progress, &interrupt)
@@ -206,8 +269,9 @@ pub fn run(args: &TestArgs) -> Result<()> {
         Err(RunError::Stopped { dir, .. }) => Some(dir.clone()),
         Err(_) => None,
     };
-    if let (Some(job), Some(d)) = (budget, dir.as_deref()) {
-        job.finish(d);
+    let budget = std::mem::replace(&mut progress.budget, RunBudgetJob::None);
+    if let Some(d) = dir.as_deref() {
+        budget.finish(d);
     }
     let results = dir
         .as_deref()
@@ -230,6 +294,17 @@ fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
         println!(
             "sawtooth amplitude calibrated: V_2π = {:.4} ± {:.4} Vpp (nominal {:.2} Vpp, swept at {:.1} Hz)",
             c.v_2pi_vpp, c.u_v_2pi_vpp, c.nominal_vpp, c.frequency_hz
+        );
+    }
+    if let Ok(Some(f)) = rfog_run::run_dir::read_record(dir).map(|r| r.flyback_calibration) {
+        println!(
+            "flyback measured: t_f = {:.2} ± {:.2} ns (configured {:.2} ns; {} frequencies, \
+             residual {:.3} of the points' standard error); pre-compensated",
+            f.flyback_s * 1e9,
+            f.u_flyback_s * 1e9,
+            f.nominal_flyback_s * 1e9,
+            f.points.len() / 2,
+            f.residual_std / f.point_standard_error
         );
     }
     let results = match write_results(dir) {

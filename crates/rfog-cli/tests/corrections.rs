@@ -379,6 +379,36 @@ fn v_2pi_calibration_recovers_the_scale_factor_of_a_correct_v_pi() {
     assert_eq!(swept, 2 * 9 * 70, "settle and dwell of every amplitude");
     assert_eq!(c["points"].as_array().unwrap().len(), 18);
     assert!(c["nominal_vpp"].as_f64().unwrap() == 13.68);
+    // The run's budget is that of the measured V_2π (started once the calibration is done),
+    // the uncalibrated run's that of the datasheet V_π.
+    let v_pi_input = |dir: &Path| {
+        let r = json(&dir.join("results.json"));
+        let m = r["budget"]["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["method"] == "equivalent")
+            .unwrap()
+            .clone();
+        m["scale_factor_ppm"]["contributions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == "v_pi_v")
+            .unwrap()
+            .clone()
+    };
+    let measured = v_pi_input(&dirs[2]);
+    assert_eq!(measured["value"].as_f64().unwrap(), 0.5 * v_2pi);
+    assert_eq!(
+        measured["standard_uncertainty"].as_f64().unwrap(),
+        0.5 * u_v_2pi
+    );
+    assert_eq!(measured["source"], "measured");
+    let datasheet = v_pi_input(&dirs[1]);
+    assert_eq!(datasheet["value"].as_f64().unwrap(), 6.84);
+    assert_eq!(datasheet["source"], "datasheet");
+    assert!(datasheet["standard_uncertainty"].as_f64().unwrap() > 0.05);
 }
 
 #[test]
