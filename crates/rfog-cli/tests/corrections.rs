@@ -475,6 +475,27 @@ fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
         u_corr / k_corr < 100e-6,
         "a stated uncertainty that can back 100 ppm"
     );
+    // The transfer's statistics are the runs' stated ones (results.json), not a rule of its own.
+    let stated_ppm = |dir: &Path, method: &str| {
+        method_results(dir, method)["uncertainty"]["statistical_ppm"]
+            .as_f64()
+            .unwrap()
+    };
+    let relative =
+        |u: &str, k: &str| correction[u].as_f64().unwrap() / correction[k].as_f64().unwrap() * 1e6;
+    let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-9;
+    assert!(close(
+        relative("u_k_equivalent", "k_equivalent"),
+        stated_ppm(&dirs[0], "equivalent")
+    ));
+    let t = &correction["transfer"];
+    for (u, k, method) in [
+        ("u_k_turntable", "k_turntable", "turntable"),
+        ("u_k_equivalent", "k_equivalent", "equivalent"),
+    ] {
+        let ppm = t[u].as_f64().unwrap() / t[k].as_f64().unwrap() * 1e6;
+        assert!(close(ppm, stated_ppm(&both, method)), "{method}: {ppm}");
+    }
     let source = &correction["transfer"]["run_name"];
     assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
     assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);

@@ -3,17 +3,16 @@
 //! corrected by it (K·c, uncertainties combined), so the sawtooth alone gives the table's scale
 //! factor (in a thermal chamber, beyond a table's rate limit).
 //!
-//! The uncertainties are the runs' own statistics: each group's K from its plateaus' standard
-//! errors (std/√n) through the least-squares slope; the run's K is the mean over groups, with the
-//! larger of the propagated one and the groups' standard error of the mean (which also holds any
-//! drift between groups). Systematic terms (the error budget) are not in them.
+//! The uncertainties are the runs' own statistics, as their results state them
+//! ([`rfog_run::results::statistical_ppm`]): the spread of K over the groups over √groups, or
+//! the one group's fit standard error. Systematic terms (the error budget) are not in them.
 
 use std::path::Path;
 
 use rusqlite::{params, OptionalExtension};
 use serde::{Deserialize, Serialize};
 
-use rfog_run::results::{GroupResults, MethodResults, RunResults};
+use rfog_run::results::{MethodResults, RunResults};
 use rfog_run::Method;
 
 use crate::{History, HistoryError, Result, RunId};
@@ -52,53 +51,16 @@ pub struct ScaleFactorEstimate {
     pub u_k: f64,
 }
 
-/// Statistical standard uncertainty of one group's K from its plateaus' standard errors.
-fn group_u_k(g: &GroupResults) -> f64 {
-    let n = g.plateaus.len() as f64;
-    let mean = g.plateaus.iter().map(|p| p.rate_deg_s).sum::<f64>() / n;
-    let sxx: f64 = g
-        .plateaus
-        .iter()
-        .map(|p| (p.rate_deg_s - mean).powi(2))
-        .sum();
-    g.plateaus
-        .iter()
-        .map(|p| ((p.rate_deg_s - mean) * p.std / (p.n.max(1) as f64).sqrt() / sxx).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
-/// A method's K and its statistical standard uncertainty (see the module notes); `None`
-/// without groups.
+/// A method's K (the mean over its groups) and its statistical standard uncertainty: the run's
+/// own ([`rfog_run::results::statistical_ppm`], what its stated uncertainty holds), so u(c) and
+/// the run's stated statistics agree; `None` without groups or without a finite uncertainty.
 pub fn scale_factor_estimate(m: &MethodResults) -> Option<ScaleFactorEstimate> {
-    let groups = m.groups.len();
-    if groups == 0 {
+    if m.groups.is_empty() {
         return None;
     }
-    let g = groups as f64;
-    let k = m.groups.iter().map(|r| r.fit.scale_factor).sum::<f64>() / g;
-    let propagated = m
-        .groups
-        .iter()
-        .map(|r| group_u_k(r).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / g;
-    let between = if groups >= 2 {
-        let s2 = m
-            .groups
-            .iter()
-            .map(|r| (r.fit.scale_factor - k).powi(2))
-            .sum::<f64>()
-            / (g - 1.0);
-        (s2 / g).sqrt()
-    } else {
-        0.0
-    };
-    Some(ScaleFactorEstimate {
-        k,
-        u_k: propagated.max(between),
-    })
+    let k = m.average.scale_factor;
+    let u_k = 1e-6 * rfog_run::results::statistical_ppm(m) * k.abs();
+    (k.is_finite() && u_k.is_finite()).then_some(ScaleFactorEstimate { k, u_k })
 }
 
 /// The transfer coefficient of a run's results, when it has both methods: (c, u(c), K_t, K_e).

@@ -336,18 +336,31 @@ fn analyse_steps(
 }
 
 /// Statistical standard uncertainty of a method's mean K, ppm: the spread of K over the groups
-/// over √groups (two groups or more), else the one fit's standard error.
-fn statistical_ppm(results: &MethodResults) -> f64 {
+/// over √groups (two groups or more), else the one group's plateau scatter propagated through
+/// the slope (each mean's standard error std/√n: the fit's residuals would count the output's
+/// nonlinearity, which repeats and is no statistics of K). The stated uncertainty's statistics
+/// and the transfer coefficient's (rfog-history) are this.
+pub fn statistical_ppm(results: &MethodResults) -> f64 {
     let k = results.average.scale_factor.abs();
-    let u = match &results.repeatability {
-        Some(r) => r.scale_factor_std / (r.groups as f64).sqrt(),
-        None => results
-            .groups
-            .first()
-            .and_then(|g| g.fit.scale_factor_std)
-            .unwrap_or(f64::NAN),
+    let u = match (&results.repeatability, results.groups.first()) {
+        (Some(r), _) => r.scale_factor_std / (r.groups as f64).sqrt(),
+        (None, Some(g)) => plateau_u_k(&g.plateaus),
+        (None, None) => f64::NAN,
     };
     1e6 * u / k
+}
+
+/// Standard uncertainty of a least-squares slope through `plateaus` from their means' standard
+/// errors: √Σ((x_i - x̄)·s_i/Sxx)², s_i = std_i/√n_i.
+fn plateau_u_k(plateaus: &[Plateau]) -> f64 {
+    let n = plateaus.len() as f64;
+    let mean = plateaus.iter().map(|p| p.rate_deg_s).sum::<f64>() / n;
+    let sxx: f64 = plateaus.iter().map(|p| (p.rate_deg_s - mean).powi(2)).sum();
+    plateaus
+        .iter()
+        .map(|p| ((p.rate_deg_s - mean) * p.std / (p.n.max(1) as f64).sqrt() / sxx).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn analyse_method(
