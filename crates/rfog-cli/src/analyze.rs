@@ -60,6 +60,15 @@ pub struct AnalyzeArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// For a run's samples.csv: correct its equivalent K by the transfer coefficient of a
+    /// both-methods run of the gyro, as `rfog test --transfer` does (`auto` or that run's
+    /// directory name or history id); writes the run's transfer.json.
+    #[arg(long, value_name = "auto|RUN_ID")]
+    transfer: Option<String>,
+    /// History database the transfer is looked up in (default: the run's plan's history_db,
+    /// else the user's rfog history).
+    #[arg(long, value_name = "PATH", requires = "transfer")]
+    db: Option<PathBuf>,
 }
 
 /// How a stepped-rate log is read and its plateaus taken (shared with `rfog linearize`).
@@ -559,8 +568,19 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                     file.display()
                 );
             }
-            return crate::analyze_run::analyze(dir, args.format);
+            return crate::analyze_run::analyze(
+                dir,
+                args.format,
+                args.transfer.as_deref(),
+                args.db.as_deref(),
+            );
         }
+    }
+    if args.transfer.is_some() {
+        bail!(
+            "--transfer corrects a run's equivalent K: give the run directory's samples.csv \
+             (RUN_DIR/samples.csv)"
+        );
     }
     let compensation = args
         .linearize

@@ -15,9 +15,29 @@ pub fn run_dir_of(path: &Path) -> Option<&Path> {
     (is_samples && dir.join(rfog_run::run_dir::RUN_FILE).is_file()).then_some(dir)
 }
 
-/// Analyses the run in `dir` from its samples and prints K and NL per method and group.
-pub fn analyze(dir: &Path, format: Format) -> Result<()> {
+/// Analyses the run in `dir` from its samples and prints K and NL per method and group; with
+/// `transfer`, corrects its equivalent K by that transfer from the history at `db` (else the
+/// plan's or the user's) and writes `transfer.json`, as `rfog test --transfer` does.
+pub fn analyze(
+    dir: &Path,
+    format: Format,
+    transfer: Option<&str>,
+    db: Option<&Path>,
+) -> Result<()> {
     let results = rfog_run::analyse_samples(dir)?;
+    let transfer = match transfer {
+        Some(source) => {
+            let (plan, _) = rfog_run::stored_plan(dir)?;
+            let db = crate::run_test::history_db(&plan, db);
+            Some(crate::transfer::look_up(
+                source,
+                db.as_deref(),
+                &plan.config.gyro.serial,
+                &plan.plan.methods,
+            )?)
+        }
+        None => None,
+    };
     match format {
         Format::Json => print_json(&results.methods),
         Format::Table | Format::Csv => {
@@ -42,6 +62,9 @@ pub fn analyze(dir: &Path, format: Format) -> Result<()> {
             );
             print_table(&["method", "group", "K", "NL %", "plateaus"], &rows);
         }
+    }
+    if let Some(t) = &transfer {
+        crate::transfer::apply(dir, &results, t)?;
     }
     Ok(())
 }

@@ -333,7 +333,7 @@ fn finish(dir: &Path, db: Option<&Path>) -> Option<RunResults> {
 }
 
 /// The history database: `--db`, else the plan's `history_db`, else the user's default.
-fn history_db(plan: &LoadedPlan, db: Option<&Path>) -> Option<PathBuf> {
+pub(crate) fn history_db(plan: &LoadedPlan, db: Option<&Path>) -> Option<PathBuf> {
     db.map(Path::to_path_buf)
         .or_else(|| match &plan.plan.history_db {
             Some(p) if p.is_relative() => Some(plan.base_dir.join(p)),

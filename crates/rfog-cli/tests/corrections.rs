@@ -496,6 +496,22 @@ fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
         let ppm = t[u].as_f64().unwrap() / t[k].as_f64().unwrap() * 1e6;
         assert!(close(ppm, stated_ppm(&both, method)), "{method}: {ppm}");
     }
+    // Re-analysing the run with the same transfer gives the same transfer.json.
+    std::fs::remove_file(dirs[0].join("transfer.json")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .arg("analyze")
+        .arg(dirs[0].join("samples.csv"))
+        .args(["--transfer", "auto", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(
+        text(&out).contains("transfer-corrected K"),
+        "{}",
+        text(&out)
+    );
+    assert_eq!(json(&dirs[0].join("transfer.json")), correction);
     let source = &correction["transfer"]["run_name"];
     assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
     assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);
