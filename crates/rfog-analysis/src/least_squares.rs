@@ -1,5 +1,5 @@
 //! Linear least squares with the coefficients' covariance, by Householder QR (the linearization's
-//! solver, [`crate::linearize`]): the polynomial of [`crate::peak`] and the flyback calibration's
+//! solver, [`crate::linearize`]): the polynomial of [`mod@crate::peak`] and the flyback calibration's
 //! model fit go through it.
 
 use crate::error::{AnalysisError, Result};
