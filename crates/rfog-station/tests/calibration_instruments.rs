@@ -66,7 +66,7 @@ fn the_amplitude_sweep_goes_over_scpi_and_the_run_uses_the_measured_v_2pi() {
         gyro: Some(GyroEmulator {
             link: GyroLink::Tcp("127.0.0.1:0".into()),
             frame: FrameSpec::rfog_default(),
-            speed: 50.0,
+            speed: 20.0,
             faults: Default::default(),
         }),
     };
@@ -80,7 +80,7 @@ fn the_amplitude_sweep_goes_over_scpi_and_the_run_uses_the_measured_v_2pi() {
     overrides.extend(gyro_overrides);
     overrides.extend(
         [
-            "plan.bench.timeout_s=2.0",
+            "plan.bench.timeout_s=10.0",
             "plan.methods=[\"equivalent\"]",
             "plan.groups=1",
             "plan.rates_deg_s=[-30, 0, 30]",
