@@ -87,8 +87,11 @@ fn the_amplitude_sweep_goes_over_scpi_and_the_run_uses_the_measured_v_2pi() {
             "plan.settle_s=0.2",
             "plan.dwell_s=0.5",
             "plan.static_before_s=0",
-            "plan.calibration.points=7",
-            "plan.calibration.dwell_s=1.0",
+            // The emulated gyro streams in real time, so which samples each amplitude gets
+            // varies from run to run: a sweep with a wide margin (u about a tenth of a step).
+            "plan.calibration.rate_deg_s=50",
+            "plan.calibration.points=9",
+            "plan.calibration.dwell_s=3.0",
             "plan.calibration.settle_s=0.2",
         ]
         .map(String::from),
@@ -103,7 +106,7 @@ fn the_amplitude_sweep_goes_over_scpi_and_the_run_uses_the_measured_v_2pi() {
         c.u_v_2pi_vpp,
         2.0 * true_v_pi_v
     );
-    assert_eq!(c.points.len(), 2 * 7);
+    assert_eq!(c.points.len(), 2 * 9);
     assert!(
         (c.v_2pi_vpp - 2.0 * true_v_pi_v).abs() < 3.0 * c.u_v_2pi_vpp,
         "{c:?}"
