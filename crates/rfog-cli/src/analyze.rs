@@ -69,6 +69,9 @@ pub struct AnalyzeArgs {
     /// else the user's rfog history).
     #[arg(long, value_name = "PATH", requires = "transfer")]
     db: Option<PathBuf>,
+    /// Refuse a transfer older than this many days (default: any age; the age is printed).
+    #[arg(long, value_name = "DAYS", requires = "transfer")]
+    transfer_max_age_days: Option<f64>,
 }
 
 /// How a stepped-rate log is read and its plateaus taken (shared with `rfog linearize`).
@@ -573,6 +576,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                 args.format,
                 args.transfer.as_deref(),
                 args.db.as_deref(),
+                args.transfer_max_age_days,
             );
         }
     }

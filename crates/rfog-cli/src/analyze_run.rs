@@ -17,12 +17,14 @@ pub fn run_dir_of(path: &Path) -> Option<&Path> {
 
 /// Analyses the run in `dir` from its samples and prints K and NL per method and group; with
 /// `transfer`, corrects its equivalent K by that transfer from the history at `db` (else the
-/// plan's or the user's) and writes `transfer.json`, as `rfog test --transfer` does.
+/// plan's or the user's; refused beyond `max_age_days`) and writes `transfer.json`, as
+/// `rfog test --transfer` does.
 pub fn analyze(
     dir: &Path,
     format: Format,
     transfer: Option<&str>,
     db: Option<&Path>,
+    max_age_days: Option<f64>,
 ) -> Result<()> {
     let results = rfog_run::analyse_samples(dir)?;
     let transfer = match transfer {
@@ -34,6 +36,7 @@ pub fn analyze(
                 db.as_deref(),
                 &plan.config.gyro.serial,
                 &plan.plan.methods,
+                max_age_days,
             )?)
         }
         None => None,

@@ -53,6 +53,9 @@ pub struct TestArgs {
     /// run's directory name or history id.
     #[arg(long, value_name = "auto|RUN_ID", conflicts_with = "resume")]
     transfer: Option<String>,
+    /// Refuse a transfer older than this many days (default: any age; the age is printed).
+    #[arg(long, value_name = "DAYS", requires = "transfer")]
+    transfer_max_age_days: Option<f64>,
     /// Print only the results.
     #[arg(long, short)]
     quiet: bool,
@@ -253,6 +256,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
                     progress.history.as_deref(),
                     &plan.config.gyro.serial,
                     &plan.plan.methods,
+                    args.transfer_max_age_days,
                 )?);
             }
             // The budget runs beside the run, on its own thread (it needs only the

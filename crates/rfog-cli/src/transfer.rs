@@ -17,6 +17,7 @@ pub fn look_up(
     db: Option<&Path>,
     serial: &str,
     methods: &[Method],
+    max_age_days: Option<f64>,
 ) -> Result<Transfer> {
     if !methods.contains(&Method::Equivalent) {
         bail!("--transfer corrects the equivalent input's K: the plan has no equivalent method");
@@ -24,11 +25,20 @@ pub fn look_up(
     let Some(db) = db else {
         bail!("--transfer needs the history (set --db, plan.history_db or HOME)");
     };
-    Ok(find_transfer(
-        db,
-        serial,
-        &rfog_history::TransferSource::parse(source),
-    )?)
+    let transfer = find_transfer(db, serial, &rfog_history::TransferSource::parse(source))?;
+    if let Some(max_days) = max_age_days {
+        let age_s = rfog_history::transfer_age_s(&transfer, &rfog_run::run_dir::utc_now());
+        if !(age_s <= max_days * 86_400.0) {
+            bail!(
+                "--transfer: the transfer of run {} ({}) is {}, more than --transfer-max-age-days \
+                 {max_days}: calibrate against the table again",
+                transfer.run_name,
+                transfer.started_at,
+                age_text(age_s)
+            );
+        }
+    }
+    Ok(transfer)
 }
 
 /// Corrects the run's equivalent K by `transfer`, prints it and writes `transfer.json`.

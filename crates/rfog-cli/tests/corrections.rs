@@ -512,6 +512,27 @@ fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
         text(&out)
     );
     assert_eq!(json(&dirs[0].join("transfer.json")), correction);
+    // A transfer older than the limit is refused, naming its run and age.
+    let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .arg("analyze")
+        .arg(dirs[0].join("samples.csv"))
+        .args([
+            "--transfer",
+            "auto",
+            "--transfer-max-age-days",
+            "1e-9",
+            "--db",
+        ])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = text(&out);
+    assert!(
+        e.contains("more than --transfer-max-age-days 0.000000001")
+            && e.contains(both.file_name().unwrap().to_str().unwrap()),
+        "{e}"
+    );
     let source = &correction["transfer"]["run_name"];
     assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
     assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);

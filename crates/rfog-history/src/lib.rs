@@ -46,7 +46,7 @@ pub use records::{HistoryRun, MethodResult, NewRun, Point, RunId};
 pub use rfog_run::RunStatus;
 pub use schema::SCHEMA_VERSION;
 pub use transfer::{
-    age_text, correct, find_transfer, scale_factor_estimate, transfer_of_results,
+    age_text, correct, find_transfer, scale_factor_estimate, transfer_age_s, transfer_of_results,
     ScaleFactorEstimate, Transfer, TransferCorrection, TransferSource,
 };
 pub use trend::{Trend, TrendPoint};

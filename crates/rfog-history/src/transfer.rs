@@ -109,11 +109,7 @@ pub fn correct(
         * ((estimate.u_k / estimate.k).powi(2)
             + (transfer.coefficient_uncertainty / transfer.coefficient).powi(2))
         .sqrt();
-    let parse = |t: &str| chrono::DateTime::parse_from_rfc3339(t).ok();
-    let age = match (parse(started_at), parse(&transfer.started_at)) {
-        (Some(now), Some(then)) => (now - then).num_milliseconds() as f64 / 1e3,
-        _ => f64::NAN,
-    };
+    let age = transfer_age_s(transfer, started_at);
     TransferCorrection {
         transfer: transfer.clone(),
         k_equivalent: estimate.k,
@@ -121,6 +117,15 @@ pub fn correct(
         k_corrected: k,
         u_k_corrected: u,
         transfer_age_s: age,
+    }
+}
+
+/// Age of `transfer` at `at` (RFC 3339), s; NaN when either time does not parse.
+pub fn transfer_age_s(transfer: &Transfer, at: &str) -> f64 {
+    let parse = |t: &str| chrono::DateTime::parse_from_rfc3339(t).ok();
+    match (parse(at), parse(&transfer.started_at)) {
+        (Some(now), Some(then)) => (now - then).num_milliseconds() as f64 / 1e3,
+        _ => f64::NAN,
     }
 }
 
