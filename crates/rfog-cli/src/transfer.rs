@@ -28,7 +28,8 @@ pub fn look_up(
     let transfer = find_transfer(db, serial, &rfog_history::TransferSource::parse(source))?;
     if let Some(max_days) = max_age_days {
         let age_s = rfog_history::transfer_age_s(&transfer, &rfog_run::run_dir::utc_now());
-        if !(age_s <= max_days * 86_400.0) {
+        // An unknown age (NaN) is refused too.
+        if age_s.is_nan() || age_s > max_days * 86_400.0 {
             bail!(
                 "--transfer: the transfer of run {} ({}) is {}, more than --transfer-max-age-days \
                  {max_days}: calibrate against the table again",
