@@ -27,6 +27,9 @@ pub fn look_up(
     };
     let transfer = find_transfer(db, serial, &rfog_history::TransferSource::parse(source))?;
     if let Some(max_days) = max_age_days {
+        if max_days.is_nan() || max_days < 0.0 {
+            bail!("--transfer-max-age-days {max_days}: an age is zero or more days");
+        }
         let age_s = rfog_history::transfer_age_s(&transfer, &rfog_run::run_dir::utc_now());
         // An unknown age (NaN) is refused too.
         if age_s.is_nan() || age_s > max_days * 86_400.0 {
