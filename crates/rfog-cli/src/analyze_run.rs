@@ -34,8 +34,7 @@ pub fn analyze(
             Some(crate::transfer::look_up(
                 source,
                 db.as_deref(),
-                &plan.config.gyro.serial,
-                &plan.plan.methods,
+                &plan,
                 max_age_days,
             )?)
         }

@@ -254,8 +254,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
                 transfer = Some(crate::transfer::look_up(
                     source,
                     progress.history.as_deref(),
-                    &plan.config.gyro.serial,
-                    &plan.plan.methods,
+                    &plan,
                     args.transfer_max_age_days,
                 )?);
             }

@@ -5,27 +5,46 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use rfog_history::{age_text, correct, find_transfer, scale_factor_estimate, Transfer};
-use rfog_run::{Method, RunResults};
+use rfog_run::calibration::EquivalentInputBasis;
+use rfog_run::{LoadedPlan, Method, RunResults};
 
 /// File in the run directory with the correction.
 pub const TRANSFER_FILE: &str = "transfer.json";
 
 /// The transfer `source` names for the plan's gyro, found before the run starts so that a
-/// missing one stops nothing.
+/// missing one stops nothing; refused when its run built the equivalent input otherwise than
+/// `plan` does (its c holds that input's systematic errors), or when it is older than
+/// `max_age_days`. A transfer recorded before the history kept its input's basis is taken
+/// with a warning on stderr.
 pub fn look_up(
     source: &str,
     db: Option<&Path>,
-    serial: &str,
-    methods: &[Method],
+    plan: &LoadedPlan,
     max_age_days: Option<f64>,
 ) -> Result<Transfer> {
-    if !methods.contains(&Method::Equivalent) {
+    if !plan.plan.methods.contains(&Method::Equivalent) {
         bail!("--transfer corrects the equivalent input's K: the plan has no equivalent method");
     }
     let Some(db) = db else {
         bail!("--transfer needs the history (set --db, plan.history_db or HOME)");
     };
+    let serial = &plan.config.gyro.serial;
     let transfer = find_transfer(db, serial, &rfog_history::TransferSource::parse(source))?;
+    let basis = EquivalentInputBasis::of_plan(&plan.plan);
+    match transfer.equivalent_input {
+        Some(theirs) if theirs != basis => bail!(
+            "--transfer: run {} made its transfer with {theirs}, this plan builds the equivalent \
+             input with {basis}; its c would correct errors this run does not have (name a \
+             transfer run built like this plan, or make one)",
+            transfer.run_name
+        ),
+        Some(_) => {}
+        None => eprintln!(
+            "warning: the transfer of run {} does not record how its equivalent input was built \
+             (recorded by an older rfog): check that it used {basis}",
+            transfer.run_name
+        ),
+    }
     if let Some(max_days) = max_age_days {
         if max_days.is_nan() || max_days < 0.0 {
             bail!("--transfer-max-age-days {max_days}: an age is zero or more days");

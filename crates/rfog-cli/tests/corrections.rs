@@ -536,6 +536,37 @@ fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
     let source = &correction["transfer"]["run_name"];
     assert_eq!(source, both.file_name().unwrap().to_str().unwrap());
     assert!(correction["transfer_age_s"].as_f64().unwrap() >= 0.0);
+    // The transfer says what its equivalent input was built on, and a run that builds it
+    // otherwise (here with the flyback pre-compensated) is refused before anything runs.
+    assert_eq!(
+        t["equivalent_input"],
+        serde_json::json!({"amplitude": "configured", "flyback": "uncompensated"})
+    );
+    let other = runs.path().join("other");
+    let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .current_dir(repo())
+        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
+        .arg(&other)
+        .arg("--db")
+        .arg(&db)
+        .args(sets(&[
+            "plan.methods=[\"equivalent\"]",
+            "plan.flyback.flyback_s=1e-7",
+        ]))
+        .args(["--transfer", "auto"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let e = text(&out);
+    assert!(
+        e.contains("made its transfer with the configured V_π, no flyback pre-compensation")
+            && e.contains(
+                "this plan builds the equivalent input with the configured V_π, the \
+                           configured flyback pre-compensated"
+            ),
+        "{e}"
+    );
+    assert!(!other.exists(), "nothing ran");
 }
 
 fn with_strs(args: &[String]) -> Vec<&str> {

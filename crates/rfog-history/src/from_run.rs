@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rfog_physics::units::deg_s_to_deg_h;
+use rfog_run::calibration::EquivalentInputBasis;
 use rfog_run::results::{current_results, MethodResults, RunResults};
 use rfog_run::run_dir::{
     read_journal, read_record, JournalEvent, RunDirError, RunRecord, StepId, StepKind,
@@ -221,7 +222,12 @@ pub fn record_run(db_path: &Path, run_dir: &Path) -> Result<Recorded, RecordErro
     let run_id = history.upsert_run(&new_run(&record, run_dir))?;
     history.add_points(run_id, &points)?;
     history.finish_run(run_id, status, message.as_deref(), &results)?;
-    history.set_transfer(run_id, transfer)?;
+    let basis = transfer.and_then(|_| {
+        stored_plan(run_dir)
+            .ok()
+            .map(|(plan, _)| EquivalentInputBasis::of_plan(&plan.plan))
+    });
+    history.set_transfer(run_id, transfer, basis)?;
     Ok(Recorded {
         db: history.path().to_owned(),
         run_id,

@@ -60,6 +60,9 @@ const MIGRATIONS: &[&str] = &[
         k_equivalent REAL NOT NULL,
         u_k_equivalent REAL NOT NULL
     );",
+    // 3: what the transfer run's equivalent input was built from
+    // (`EquivalentInputBasis::key`; NULL for transfers recorded before it was kept).
+    "ALTER TABLE transfers ADD COLUMN equivalent_input TEXT;",
 ];
 
 /// The schema version this build writes.

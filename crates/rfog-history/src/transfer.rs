@@ -12,6 +12,7 @@ use std::path::Path;
 use rusqlite::{params, OptionalExtension};
 use serde::{Deserialize, Serialize};
 
+use rfog_run::calibration::EquivalentInputBasis;
 use rfog_run::results::{MethodResults, RunResults};
 use rfog_run::Method;
 
@@ -40,6 +41,10 @@ pub struct Transfer {
     pub k_equivalent: f64,
     /// u(K_equivalent).
     pub u_k_equivalent: f64,
+    /// What that run's equivalent input was built from; `None` for a transfer recorded by an
+    /// rfog that did not keep it.
+    #[serde(default)]
+    pub equivalent_input: Option<EquivalentInputBasis>,
 }
 
 /// A scale factor with its standard uncertainty from the run's statistics.
@@ -152,11 +157,13 @@ pub fn age_text(seconds: f64) -> String {
 }
 
 impl History {
-    /// Records (or, with `None`, removes) the transfer coefficient of run `run`.
+    /// Records (or, with `None`, removes) the transfer coefficient of run `run`, whose
+    /// equivalent input was built on `basis`.
     pub fn set_transfer(
         &mut self,
         run: RunId,
         transfer: Option<(f64, f64, ScaleFactorEstimate, ScaleFactorEstimate)>,
+        basis: Option<EquivalentInputBasis>,
     ) -> Result<()> {
         let err = self.sqlite(format!("cannot record the transfer of run {run}"));
         let write = |conn: &mut rusqlite::Connection| -> rusqlite::Result<()> {
@@ -165,9 +172,19 @@ impl History {
             if let Some((c, u_c, t, e)) = transfer {
                 tx.execute(
                     "INSERT INTO transfers (run_id, coefficient, coefficient_uncertainty,
-                        k_turntable, u_k_turntable, k_equivalent, u_k_equivalent)
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-                    params![run.0, c, u_c, t.k, t.u_k, e.k, e.u_k],
+                        k_turntable, u_k_turntable, k_equivalent, u_k_equivalent,
+                        equivalent_input)
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                    params![
+                        run.0,
+                        c,
+                        u_c,
+                        t.k,
+                        t.u_k,
+                        e.k,
+                        e.u_k,
+                        basis.map(|b| b.key())
+                    ],
                 )?;
             }
             tx.commit()
@@ -179,7 +196,7 @@ impl History {
         let mut stmt = self.conn.prepare(&format!(
             "SELECT runs.id, runs.run_uid, runs.gyro_serial, runs.started_at,
                 t.coefficient, t.coefficient_uncertainty, t.k_turntable, t.u_k_turntable,
-                t.k_equivalent, t.u_k_equivalent
+                t.k_equivalent, t.u_k_equivalent, t.equivalent_input
              FROM transfers t JOIN runs ON runs.id = t.run_id
              WHERE runs.status = 'completed' AND {clause}
              ORDER BY runs.started_at DESC, runs.id DESC"
@@ -197,6 +214,10 @@ impl History {
                 u_k_turntable: r.get(7)?,
                 k_equivalent: r.get(8)?,
                 u_k_equivalent: r.get(9)?,
+                equivalent_input: r
+                    .get::<_, Option<String>>(10)?
+                    .as_deref()
+                    .and_then(EquivalentInputBasis::from_key),
             })
         })?;
         rows.collect()

@@ -4,6 +4,7 @@ mod common;
 
 use common::{average, new_run, point};
 use rfog_history::{History, HistoryError, MethodResult, RunId, RunStatus, SCHEMA_VERSION};
+use rfog_run::calibration::{AmplitudeBasis, EquivalentInputBasis, FlybackBasis};
 
 #[test]
 fn a_run_round_trips_and_reopens() {
@@ -182,22 +183,27 @@ fn transfers_per_serial_and_a_version_1_database_still_reads() {
     let path = dir.path().join("history.sqlite");
     let mut db = History::open(&path).unwrap();
     let estimate = |k: f64, u_k: f64| ScaleFactorEstimate { k, u_k };
-    let mut both = |uid: &str, serial: &str, c: f64| {
+    let calibrated = EquivalentInputBasis {
+        amplitude: AmplitudeBasis::Calibrated,
+        flyback: FlybackBasis::Measured,
+    };
+    let mut both = |uid: &str, serial: &str, c: f64, basis| {
         let id = db.begin_run(&new_run(uid, serial)).unwrap();
         db.finish_run(id, RunStatus::Completed, None, &[]).unwrap();
         let (t, e) = (estimate(142_000.0 * c, 10.0), estimate(142_000.0, 5.0));
-        db.set_transfer(id, Some((c, 1e-4, t, e))).unwrap();
+        db.set_transfer(id, Some((c, 1e-4, t, e)), basis).unwrap();
         id
     };
-    let first = both("r1@2026-12-01T00:00:00Z", "SN-7", 1.0084);
-    both("r2@2026-12-02T00:00:00Z", "SN-7", 1.0080);
-    both("r3@2026-12-03T00:00:00Z", "SN-8", 1.0200);
+    let first = both("r1@2026-12-01T00:00:00Z", "SN-7", 1.0084, None);
+    both("r2@2026-12-02T00:00:00Z", "SN-7", 1.0080, Some(calibrated));
+    both("r3@2026-12-03T00:00:00Z", "SN-8", 1.0200, None);
     drop(db);
     let latest = find_transfer(&path, "SN-7", &TransferSource::Auto).unwrap();
     assert_eq!(
         (latest.run_name.as_str(), latest.coefficient),
         ("r2", 1.0080)
     );
+    assert_eq!(latest.equivalent_input, Some(calibrated));
     let named = find_transfer(&path, "SN-7", &TransferSource::Run("r1".into())).unwrap();
     assert_eq!((named.run_id, named.coefficient), (first, 1.0084));
     let by_id = find_transfer(&path, "SN-7", &TransferSource::Run(first.0.to_string())).unwrap();
@@ -214,6 +220,22 @@ fn transfers_per_serial_and_a_version_1_database_still_reads() {
         "{e}"
     );
 
+    // A database as version 2 wrote it (transfers without their input's basis): migrated, its
+    // transfers kept, their basis unknown.
+    let conn = rusqlite::Connection::open(&path).unwrap();
+    conn.execute_batch(
+        "ALTER TABLE transfers DROP COLUMN equivalent_input; UPDATE schema_version SET version = 2;",
+    )
+    .unwrap();
+    drop(conn);
+    let db = History::open(&path).unwrap();
+    let kept = db.latest_transfer("SN-7").unwrap().unwrap();
+    assert_eq!(
+        (kept.run_name.as_str(), kept.equivalent_input),
+        ("r2", None)
+    );
+    drop(db);
+
     // A database as version 1 wrote it (no transfers table): opened, migrated, its runs kept.
     let conn = rusqlite::Connection::open(&path).unwrap();
     conn.execute_batch("DROP TABLE transfers; UPDATE schema_version SET version = 1;")
@@ -227,5 +249,5 @@ fn transfers_per_serial_and_a_version_1_database_still_reads() {
         .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
         .unwrap();
     assert_eq!(version, SCHEMA_VERSION);
-    assert_eq!(SCHEMA_VERSION, 2);
+    assert_eq!(SCHEMA_VERSION, 3);
 }

@@ -175,3 +175,130 @@ pub struct FlybackResult {
     /// Every frequency recorded, in order.
     pub points: Vec<FlybackPoint>,
 }
+
+/// What a run's equivalent input was built from: the sawtooth amplitude's V_2π and the
+/// flyback's pre-compensation. A transfer coefficient c = K_turntable/K_equivalent holds the
+/// equivalent input's systematic errors as its run had them, so it corrects only a run whose
+/// equivalent input was built the same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EquivalentInputBasis {
+    /// Where the amplitude's V_2π came from.
+    pub amplitude: AmplitudeBasis,
+    /// How the flyback was pre-compensated.
+    pub flyback: FlybackBasis,
+}
+
+/// Where a run's sawtooth amplitude came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AmplitudeBasis {
+    /// The configuration's V_π (a datasheet's or a set value).
+    Configured,
+    /// The run's own V_2π calibration (`[plan.calibration]`).
+    Calibrated,
+}
+
+/// How a run pre-compensated the flyback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlybackBasis {
+    /// Not at all.
+    Uncompensated,
+    /// For a configured flyback time (`[plan.flyback]`).
+    Configured,
+    /// For the flyback time the run measured (`[plan.flyback_calibration]`).
+    Measured,
+}
+
+impl EquivalentInputBasis {
+    /// The basis a plan builds its equivalent input on (a run of it records what it measured
+    /// for these, so the plan alone says which).
+    pub fn of_plan(plan: &crate::plan::Plan) -> Self {
+        Self {
+            amplitude: if plan.calibration.is_some() {
+                AmplitudeBasis::Calibrated
+            } else {
+                AmplitudeBasis::Configured
+            },
+            flyback: if plan.flyback_calibration.is_some() {
+                FlybackBasis::Measured
+            } else if plan.flyback.is_some() {
+                FlybackBasis::Configured
+            } else {
+                FlybackBasis::Uncompensated
+            },
+        }
+    }
+
+    /// The compact form stored in the history: `amplitude=calibrated;flyback=measured`.
+    pub fn key(&self) -> String {
+        let amplitude = match self.amplitude {
+            AmplitudeBasis::Configured => "configured",
+            AmplitudeBasis::Calibrated => "calibrated",
+        };
+        let flyback = match self.flyback {
+            FlybackBasis::Uncompensated => "uncompensated",
+            FlybackBasis::Configured => "configured",
+            FlybackBasis::Measured => "measured",
+        };
+        format!("amplitude={amplitude};flyback={flyback}")
+    }
+
+    /// Reads [`Self::key`]'s form back; `None` for anything else.
+    pub fn from_key(key: &str) -> Option<Self> {
+        let (amplitude, flyback) = key.split_once(';')?;
+        let amplitude = match amplitude.strip_prefix("amplitude=")? {
+            "configured" => AmplitudeBasis::Configured,
+            "calibrated" => AmplitudeBasis::Calibrated,
+            _ => return None,
+        };
+        let flyback = match flyback.strip_prefix("flyback=")? {
+            "uncompensated" => FlybackBasis::Uncompensated,
+            "configured" => FlybackBasis::Configured,
+            "measured" => FlybackBasis::Measured,
+            _ => return None,
+        };
+        Some(Self { amplitude, flyback })
+    }
+}
+
+impl std::fmt::Display for EquivalentInputBasis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let amplitude = match self.amplitude {
+            AmplitudeBasis::Configured => "the configured V_π",
+            AmplitudeBasis::Calibrated => "a V_2π calibrated in the run",
+        };
+        let flyback = match self.flyback {
+            FlybackBasis::Uncompensated => "no flyback pre-compensation",
+            FlybackBasis::Configured => "the configured flyback pre-compensated",
+            FlybackBasis::Measured => "the measured flyback pre-compensated",
+        };
+        write!(f, "{amplitude}, {flyback}")
+    }
+}
+
+#[cfg(test)]
+mod basis_tests {
+    use super::*;
+
+    #[test]
+    fn every_basis_round_trips_through_its_key_and_others_are_refused() {
+        for amplitude in [AmplitudeBasis::Configured, AmplitudeBasis::Calibrated] {
+            for flyback in [
+                FlybackBasis::Uncompensated,
+                FlybackBasis::Configured,
+                FlybackBasis::Measured,
+            ] {
+                let b = EquivalentInputBasis { amplitude, flyback };
+                assert_eq!(EquivalentInputBasis::from_key(&b.key()), Some(b));
+            }
+        }
+        for bad in [
+            "",
+            "amplitude=calibrated",
+            "flyback=measured;amplitude=calibrated",
+        ] {
+            assert_eq!(EquivalentInputBasis::from_key(bad), None, "{bad}");
+        }
+    }
+}
