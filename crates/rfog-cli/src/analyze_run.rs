@@ -66,7 +66,7 @@ pub fn analyze(
         }
     }
     if let Some(t) = &transfer {
-        crate::transfer::apply(dir, &results, t)?;
+        crate::transfer::apply(dir, &results, t, format == Format::Json)?;
     }
     Ok(())
 }

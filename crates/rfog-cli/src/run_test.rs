@@ -281,7 +281,7 @@ pub fn run(args: &TestArgs) -> Result<()> {
         .and_then(|d| finish(d, progress.history.as_deref()));
     outcome?;
     if let (Some(t), Some(r), Some(d)) = (&transfer, &results, &dir) {
-        crate::transfer::apply(d, r, t)?;
+        crate::transfer::apply(d, r, t, false)?;
     }
     match results {
         Some(r) if r.pass => Ok(()),

@@ -64,8 +64,9 @@ pub fn look_up(
     Ok(transfer)
 }
 
-/// Corrects the run's equivalent K by `transfer`, prints it and writes `transfer.json`.
-pub fn apply(dir: &Path, results: &RunResults, transfer: &Transfer) -> Result<()> {
+/// Corrects the run's equivalent K by `transfer`, says so (on stdout, or on stderr when
+/// stdout carries JSON) and writes `transfer.json`.
+pub fn apply(dir: &Path, results: &RunResults, transfer: &Transfer, json_out: bool) -> Result<()> {
     let Some(estimate) = results
         .methods
         .iter()
@@ -76,7 +77,7 @@ pub fn apply(dir: &Path, results: &RunResults, transfer: &Transfer) -> Result<()
     };
     let record = rfog_run::run_dir::read_record(dir)?;
     let c = correct(estimate, transfer, &record.started_utc);
-    println!(
+    let line = format!(
         "transfer-corrected K: {:.1} ± {:.1} per °/s (equivalent {:.1} ± {:.1}, × c = {:.6} ± \
          {:.6} from run {} of {}, {})",
         c.k_corrected,
@@ -89,6 +90,11 @@ pub fn apply(dir: &Path, results: &RunResults, transfer: &Transfer) -> Result<()
         transfer.started_at,
         age_text(c.transfer_age_s)
     );
+    if json_out {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
     let path = dir.join(TRANSFER_FILE);
     std::fs::write(&path, serde_json::to_string_pretty(&c)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;

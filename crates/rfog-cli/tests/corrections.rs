@@ -512,6 +512,18 @@ fn transfer_from_a_both_methods_run_gives_the_turntable_scale_factor() {
         text(&out)
     );
     assert_eq!(json(&dirs[0].join("transfer.json")), correction);
+    // With --format json, stdout is the JSON alone; the correction's line goes to stderr.
+    let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
+        .arg("analyze")
+        .arg(dirs[0].join("samples.csv"))
+        .args(["--format", "json", "--transfer", "auto", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let stdout: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON alone");
+    assert!(stdout.is_array() || stdout.is_object());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("transfer-corrected K"));
     // A transfer older than the limit is refused, naming its run and age.
     let out = Command::new(env!("CARGO_BIN_EXE_rfog"))
         .arg("analyze")
