@@ -48,6 +48,7 @@
 //!   no ramp today).
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use num_complex::Complex64;
 use rfog_physics::serrodyne::SerrodyneSpectrum;
@@ -58,6 +59,10 @@ use crate::lock::Lock;
 use crate::noise::NoiseSource;
 use crate::timing::Timing;
 use crate::waveform::RampSignal;
+
+/// Each direction's beat against the sawtooth's position ([`BEAT_BINS`] values, or one zero
+/// without a non-ideal sawtooth), shared between the engine and its noise cache.
+type Beat = Arc<[Vec<f64>; 2]>;
 
 /// Mean intensity per sample of each triangle half against light detuning, over one FSR.
 #[derive(Debug, Clone)]
@@ -283,7 +288,7 @@ pub struct FastOptics {
     /// CCW-minus-CW detuning (in quarter grid steps) the laser noise below was computed for.
     noise_key: Option<i64>,
     /// What was computed per key since the last [`Self::set_ramp`]: (key, laser noise, beat).
-    noise_cache: Vec<(i64, LaserNoise, [Vec<f64>; 2])>,
+    noise_cache: Vec<(i64, LaserNoise, Beat)>,
     /// Laser-noise variance of the [CW, CCW] per-period errors and their covariance.
     laser_noise: LaserNoise,
     /// Per-period noise (see [`FastOptics::set_noise`]): the CW noise's weights on this and the
@@ -296,8 +301,9 @@ pub struct FastOptics {
     /// A non-ideal sawtooth (its beat with the modulation is computed by the field engine).
     ramp: Option<RampSignal>,
     /// The beat: each direction's error minus its mean against the sawtooth's position in its
-    /// period at the start of a modulation period, at [`BEAT_BINS`] positions (one zero without).
-    beat: [Vec<f64>; 2],
+    /// period at the start of a modulation period, at [`BEAT_BINS`] positions (one zero without);
+    /// shared with the noise cache, so a return to a cached operating point copies nothing.
+    beat: Beat,
     /// The sawtooth's position at the next period's start, and its advance per period.
     ramp_phase: f64,
     ramp_step: f64,
@@ -366,7 +372,7 @@ impl FastOptics {
             ccw_own_sd: 0.0,
             previous_draw: 0.0,
             ramp: None,
-            beat: [vec![0.0], vec![0.0]],
+            beat: Arc::new([vec![0.0], vec![0.0]]),
             ramp_phase: 0.0,
             ramp_step: 0.0,
             fused: rfog_physics::cpu::features().fma,
@@ -399,7 +405,7 @@ impl FastOptics {
         self.shift_hz = [0.0; 2];
         self.orders = [vec![(0.0, 1.0)], vec![(0.0, 1.0)]];
         self.ramp = None;
-        self.beat = [vec![0.0], vec![0.0]];
+        self.beat = Arc::new([vec![0.0], vec![0.0]]);
         self.ramp_phase = 0.0;
         self.ramp_step = 0.0;
         if let Some(ramp) = ramp {
@@ -483,7 +489,7 @@ impl FastOptics {
             match self.noise_cache.iter().find(|c| c.0 == key) {
                 Some((_, noise, beat)) => {
                     self.laser_noise = *noise;
-                    self.beat.clone_from(beat);
+                    self.beat = Arc::clone(beat);
                 }
                 None => {
                     let at = self.lock_point_hz + key as f64 * self.table.step_hz / 4.0;
@@ -493,14 +499,14 @@ impl FastOptics {
                         self.laser_noise = self.laser_noise_at(&ccw);
                     }
                     if let Some(ramp) = self.ramp {
-                        self.beat = self.beat_at([self.lock_point_hz, at], &ramp);
+                        self.beat = Arc::new(self.beat_at([self.lock_point_hz, at], &ramp));
                     }
                     // A drive that wanders (a jittering resonance) could fill it without end.
                     if self.noise_cache.len() >= NOISE_CACHE_KEYS {
                         self.noise_cache.clear();
                     }
                     self.noise_cache
-                        .push((key, self.laser_noise, self.beat.clone()));
+                        .push((key, self.laser_noise, Arc::clone(&self.beat)));
                 }
             }
         }
