@@ -160,14 +160,9 @@ pub fn calibrate_flyback(
         })?;
     let (fsr_hz, table) = nominal_table(plan).map_err(fault)?;
     let fit = fit_flyback(&points, fsr_hz, |x| table.error(x)).map_err(fault)?;
-    if !(fit.u_flyback_s.is_finite() && fit.u_flyback_s > 0.0)
-        || fit.flyback_s < -3.0 * fit.u_flyback_s
-    {
+    if let Some(why) = fit.refusal() {
         return Err(fault(format!(
-            "the output does not fall with the ramp frequency as a flyback makes it: t_f = \
-             {:.4e} ± {:.2e} s over {} frequencies up to {:.1} Hz",
-            fit.flyback_s,
-            fit.u_flyback_s,
+            "{why} (over {} frequencies up to {:.1} Hz)",
             rates.len(),
             points.iter().map(|p| p.frequency_hz).fold(0.0, f64::max)
         )));
@@ -225,12 +220,43 @@ pub struct FlybackFit {
     pub u_flyback_s: f64,
     /// G, output per unit of the discriminant.
     pub gain: f64,
+    /// u(G).
+    pub u_gain: f64,
     /// b₀, output.
     pub bias: f64,
     /// b₁, output per s.
     pub drift_per_s: f64,
     /// Residual standard deviation, output.
     pub residual_std: f64,
+}
+
+impl FlybackFit {
+    /// Why this fit is no flyback measurement, if it is not: an output that does not follow
+    /// the ramp frequency (a gain within five of its uncertainties of zero: a dead or
+    /// disconnected gyro, whose t_f would be noise over noise), an uncertainty that is not
+    /// finite, or an output that does not fall with the frequency as a flyback makes it (t_f
+    /// below zero by more than three u).
+    pub fn refusal(&self) -> Option<String> {
+        // Written so that a NaN gain or u(G) is refused too.
+        let follows = self.gain.abs() > 5.0 * self.u_gain;
+        if !follows {
+            Some(format!(
+                "the output does not follow the ramp frequency: gain {:.4e} ± {:.2e} (is the \
+                 gyro's output live?)",
+                self.gain, self.u_gain
+            ))
+        } else if !(self.u_flyback_s.is_finite() && self.u_flyback_s > 0.0)
+            || self.flyback_s < -3.0 * self.u_flyback_s
+        {
+            Some(format!(
+                "the output does not fall with the ramp frequency as a flyback makes it: t_f = \
+                 {:.4e} ± {:.2e} s",
+                self.flyback_s, self.u_flyback_s
+            ))
+        } else {
+            None
+        }
+    }
 }
 
 /// The open-loop error of a full ramp at `frequency_hz` with flyback `flyback_s` on the ring's
@@ -308,6 +334,7 @@ pub fn fit_flyback(
             flyback_s: t0 + q / g,
             u_flyback_s: var.max(0.0).sqrt(),
             gain: g,
+            u_gain: fit.cov(2, 2).max(0.0).sqrt(),
             bias: fit.coefficients[0],
             drift_per_s: fit.coefficients[1],
             residual_std: fit.residual_std,
@@ -412,8 +439,32 @@ mod tests {
             (fit.flyback_s - 1e-7).abs() < 3.0 * fit.u_flyback_s,
             "{fit:?}"
         );
+        assert_eq!(fit.refusal(), None);
         // A deficit that does not grow with f (a gain error only) is no flyback.
         let fit = fit_flyback(&synthetic(0.0, |_| 0.0), fsr, d).unwrap();
         assert!(fit.flyback_s.abs() < 1e-12, "{fit:?}");
+    }
+
+    #[test]
+    fn a_dead_output_is_refused_not_measured() {
+        // An output that ignores the ramp (bias, drift and noise only): whatever t_f the fit
+        // reads, it is no measurement.
+        let (fsr, d) = paper_discriminant();
+        let pattern = [1.0, -1.0, -1.0, 1.0, 1.0, 1.0, -1.0, 1.0, -1.0];
+        let dead: Vec<FlybackPoint> = synthetic(1e-7, |_| 0.0)
+            .into_iter()
+            .enumerate()
+            .map(|(j, p)| FlybackPoint {
+                mean: 200.0 + 0.4 * p.time_s + 3.0 * pattern[j % 9],
+                ..p
+            })
+            .collect();
+        match fit_flyback(&dead, fsr, d) {
+            Ok(fit) => {
+                let why = fit.refusal().expect("a dead output is refused");
+                assert!(why.contains("does not follow the ramp frequency"), "{why}");
+            }
+            Err(e) => assert!(e.contains("diverged"), "{e}"),
+        }
     }
 }
