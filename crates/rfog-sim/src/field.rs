@@ -911,12 +911,10 @@ mod tests {
         out
     }
 
-    #[test]
-    fn the_recursion_gives_the_direct_evaluation_of_the_delay_equation() {
-        // Triangle, a sawtooth with a 60 ns flyback (breakpoints inside round trips) on both
-        // directions with opposite gains, resonances split and a detuned laser, 1 and 4
-        // sub-grids, three periods from a cold cavity.
-        let ramp = RampSignal {
+    /// A 23.5 kHz sawtooth 3 % short with a 60 ns flyback (breakpoints inside round trips), on
+    /// both directions with opposite gains.
+    fn short_flyback_ramp() -> RampSignal {
+        RampSignal {
             frequency_hz: 23_456.7,
             waveform: RampWaveform {
                 amplitude_ratio: 0.97,
@@ -924,7 +922,15 @@ mod tests {
             },
             ramp_sign: 1.0,
             direction_gain: [1.0, -1.0],
-        };
+        }
+    }
+
+    #[test]
+    fn the_recursion_gives_the_direct_evaluation_of_the_delay_equation() {
+        // Triangle, a sawtooth with a 60 ns flyback (breakpoints inside round trips) on both
+        // directions with opposite gains, resonances split and a detuned laser, 1 and 4
+        // sub-grids, three periods from a cold cavity.
+        let ramp = short_flyback_ramp();
         for m in [1, 4] {
             let t = timing(m);
             let mut o = optics(m, 144e3, (0.0, PhaseNoise::Off), 0);
@@ -1127,15 +1133,7 @@ mod tests {
     /// and three sub-grids.
     #[test]
     fn fused_and_plain_periods_agree_with_noise_on() {
-        let ramp = RampSignal {
-            frequency_hz: 23_456.7,
-            waveform: RampWaveform {
-                amplitude_ratio: 0.97,
-                flyback_fraction: 60e-9 * 23_456.7,
-            },
-            ramp_sign: 1.0,
-            direction_gain: [1.0, -1.0],
-        };
+        let ramp = short_flyback_ramp();
         for m in [1, 3] {
             let t = timing(m);
             // A 50 kHz laser: ten times the paper's, so that the noise dominates the rounding.
