@@ -198,42 +198,57 @@ fn a_measured_flyback_is_within_its_uncertainty_and_its_compensation_restores_k_
     }
 }
 
-#[test]
-fn a_flyback_too_long_to_compensate_stops_the_run_with_the_outputs_off_and_keeps_the_sweep() {
-    // 3 µs: 12 % of a 40 kHz ramp's period, beyond what pre-compensation can do.
-    let runs = tempfile::tempdir().unwrap();
-    let mut c = rfog_with_history("xdg-corrections");
-    let out = c
+/// A short equivalent-only run (fast engine, one group) with `extra` overrides whose
+/// calibration must fail: asserts that it failed before any step, with the abort journaled and
+/// the outputs off, and returns its output text, run directory and journal.
+fn failed_calibration_run(runs: &Path, extra: &[&str]) -> (String, PathBuf, String) {
+    let mut settings = vec![
+        "plan.methods=[\"equivalent\"]",
+        "plan.bench.engine=\"fast\"",
+        "plan.groups=1",
+        "plan.static_before_s=0",
+    ];
+    settings.extend_from_slice(extra);
+    let out = rfog_with_history("xdg-corrections")
         .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
-        .arg(runs.path())
-        .args(sets(&[
-            "plan.methods=[\"equivalent\"]",
-            "plan.bench.engine=\"fast\"",
-            "plan.groups=1",
-            "plan.static_before_s=0",
-            "truth.flyback_s=3e-6",
-            "plan.flyback_calibration.points=5",
-            "plan.flyback_calibration.dwell_s=0.3",
-            "plan.flyback_calibration.settle_s=0.1",
-        ]))
+        .arg(runs)
+        .args(sets(&settings))
         .arg("--set")
         .arg(format!(
             "plan.history_db=\"{}\"",
-            runs.path().join("history.db").display()
+            runs.join("history.db").display()
         ))
         .output()
         .unwrap();
     assert!(!out.status.success());
-    let all = text(&out);
+    let dir = only_run_dir(runs);
+    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
+    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
+    assert!(
+        !journal.contains("\"step_started\""),
+        "no step ran on a failed calibration"
+    );
+    (text(&out), dir, journal)
+}
+
+#[test]
+fn a_flyback_too_long_to_compensate_stops_the_run_with_the_outputs_off_and_keeps_the_sweep() {
+    // 3 µs: 12 % of a 40 kHz ramp's period, beyond what pre-compensation can do.
+    let runs = tempfile::tempdir().unwrap();
+    let (all, dir, journal) = failed_calibration_run(
+        runs.path(),
+        &[
+            "truth.flyback_s=3e-6",
+            "plan.flyback_calibration.points=5",
+            "plan.flyback_calibration.dwell_s=0.3",
+            "plan.flyback_calibration.settle_s=0.1",
+        ],
+    );
     assert!(
         all.contains("calibration of the flyback time") && all.contains("pre-compensation"),
         "{all}"
     );
-    let dir = only_run_dir(runs.path());
-    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
     assert_eq!(journal.matches("\"flyback_point\"").count(), 20);
-    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
-    assert!(!journal.contains("\"step_started\""), "no step ran");
     let f = &json(&dir.join("run.json"))["flyback_calibration"];
     let t = f["flyback_s"].as_f64().unwrap();
     assert!(
@@ -624,43 +639,22 @@ fn transfer_errors_name_what_is_missing_before_anything_runs() {
 fn a_calibration_that_finds_no_maximum_stops_the_run_and_keeps_the_sweep() {
     // The true V_π 50 % above the datasheet's: a ±5 % sweep around 13.68 Vpp only climbs.
     let runs = tempfile::tempdir().unwrap();
-    let mut c = rfog_with_history("xdg-corrections");
-    let out = c
-        .args(["test", "examples/paper.toml", "--quiet", "--runs-dir"])
-        .arg(runs.path())
-        .args(sets(&[
-            "plan.methods=[\"equivalent\"]",
-            "plan.bench.engine=\"fast\"",
-            "plan.groups=1",
-            "plan.static_before_s=0",
+    let (all, dir, journal) = failed_calibration_run(
+        runs.path(),
+        &[
             "truth.v_pi_v=10.26",
             "plan.calibration.span=0.05",
             "plan.calibration.passes=1",
             "plan.calibration.points=7",
             "plan.calibration.dwell_s=0.3",
             "plan.calibration.settle_s=0.1",
-        ]))
-        .arg("--set")
-        .arg(format!(
-            "plan.history_db=\"{}\"",
-            runs.path().join("history.db").display()
-        ))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let all = text(&out);
+        ],
+    );
     assert!(
         all.contains("calibration of the sawtooth amplitude") && all.contains("no maximum"),
         "{all}"
     );
-    let dir = only_run_dir(runs.path());
-    let journal = std::fs::read_to_string(dir.join("journal.jsonl")).unwrap();
     assert_eq!(journal.matches("\"calibration_point\"").count(), 7);
-    assert!(journal.contains("\"aborted\"") && journal.contains("\"outputs_off\":true"));
-    assert!(
-        !journal.contains("\"step_started\""),
-        "no step ran on a failed calibration"
-    );
     let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
     assert_eq!(
         samples
