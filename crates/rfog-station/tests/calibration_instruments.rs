@@ -7,14 +7,11 @@ mod common;
 
 use std::sync::{Arc, Mutex};
 
-use common::{instrument_overrides, paper, run_on_instruments, tempdir};
+use common::{instrument_overrides, loopback_bench, paper, run_on_instruments, tempdir};
 use rfog_physics::signal_generator::RampLimits;
 use rfog_run::plan::load_plan;
 use rfog_sim::Engine;
-use rfog_station::emulator::bench::{start_bench, BenchEmulator, GyroEmulator, GyroLink};
-use rfog_station::emulator::table::TableDialect;
-use rfog_station::emulator::Faults;
-use rfog_station::frame::FrameSpec;
+use rfog_station::emulator::bench::{start_bench, GyroLink};
 use rfog_station::sg::Dialect;
 use rfog_station::twin::{SharedTwin, Twin, TwinInput};
 
@@ -55,21 +52,12 @@ fn the_amplitude_sweep_goes_over_scpi_and_the_run_uses_the_measured_v_2pi() {
         gyro: rfog_sim::Gyro::new(&config, Engine::Fast, 41).unwrap(),
         amplitudes_vpp: amplitudes_vpp.clone(),
     }));
-    let spec = BenchEmulator {
-        signal_generator: Some(("127.0.0.1:0".into(), Dialect::Keysight, Faults::default())),
-        signal_generator_vxi11: None,
-        turntable: Some((
-            "127.0.0.1:0".into(),
-            TableDialect::Acutronic,
-            Faults::default(),
-        )),
-        gyro: Some(GyroEmulator {
-            link: GyroLink::Tcp("127.0.0.1:0".into()),
-            frame: FrameSpec::rfog_default(),
-            speed: 20.0,
-            faults: Default::default(),
-        }),
-    };
+    let spec = loopback_bench(
+        Dialect::Keysight,
+        GyroLink::Tcp("127.0.0.1:0".into()),
+        20.0,
+        Default::default(),
+    );
     let limits = RampLimits {
         max_amplitude_vpp: 20.0,
         max_frequency_hz: 200e3,

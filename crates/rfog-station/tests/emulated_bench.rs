@@ -4,20 +4,19 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use common::{instrument_overrides, run_on_instruments, short_plan, tempdir, LineTwin, Recorder};
+use common::{
+    instrument_overrides, loopback_bench, run_on_instruments, short_plan, tempdir, LineTwin,
+    Recorder,
+};
 use rfog_physics::signal_generator::RampLimits;
 use rfog_run::plan::LoadedPlan;
 use rfog_run::run_dir::{read_journal, JournalEvent};
 use rfog_run::{recorded_steps, stored_plan};
 use rfog_station::bench_setup::{instrument_bench, simulated_bench};
 use rfog_station::bench_spec::BenchSpec;
-use rfog_station::emulator::bench::{
-    start_bench, BenchEmulator, GyroEmulator, GyroLink, RunningBench,
-};
+use rfog_station::emulator::bench::{start_bench, GyroLink, RunningBench};
 use rfog_station::emulator::gyro::StreamFaults;
-use rfog_station::emulator::table::TableDialect;
 use rfog_station::emulator::Faults;
-use rfog_station::frame::FrameSpec;
 use rfog_station::runner::{new_run, resume_run, RunError};
 use rfog_station::sg::Dialect;
 use rfog_station::twin::SharedTwin;
@@ -59,21 +58,7 @@ fn emulate(twin: SharedTwin, s: &Setup) -> (RunningBench, LoadedPlan) {
         "udp" => GyroLink::Udp(udp_port.to_string()),
         _ => GyroLink::Pty,
     };
-    let spec = BenchEmulator {
-        signal_generator: Some(("127.0.0.1:0".into(), s.dialect, s.sg_faults)),
-        signal_generator_vxi11: None,
-        turntable: Some((
-            "127.0.0.1:0".into(),
-            TableDialect::Acutronic,
-            Faults::default(),
-        )),
-        gyro: Some(GyroEmulator {
-            link,
-            frame: FrameSpec::rfog_default(),
-            speed: 50.0,
-            faults: s.gyro_faults,
-        }),
-    };
+    let spec = loopback_bench(s.dialect, link, 50.0, (s.sg_faults, s.gyro_faults));
     let running = start_bench(twin, LIMITS, &spec).unwrap();
     let transport = if s.link == "pty" { "serial" } else { s.link };
     let mut overrides = instrument_overrides(&running, s.dialect, transport);

@@ -4,15 +4,11 @@
 
 mod common;
 
-use common::{instrument_overrides, run_on_instruments, tempdir, LineTwin};
+use common::{instrument_overrides, loopback_bench, run_on_instruments, tempdir, LineTwin};
 use proptest::prelude::*;
 use rfog_physics::signal_generator::RampLimits;
 use rfog_run::plan::load_plan;
-use rfog_station::emulator::bench::{start_bench, BenchEmulator, GyroEmulator, GyroLink};
-use rfog_station::emulator::gyro::StreamFaults;
-use rfog_station::emulator::table::TableDialect;
-use rfog_station::emulator::Faults;
-use rfog_station::frame::FrameSpec;
+use rfog_station::emulator::bench::{start_bench, GyroLink};
 use rfog_station::sg::Dialect;
 
 /// The emulated instruments accept far more than the configured limits, so only the
@@ -99,21 +95,12 @@ fn check_one(
         let running = start_bench(
             LineTwin::shared(),
             WIDE,
-            &BenchEmulator {
-                signal_generator: Some(("127.0.0.1:0".into(), dialect, Faults::default())),
-                signal_generator_vxi11: None,
-                turntable: Some((
-                    "127.0.0.1:0".into(),
-                    TableDialect::Acutronic,
-                    Faults::default(),
-                )),
-                gyro: Some(GyroEmulator {
-                    link: GyroLink::Tcp("127.0.0.1:0".into()),
-                    frame: FrameSpec::rfog_default(),
-                    speed: 200.0,
-                    faults: StreamFaults::default(),
-                }),
-            },
+            &loopback_bench(
+                dialect,
+                GyroLink::Tcp("127.0.0.1:0".into()),
+                200.0,
+                Default::default(),
+            ),
         )
         .unwrap();
         let rates_toml = format!(

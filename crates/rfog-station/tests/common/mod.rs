@@ -10,7 +10,11 @@ use rfog_run::plan::{load_plan, LoadedPlan};
 use rfog_run::run_dir::StepStats;
 use rfog_station::bench_setup::instrument_bench;
 use rfog_station::bench_spec::BenchSpec;
-use rfog_station::emulator::bench::RunningBench;
+use rfog_station::emulator::bench::{BenchEmulator, GyroEmulator, GyroLink, RunningBench};
+use rfog_station::emulator::gyro::StreamFaults;
+use rfog_station::emulator::table::TableDialect;
+use rfog_station::emulator::Faults;
+use rfog_station::frame::FrameSpec;
 use rfog_station::runner::{new_run, RunError};
 use rfog_station::sequencer::{Progress, StepProgress};
 use rfog_station::sg::Dialect;
@@ -139,4 +143,30 @@ pub fn completed_run(plan: &LoadedPlan, tag: &str) -> PathBuf {
         &std::sync::atomic::AtomicBool::new(false),
     )
     .unwrap()
+}
+
+/// The emulators of a whole bench on loopback: a `dialect` generator with `faults.0`, an
+/// Acutronic table, and a gyro on `link` streaming the default frame at `speed` × real time with
+/// `faults.1`.
+pub fn loopback_bench(
+    dialect: Dialect,
+    link: GyroLink,
+    speed: f64,
+    faults: (Faults, StreamFaults),
+) -> BenchEmulator {
+    BenchEmulator {
+        signal_generator: Some(("127.0.0.1:0".into(), dialect, faults.0)),
+        signal_generator_vxi11: None,
+        turntable: Some((
+            "127.0.0.1:0".into(),
+            TableDialect::Acutronic,
+            Faults::default(),
+        )),
+        gyro: Some(GyroEmulator {
+            link,
+            frame: FrameSpec::rfog_default(),
+            speed,
+            faults: faults.1,
+        }),
+    }
 }
