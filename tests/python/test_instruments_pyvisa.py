@@ -228,6 +228,23 @@ def test_pyvisa_vxi11_an_unread_reply_is_lost_with_query_interrupted(emulate):
     inst.close()
 
 
+def test_pyvisa_vxi11_serial_poll_shows_a_waiting_reply_and_errors(emulate):
+    # device_readstb is the status byte (IEEE 488.2 §11.2): MAV (bit 4) while a reply waits,
+    # bit 2 while the error queue holds an error.
+    inst = open_vxi11_on_core_port(emulate)
+    inst.write("*CLS")
+    assert inst.read_stb() == 0
+    inst.write("*IDN?")
+    assert inst.read_stb() & 0x10
+    assert "33522B" in inst.read()
+    assert inst.read_stb() & 0x10 == 0
+    inst.write("NO:SUCH:HEADER")
+    assert inst.read_stb() & 0x04
+    assert inst.query("SYST:ERR?") == '-113,"Undefined header"'
+    assert inst.read_stb() == 0
+    inst.close()
+
+
 def test_pymeasure_agilent33500_over_vxi11(emulate):
     core = start_vxi11(emulate, "keysight", "127.0.0.1:0")
     host, port = core.rsplit(":", 1)

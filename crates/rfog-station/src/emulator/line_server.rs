@@ -22,6 +22,9 @@ pub trait LineDevice: Send {
     /// response is discarded and the instrument queues -410 "Query INTERRUPTED" (IEEE 488.2
     /// §6.3.2.3), where it has an error queue.
     fn query_interrupted(&mut self);
+    /// The status byte a serial poll reads (VXI-11 device_readstb), with MAV (bit 4) set when
+    /// `message_available`: a reply waits in the interface's output queue.
+    fn status_byte(&self, message_available: bool) -> u8;
 }
 
 /// A running emulator; stops when dropped.

@@ -473,6 +473,26 @@ impl Status {
         }
     }
 
+    /// The status byte (IEEE 488.2 §11.2): bit 2 the error queue not empty, bit 4 (MAV) a
+    /// reply waiting in the output queue, bit 5 an enabled standard event, bit 6 the master
+    /// summary of the bits the SRE enables.
+    pub fn status_byte(&self, message_available: bool) -> u8 {
+        let mut stb = 0u8;
+        if !self.errors.is_empty() {
+            stb |= 0x04;
+        }
+        if message_available {
+            stb |= 0x10;
+        }
+        if self.esr & self.ese != 0 {
+            stb |= 0x20;
+        }
+        if stb & self.sre & !0x40 != 0 {
+            stb |= 0x40;
+        }
+        stb
+    }
+
     /// `*CLS`: empties the queue and the event register.
     pub fn clear(&mut self) {
         self.errors.clear();
@@ -519,20 +539,8 @@ impl Status {
                 None
             }
             "*SRE?" => Some(format!("{sign}{}", self.sre)),
-            "*STB?" => {
-                // Bit 2: error queue not empty; bit 5: an enabled standard event; bit 6: MSS.
-                let mut stb = 0u8;
-                if !self.errors.is_empty() {
-                    stb |= 0x04;
-                }
-                if self.esr & self.ese != 0 {
-                    stb |= 0x20;
-                }
-                if stb & self.sre & !0x40 != 0 {
-                    stb |= 0x40;
-                }
-                Some(format!("{sign}{stb}"))
-            }
+            // The reply is not queued yet while the query runs: MAV reads 0 here.
+            "*STB?" => Some(format!("{sign}{}", self.status_byte(false))),
             "*OPC" => {
                 self.esr |= 0x01;
                 None

@@ -697,6 +697,10 @@ impl LineDevice for EmulatedGenerator {
     fn query_interrupted(&mut self) {
         self.status.push(ScpiError::new(-410, ""));
     }
+
+    fn status_byte(&self, message_available: bool) -> u8 {
+        self.status.status_byte(message_available)
+    }
 }
 
 #[cfg(test)]

@@ -129,4 +129,10 @@ impl LineDevice for EmulatedTable {
             self.errors.push("-410,\"Query INTERRUPTED\"".into());
         }
     }
+
+    fn status_byte(&self, message_available: bool) -> u8 {
+        // The ACL reports its error queue in bit 2, as IEEE 488.2 has it; both set MAV.
+        let errors = self.dialect == TableDialect::Acutronic && !self.errors.is_empty();
+        (u8::from(errors) << 2) | (u8::from(message_available) << 4)
+    }
 }

@@ -310,7 +310,19 @@ fn serve_core(
                 }
             }
             proc::DEVICE_READSTB => {
-                r.i32(0).u32(0);
+                let link = a.i32()?;
+                match links.iter().find(|(l, _)| *l == link) {
+                    None => {
+                        r.i32(ERROR_INVALID_LINK).u32(0);
+                    }
+                    Some((_, buffers)) => {
+                        let stb = device
+                            .lock()
+                            .expect("emulated device lock")
+                            .status_byte(!buffers.output.is_empty());
+                        r.i32(0).u32(u32::from(stb));
+                    }
+                }
             }
             proc::DEVICE_CLEAR => {
                 let link = a.i32()?;
