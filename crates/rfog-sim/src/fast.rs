@@ -16,8 +16,10 @@
 //! the frequency noise would leave the output noise 15-25 % low). A sawtooth is an exact shift
 //! when ideal (a = 1, no flyback); otherwise the direction it drives uses an effective table
 //! Σ P_n·S(δ + n·f) over the ramp's serrodyne orders (the beats between orders average out in
-//! the demodulator, as in `rfog_physics::serrodyne`), and the noise response the same sum over
-//! the strongest orders. Those beats do not average out within one period, though: each
+//! the demodulator, as in `rfog_physics::serrodyne`); its noise statistics are the field
+//! engine's responses with the sawtooth applied, averaged over the sawtooth's position at a
+//! period's start (the beats between orders respond to the laser's phase too: they add
+//! variance, not a mean). Those beats do not average out within one period, though: each
 //! period's error depends on where the sawtooth is in its own period when the period starts,
 //! a deterministic fluctuation of the output that the field engine computes (mean dynamics) at
 //! 16384 positions and the fast engine interpolates ([`FastOptics`]'s beat, zero mean; with
@@ -35,17 +37,13 @@
 //!   10 the lock/carry correlation below) and by 70 ± 4 in the field engine, whose lock jitter
 //!   has the same variance (ratio 1.03 ± 0.04). The missing 15 counts are a second-order term
 //!   of the laser noise that the per-period model leaves out; not the table, nor the jitter;
-//! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.5 ± 3.2 ppm at
-//!   +10 °/s with the flyback; the noise 1-1.5 % low at ±10 °/s, 2.4-3.7 % at ±30/±50 °/s
-//!   (ideal: 2-3 %). At 30 °/s
-//!   the output's noise is the CCW noise that the CW noise (which the lock follows) does not
-//!   explain, 3 % of the CCW variance; at a fixed laser the field engine gives it 2 % (ideal)
-//!   and 4 % (a = 0.95) above this model's (10⁶ periods, about ±3 %). The noise response here
-//!   is linear about the mean dynamics and, for a real sawtooth, the orders' single-tone
-//!   responses summed: the beats between the orders respond to the laser's phase too
-//!   (oscillating within a period: no mean, but variance). Closing that needs the field
-//!   engine's noise response with the sawtooth applied (`FieldOptics::noise_response` takes
-//!   no ramp today).
+//! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.6 ± 3.2 ppm at
+//!   +10 °/s with the flyback; the noise 0.6-1.2 % low at ±10 °/s, 1.9-2.8 % at ±30/±50 °/s
+//!   (ideal: 2-3 %). With the noise response as the serrodyne orders' single-tone responses
+//!   summed (no beats) it was 3.2-3.7 % low at ±30/±50 °/s with a = 0.95. At 30 °/s the
+//!   output's noise is the CCW noise that the CW noise (which the lock follows) does not
+//!   explain, 3 % of the CCW variance, so it is sensitive to what a linear response leaves
+//!   out.
 
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -54,7 +52,7 @@ use num_complex::Complex64;
 use rfog_physics::serrodyne::SerrodyneSpectrum;
 use rustfft::FftPlanner;
 
-use crate::field::{FieldOptics, HalfSums, NoiseResponse, PeriodDrive, PhaseNoise};
+use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::noise::NoiseSource;
 use crate::timing::Timing;
@@ -266,9 +264,6 @@ pub struct FastOptics {
     spread: [Option<DiscriminantTable>; 2],
     /// Light shift of each direction by an ideal sawtooth, Hz.
     shift_hz: [f64; 2],
-    /// The light's spectral orders per direction: (offset from the table detuning, Hz; power).
-    /// One order (0, 1) without a sawtooth or with an ideal one.
-    orders: [Vec<(f64, f64)>; 2],
     samples_per_half: f64,
     /// Variance of the laser's phase increment per field sub-step, rad².
     substep_variance: f64,
@@ -278,13 +273,6 @@ pub struct FastOptics {
     lock_point_hz: f64,
     /// Laser tuning per unit CW error of the previous period (the lock's step gain), Hz.
     lock_step_hz: f64,
-    /// The CW error's responses to the laser's phase increments at the lock point.
-    cw_response: NoiseResponse,
-    /// The CW light's orders at the lock point: (detuning, Hz; power).
-    cw_orders: Vec<(f64, f64)>,
-    /// The CW error's mean from the lock's correlation with the carried-over field (see
-    /// [`Self::set_noise`]); like the CW responses it depends only on the CW light's orders.
-    cw_bias: f64,
     /// CCW-minus-CW detuning (in quarter grid steps) the laser noise below was computed for.
     noise_key: Option<i64>,
     /// What was computed per key since the last [`Self::set_ramp`]: (key, laser noise, beat).
@@ -332,8 +320,9 @@ const BEAT_BINS: usize = 16384;
 /// Operating points whose laser noise and beat [`FastOptics`] keeps per sawtooth.
 const NOISE_CACHE_KEYS: usize = 64;
 
-/// Orders weaker than this fraction of the light are left out of the noise response.
-const ORDER_POWER_FLOOR: f64 = 1e-4;
+/// Positions of a non-ideal sawtooth over which the laser noise's statistics are averaged
+/// (three field runs of two periods each per position, per operating point).
+const RESPONSE_POSITIONS: usize = 256;
 
 impl FastOptics {
     /// Fast optics over a field-computed table (whose linewidth sets the laser noise), seeded.
@@ -352,18 +341,11 @@ impl FastOptics {
             table,
             spread: [None, None],
             shift_hz: [0.0; 2],
-            orders: [vec![(0.0, 1.0)], vec![(0.0, 1.0)]],
             samples_per_half: origin.timing.samples_per_half() as f64,
             substep_variance: 2.0 * PI * origin.linewidth_hz * substep_s,
             responder,
             lock_point_hz: 0.0,
             lock_step_hz: lock.gain_hz * lock.alpha * (1.0 + lock.period_over_integral),
-            cw_response: NoiseResponse {
-                own: [Vec::new(), Vec::new()],
-                carry: [Vec::new(), Vec::new()],
-            },
-            cw_orders: Vec::new(),
-            cw_bias: 0.0,
             noise_key: None,
             noise_cache: Vec::new(),
             laser_noise: LaserNoise::default(),
@@ -403,7 +385,6 @@ impl FastOptics {
     pub fn set_ramp(&mut self, ramp: Option<&RampSignal>, fsr_hz: f64) {
         self.spread = [None, None];
         self.shift_hz = [0.0; 2];
-        self.orders = [vec![(0.0, 1.0)], vec![(0.0, 1.0)]];
         self.ramp = None;
         self.beat = Arc::new([vec![0.0], vec![0.0]]);
         self.ramp_phase = 0.0;
@@ -429,7 +410,6 @@ impl FastOptics {
                     let max_order = (reach_hz / ramp.frequency_hz).ceil() as i64;
                     let spectrum = SerrodyneSpectrum::new(ramp.waveform, max_order);
                     self.spread[d] = Some(self.table.spread(&spectrum, shift));
-                    self.orders[d] = strongest_orders(&spectrum, shift);
                     self.ramp = Some(*ramp);
                     let period_s = self.table.origin.timing.period_s();
                     self.ramp_step = (ramp.frequency_hz * period_s).fract();
@@ -437,17 +417,6 @@ impl FastOptics {
             }
         }
         self.lock_point_hz = zero_near(self.table_of(0), 0.0);
-        let cw: Vec<_> = self.orders[0]
-            .iter()
-            .map(|&(o, p)| (self.lock_point_hz + o, p))
-            .collect();
-        self.cw_response = response(&mut self.responder, &cw, 0.0);
-        self.cw_bias = if self.substep_variance > 0.0 {
-            self.bias_of(&cw)
-        } else {
-            0.0
-        };
-        self.cw_orders = cw;
         self.noise_key = None;
         self.noise_cache.clear();
     }
@@ -467,8 +436,9 @@ impl FastOptics {
     /// detector, white and independent per direction) and the laser's. The laser's is evaluated
     /// with the CW direction at its lock point and the CCW direction at the drive's
     /// CCW-minus-CW detuning from there (to a quarter grid step; recomputed when that moves),
-    /// from the responses r = own + carry of [`FieldOptics::noise_response`] (summed over the
-    /// strongest orders of a non-ideal sawtooth), σ² the variance per sub-step:
+    /// from the responses r = own + carry of [`FieldOptics::noise_response`] (averaged over the
+    /// positions of a non-ideal sawtooth, see [`Self::laser_noise_at`]), σ² the variance per
+    /// sub-step:
     /// - the CW noise is a moving average a·z_k + b·z_{k-1} of unit draws with the CW error's
     ///   variance σ²·Σ(own² + carry²) + detector² per period and lag-one covariance
     ///   σ²·Σ own·carry (the loop sees the spectrum up to its bandwidth and beyond);
@@ -494,9 +464,7 @@ impl FastOptics {
                 None => {
                     let at = self.lock_point_hz + key as f64 * self.table.step_hz / 4.0;
                     if self.substep_variance > 0.0 {
-                        let ccw: Vec<_> =
-                            self.orders[1].iter().map(|&(o, p)| (at + o, p)).collect();
-                        self.laser_noise = self.laser_noise_at(&ccw);
+                        self.laser_noise = self.laser_noise_at([self.lock_point_hz, at]);
                     }
                     if let Some(ramp) = self.ramp {
                         self.beat = Arc::new(self.beat_at([self.lock_point_hz, at], &ramp));
@@ -589,39 +557,59 @@ impl FastOptics {
         b
     }
 
-    /// The laser noise's statistics with the CCW light at these orders (detuning, power).
-    fn laser_noise_at(&mut self, ccw: &[(f64, f64)]) -> LaserNoise {
-        let r_ccw = response(&mut self.responder, ccw, 0.0);
-        let bias = [self.cw_bias, self.bias_of(ccw)];
-        let sum = |r: &NoiseResponse| -> Vec<f64> {
-            r.own[0]
-                .iter()
-                .zip(&r.carry[0])
-                .map(|(a, b)| a + b)
-                .collect()
-        };
-        let v = self.substep_variance;
-        let cw = &self.cw_response;
-        let (r_cw, r_ccw_total) = (sum(cw), sum(&r_ccw));
-        LaserNoise {
-            cw: v * dot(&r_cw, &r_cw),
-            ccw: v * dot(&r_ccw_total, &r_ccw_total),
-            covariance: v * dot(&r_cw, &r_ccw_total),
-            cw_period: v * (dot(&cw.own[0], &cw.own[0]) + dot(&cw.carry[0], &cw.carry[0])),
-            cw_lag: v * dot(&cw.own[0], &cw.carry[0]),
-            bias,
-        }
-    }
-
-    /// The mean error of a direction whose light is at these orders (detuning, power) from the
-    /// lock's correlation with the carried-over field: `lock_step`·σ²·Σ own_CW·∂carry/∂ν (see
-    /// [`Self::set_noise`]), the derivative over ±one grid step of the second period's laser.
-    fn bias_of(&mut self, orders: &[(f64, f64)]) -> f64 {
+    /// The laser noise's statistics with the [CW, CCW] light at `detuning_hz` from the
+    /// field engine's responses (both directions in one run). With a non-ideal sawtooth each
+    /// statistic is the average over [`RESPONSE_POSITIONS`] positions of the sawtooth at a
+    /// period's start (uniform over a long run) of the responses with the sawtooth applied:
+    /// the low-frequency variance of a direction is then E[Σ r²], which holds the beats'
+    /// response to the laser's phase that the square of the mean response leaves out. The
+    /// mean error from the lock's correlation with the carried-over field is
+    /// `lock_step`·σ²·Σ own_CW·∂carry/∂ν (see [`Self::set_noise`]), the derivative over ±one
+    /// grid step of the second period's laser.
+    fn laser_noise_at(&mut self, detuning_hz: [f64; 2]) -> LaserNoise {
+        let resonance_hz = detuning_hz.map(|d| -d);
         let h = self.table.step_hz;
-        let [up, down] = [h, -h].map(|step| response(&mut self.responder, orders, step));
-        let own = &self.cw_response.own[0];
-        let slope = (dot(own, &up.carry[0]) - dot(own, &down.carry[0])) / (2.0 * h);
-        self.lock_step_hz * self.substep_variance * slope
+        let positions = if self.ramp.is_some() {
+            RESPONSE_POSITIONS
+        } else {
+            1
+        };
+        let mut sums = LaserNoise::default();
+        let mut bias_slope = [0.0; 2];
+        for i in 0..positions {
+            let placement = self
+                .ramp
+                .as_ref()
+                .map(|r| (r, i as f64 / positions as f64, self.ramp_step));
+            let r = self.responder.noise_response(resonance_hz, 0.0, placement);
+            let [up, down] =
+                [h, -h].map(|step| self.responder.noise_response(resonance_hz, step, placement));
+            let total = [0, 1].map(|l| -> Vec<f64> {
+                r.own[l]
+                    .iter()
+                    .zip(&r.carry[l])
+                    .map(|(a, b)| a + b)
+                    .collect()
+            });
+            sums.cw += dot(&total[0], &total[0]);
+            sums.ccw += dot(&total[1], &total[1]);
+            sums.covariance += dot(&total[0], &total[1]);
+            sums.cw_period += dot(&r.own[0], &r.own[0]) + dot(&r.carry[0], &r.carry[0]);
+            sums.cw_lag += dot(&r.own[0], &r.carry[0]);
+            for (l, slope) in bias_slope.iter_mut().enumerate() {
+                *slope +=
+                    (dot(&r.own[0], &up.carry[l]) - dot(&r.own[0], &down.carry[l])) / (2.0 * h);
+            }
+        }
+        let v = self.substep_variance / positions as f64;
+        LaserNoise {
+            cw: v * sums.cw,
+            ccw: v * sums.ccw,
+            covariance: v * sums.covariance,
+            cw_period: v * sums.cw_period,
+            cw_lag: v * sums.cw_lag,
+            bias: bias_slope.map(|slope| self.lock_step_hz * v * slope),
+        }
     }
 
     #[inline(always)]
@@ -791,50 +779,6 @@ fn advance_position(position: f64, step: f64) -> f64 {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-/// The orders of a serrodyne spectrum, strongest first, until the rest carry less than
-/// [`ORDER_POWER_FLOOR`] of the light: (offset n·`shift_hz`, power), powers rescaled to the
-/// total kept so the response's slope stays the table's.
-fn strongest_orders(spectrum: &SerrodyneSpectrum, shift_hz: f64) -> Vec<(f64, f64)> {
-    let mut orders: Vec<(i64, f64)> = spectrum.orders.clone();
-    orders.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let total: f64 = orders.iter().map(|o| o.1).sum();
-    let mut kept = Vec::new();
-    let mut power = 0.0;
-    for (n, p) in orders {
-        if power >= total * (1.0 - ORDER_POWER_FLOOR) {
-            break;
-        }
-        power += p;
-        kept.push((n as f64 * shift_hz, p));
-    }
-    kept.iter().map(|&(o, p)| (o, p * total / power)).collect()
-}
-
-/// The phase-noise responses (own and carry, in lane 0) of one direction's light spread over
-/// orders at detunings with powers, the laser stepping by `laser_step_hz` into the second
-/// period: Σ P·r(δ), two orders per field run.
-fn response(
-    responder: &mut FieldOptics,
-    orders: &[(f64, f64)],
-    laser_step_hz: f64,
-) -> NoiseResponse {
-    let mut total: Option<NoiseResponse> = None;
-    for pair in orders.chunks(2) {
-        let second = pair.get(1).copied().unwrap_or((pair[0].0, 0.0));
-        let r = responder.noise_response([-pair[0].0, -second.0], laser_step_hz);
-        let t = total.get_or_insert_with(|| NoiseResponse {
-            own: [vec![0.0; r.own[0].len()], Vec::new()],
-            carry: [vec![0.0; r.own[0].len()], Vec::new()],
-        });
-        for (t, r) in [(&mut t.own[0], &r.own), (&mut t.carry[0], &r.carry)] {
-            for (t, (a, b)) in t.iter_mut().zip(r[0].iter().zip(&r[1])) {
-                *t += pair[0].1 * a + second.1 * b;
-            }
-        }
-    }
-    total.expect("a light has at least one order")
 }
 
 /// The detuning nearest `guess` at which a table's error vanishes (Newton on the table).
@@ -1032,8 +976,9 @@ mod tests {
     fn noise_response_sums_to_the_discriminant_slope() {
         let t = table(5e3, 8192);
         let slope = (t.error(t.step_hz) - t.error(-t.step_hz)) / (2.0 * t.step_hz);
-        let optics = FastOptics::new(t, &lock(0.0), 1);
-        let r = &optics.cw_response;
+        let mut optics = FastOptics::new(t, &lock(0.0), 1);
+        let lock_point = [optics.lock_point_hz; 2].map(|d| -d);
+        let r = optics.responder.noise_response(lock_point, 0.0, None);
         let sum: f64 = r.own[0].iter().chain(&r.carry[0]).sum();
         let substep_s = timing().round_trip_s / timing().substeps as f64;
         let response_slope = sum * 2.0 * PI * substep_s;
@@ -1230,5 +1175,67 @@ mod tests {
             beat[0].iter().all(|&b| b.abs() < 1e-12),
             "no ramp on CW, no CW beat"
         );
+    }
+
+    /// With a sawtooth applied the noise response still sums to the slope of the error against
+    /// the laser, now at each position of the sawtooth: a constant laser offset ν is the phase
+    /// increments 2πν·τ/M in every sub-step, which reach the error of the period that starts
+    /// at position p through its own response and the previous period's carry (that period
+    /// starting one step of the sawtooth earlier). Checked against the field engine's mean
+    /// error at p with the laser ±5 Hz off, for an amplitude error and a flyback, near and far
+    /// from the flyback.
+    #[test]
+    fn a_sawtooths_noise_response_sums_to_the_slope_at_each_position() {
+        let f = 24.5e3;
+        let per_hz = 2.0 * PI * timing().round_trip_s / timing().substeps as f64;
+        let per_sample = 1.0 / timing().samples_per_half() as f64;
+        let step = (f * timing().period_s()).fract();
+        let new = || FieldOptics::new(timing(), R, DEVIATION_HZ, (5e3, PhaseNoise::Expected), f, 0);
+        let (mut field, mut responder) = (new(), new());
+        for ramp in [ramp(f, 0.95, 0.0), ramp(f, 1.0, 1e-7)] {
+            let mut spread = Vec::new();
+            for position in [0.1, 0.5, 0.97, 0.999] {
+                let resonance_hz = [2e3, -11e3];
+                let at = |u: f64| Some((&ramp, u, step));
+                let own = responder
+                    .noise_response(resonance_hz, 0.0, at(position))
+                    .own;
+                let before = (position - step).rem_euclid(1.0);
+                let carry = responder
+                    .noise_response(resonance_hz, 0.0, at(before))
+                    .carry;
+                let mut error = |laser_hz: f64| {
+                    let drive = |k: f64| PeriodDrive {
+                        laser_prev_hz: laser_hz,
+                        laser_hz,
+                        resonance_hz,
+                        ramp: Some((&ramp, (position + k * step).rem_euclid(1.0))),
+                        serrodyne: None,
+                    };
+                    field.run_period(&drive(-2.0));
+                    field.run_period(&drive(-1.0));
+                    let s = field.run_period(&drive(0.0)).sums;
+                    [0, 1].map(|d| (s[d][0] - s[d][1]) * per_sample)
+                };
+                let (up, down) = (error(5.0), error(-5.0));
+                for d in 0..2 {
+                    let summed =
+                        (own[d].iter().sum::<f64>() + carry[d].iter().sum::<f64>()) * per_hz;
+                    let slope = (up[d] - down[d]) / 10.0;
+                    assert!(
+                        (summed / slope - 1.0).abs() < 1e-5,
+                        "{ramp:?} at {position}, direction {d}: {summed:e} vs {slope:e}"
+                    );
+                    if d == 1 {
+                        spread.push(slope);
+                    }
+                }
+            }
+            // The sawtooth's position matters (else the check would not see a wrong one).
+            let (lo, hi) = spread
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), &s| (l.min(s), h.max(s)));
+            assert!(hi - lo > 1e-3 * hi.abs(), "{spread:?}");
+        }
     }
 }

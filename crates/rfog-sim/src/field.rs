@@ -250,7 +250,7 @@ impl FieldOptics {
     /// (linearizing about the noiseless field instead overstates it by the broadening, 4 % for
     /// the paper's gyro). Σ_s r_s·2πν·τ/M is the slope of the mean error against detuning.
     pub fn phase_noise_response(&mut self, detuning_hz: [f64; 2]) -> [Vec<f64>; 2] {
-        let r = self.noise_response([-detuning_hz[0], -detuning_hz[1]], 0.0);
+        let r = self.noise_response([-detuning_hz[0], -detuning_hz[1]], 0.0, None);
         [0, 1].map(|l| {
             r.own[l]
                 .iter()
@@ -263,8 +263,12 @@ impl FieldOptics {
     /// The first-order response of two consecutive periods' errors to the laser's phase
     /// increments in the first of them: the laser at the frame frequency in the first period
     /// (after it has settled there) and `laser_step_hz` above it in the second, resonances at
-    /// `resonance_hz` = [CW, CCW]. See [`Self::phase_noise_response`] for the mean dynamics and
-    /// units.
+    /// `resonance_hz` = [CW, CCW], and a sawtooth if one is given: (the signal, its position in
+    /// its period at the first period's start, its advance per period). See
+    /// [`Self::phase_noise_response`] for the mean dynamics and units. With a non-ideal
+    /// sawtooth the response depends on its position: the beats between its serrodyne orders
+    /// respond to the laser's phase as well (they oscillate within a period, so they add
+    /// variance, not a mean).
     ///
     /// The adjoint of the mean recursion μ_n = b_n·μ_{n-1} + κ1,
     /// P_n = g_n·P_{n-1} + 2κ1·Re(b_n·μ_{n-1}) + κ1² (see [`PhaseNoise::Expected`]) for an error
@@ -272,25 +276,32 @@ impl FieldOptics {
     /// ξ_n = b_{n+1}·(2κ1·ρ_{n+1} + ξ_{n+1}), and a kick e^{-iw} of step m's multiplier gives
     /// ∂/∂w = 2κ1·ρ_m·Im(μ_m - κ1) + Im(ξ_m·(μ_m - κ1)). Each sub-grid's round trip spans M
     /// sub-steps of the laser; the first period's sub-steps are counted.
-    pub fn noise_response(&mut self, resonance_hz: [f64; 2], laser_step_hz: f64) -> NoiseResponse {
+    pub fn noise_response(
+        &mut self,
+        resonance_hz: [f64; 2],
+        laser_step_hz: f64,
+        ramp: Option<(&RampSignal, f64, f64)>,
+    ) -> NoiseResponse {
         let t = self.timing;
         let (m, n) = (t.substeps, t.steps_per_period);
         let saved = (self.phase_noise, self.cavities.clone(), self.steps_done);
         self.phase_noise = PhaseNoise::Expected;
-        let first = PeriodDrive {
+        // The drive of the period `k` periods after the first.
+        let drive = |k: f64| PeriodDrive {
             laser_prev_hz: 0.0,
             laser_hz: 0.0,
             resonance_hz,
-            ramp: None,
+            ramp: ramp.map(|(r, position, step)| (r, (position + k * step).rem_euclid(1.0))),
             serrodyne: None,
         };
+        let first = drive(0.0);
         let second = PeriodDrive {
             laser_hz: laser_step_hz,
-            ..first
+            ..drive(1.0)
         };
         // Settle into the periodic steady state (the cavity forgets within tens of trips).
-        for _ in 0..2 {
-            self.run_period(&first);
+        for k in [-2.0, -1.0] {
+            self.run_period(&drive(k));
         }
         let (shrink, power_gain) = self.expected_factors();
         let q_scale = 1.0 / t.samples_per_half() as f64;
