@@ -1,7 +1,8 @@
 //! Speed of the engines with a gyro configuration (default: the paper preset), on one core, and
 //! the two engines side by side on the same inputs:
 //! `cargo run --release -p rfog-sim --example bench [CONFIG] [SECONDS] [field|fast]`.
-//! Speed: `fast` runs 1000 times as long as `field`. Agreement (without an engine argument):
+//! Speed, at rest and on the sawtooth's equivalent of 30 °/s (the sawtooth's setup not timed):
+//! `fast` runs 1000 times as long as `field`. Agreement (without an engine argument):
 //! mean and standard deviation of the output with all noise on, over two antithetic pairs
 //! (`Gyro::new_mirrored`) of SECONDS each at 0, 30 and -50 °/s by the sawtooth.
 
@@ -20,7 +21,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if only.as_deref().is_some_and(|o| o != engine.name()) {
             continue;
         }
-        speed(&config, engine, sim_s)?;
+        for input in [
+            Input::Turntable { rate_deg_s: 0.0 },
+            Input::Sawtooth(
+                config
+                    .sawtooth()
+                    .setting_for_rate(30.0, config.sawtooth_amplitude_vpp()),
+            ),
+        ] {
+            speed(&config, engine, input, sim_s)?;
+        }
     }
     if only.is_none() {
         agreement(&config, seconds)?;
@@ -31,12 +41,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn speed(
     config: &GyroConfig,
     engine: Engine,
+    input: Input,
     sim_s: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let built = Instant::now();
     let mut gyro = Gyro::new(config, engine, config.simulation.seed)?;
+    gyro.set_input(input)?;
+    // The first sample sets up the operating point (the fast engine's noise and beat).
+    gyro.next_sample();
     let setup_s = built.elapsed().as_secs_f64();
-    gyro.set_input(Input::Turntable { rate_deg_s: 0.0 })?;
     let steps_before = gyro.field_steps_done();
     let n = (sim_s * gyro.output_rate_hz()).round() as usize;
     let mut out = vec![Sample::default(); n];
@@ -54,8 +67,12 @@ fn speed(
             steps as f64 / c
         )
     });
+    let on = match input {
+        Input::Sawtooth(_) => "sawtooth 30 °/s",
+        _ => "at rest",
+    };
     println!(
-        "{:5}: {simulated_s:.1} s simulated in {wall_s:.3} s wall: {:.1}x real time, \
+        "{:5} {on:15}: {simulated_s:.1} s simulated in {wall_s:.3} s wall: {:.1}x real time, \
          {:.3e} round-trip steps/s (both directions counted){cpu}; setup {setup_s:.3} s",
         engine.name(),
         simulated_s / wall_s,

@@ -58,9 +58,50 @@ use crate::noise::NoiseSource;
 use crate::timing::Timing;
 use crate::waveform::RampSignal;
 
-/// Each direction's beat against the sawtooth's position ([`BEAT_BINS`] values, or one zero
-/// without a non-ideal sawtooth), shared between the engine and its noise cache.
-type Beat = Arc<[Vec<f64>; 2]>;
+/// Each direction's beat against the sawtooth's position, shared between the engine and its
+/// noise cache.
+type Beat = Arc<BeatTable>;
+
+/// A beat tabulated at the positions i/len of the sawtooth in its period (periodic), for
+/// linear interpolation in one load: per position [CW value, CW slope, CCW value, CCW slope],
+/// the slope to the next position per position step.
+#[derive(Debug, Clone)]
+struct BeatTable {
+    bins: Vec<[f64; 4]>,
+}
+
+impl BeatTable {
+    /// Without a non-ideal sawtooth: zero everywhere.
+    fn zero() -> Self {
+        Self {
+            bins: vec![[0.0; 4]],
+        }
+    }
+
+    /// From each direction's values at the positions i/len.
+    fn new(values: &[Vec<f64>; 2]) -> Self {
+        let len = values[0].len();
+        let bins = (0..len)
+            .map(|i| {
+                let next = (i + 1) % len;
+                let [cw, ccw] = values;
+                [cw[i], cw[next] - cw[i], ccw[i], ccw[next] - ccw[i]]
+            })
+            .collect();
+        Self { bins }
+    }
+
+    /// Both directions' beats at `position` in [0, 1).
+    #[inline(always)]
+    fn at(&self, position: f64, mul_add: impl Fn(f64, f64, f64) -> f64) -> [f64; 2] {
+        let x = position * self.bins.len() as f64;
+        // `position` < 1, but its product with the length may round up to it.
+        let i = (x as usize).min(self.bins.len() - 1);
+        let w = x - i as f64;
+        let b = self.bins[i];
+        [mul_add(w, b[1], b[0]), mul_add(w, b[3], b[2])]
+    }
+}
 
 /// Mean intensity per sample of each triangle half against light detuning, over one FSR.
 #[derive(Debug, Clone)]
@@ -157,10 +198,7 @@ impl DiscriminantTable {
     /// the point's index is in the low mantissa bits of the sum (the length divides 2⁵¹).
     #[inline(always)]
     fn nearest_grid(&self, x: f64) -> (usize, f64) {
-        const ROUNDER: f64 = 6_755_399_441_055_744.0;
-        let shifted = x + ROUNDER;
-        let i = shifted.to_bits() as usize & (self.points.len() - 1);
-        (i, x - (shifted - ROUNDER))
+        nearest_grid(self.points.len() - 1, x)
     }
 
     /// Demodulated error at a position in grid steps.
@@ -354,7 +392,7 @@ impl FastOptics {
             ccw_own_sd: 0.0,
             previous_draw: 0.0,
             ramp: None,
-            beat: Arc::new([vec![0.0], vec![0.0]]),
+            beat: Arc::new(BeatTable::zero()),
             ramp_phase: 0.0,
             ramp_step: 0.0,
             fused: rfog_physics::cpu::features().fma,
@@ -386,7 +424,7 @@ impl FastOptics {
         self.spread = [None, None];
         self.shift_hz = [0.0; 2];
         self.ramp = None;
-        self.beat = Arc::new([vec![0.0], vec![0.0]]);
+        self.beat = Arc::new(BeatTable::zero());
         self.ramp_phase = 0.0;
         self.ramp_step = 0.0;
         if let Some(ramp) = ramp {
@@ -467,7 +505,8 @@ impl FastOptics {
                         self.laser_noise = self.laser_noise_at([self.lock_point_hz, at]);
                     }
                     if let Some(ramp) = self.ramp {
-                        self.beat = Arc::new(self.beat_at([self.lock_point_hz, at], &ramp));
+                        let beat = self.beat_at([self.lock_point_hz, at], &ramp);
+                        self.beat = Arc::new(BeatTable::new(&beat));
                     }
                     // A drive that wanders (a jittering resonance) could fill it without end.
                     if self.noise_cache.len() >= NOISE_CACHE_KEYS {
@@ -551,8 +590,7 @@ impl FastOptics {
     /// to the next period.
     #[inline(always)]
     fn next_beat(&mut self) -> [f64; 2] {
-        let beats = [&self.beat[0][..], &self.beat[1][..]];
-        let b = beat_at_position(beats, self.ramp_phase);
+        let b = self.beat.at(self.ramp_phase, |a, b, c| a * b + c);
         self.ramp_phase = advance_position(self.ramp_phase, self.ramp_step);
         b
     }
@@ -681,13 +719,17 @@ impl FastOptics {
         let [a, b] = self.cw_weights;
         let bias = self.laser_noise.bias;
         let mut previous = self.previous_draw;
-        let beats = [&self.beat[0][..], &self.beat[1][..]];
+        let beats = &*self.beat;
         let (mut phase, step) = (self.ramp_phase, self.ramp_step);
         let (mut y, mut integral) = (lock.filtered, lock.integral);
         let g1 = gain * (1.0 + beta);
-        let error = |table: &DiscriminantTable, x: f64| {
-            let (i, w) = table.nearest_grid(x);
-            let (value, slope) = table.errors[i];
+        // The tables' errors as slices of a length the index mask keeps within (both tables
+        // have the base table's grid), so the loop reloads no pointer and checks no bound.
+        let mask = self.table.points.len() - 1;
+        let errors = [&tables[0].errors[..=mask], &tables[1].errors[..=mask]];
+        let error = |errors: &[(f64, f64)], x: f64| {
+            let (i, w) = nearest_grid(mask, x);
+            let (value, slope) = errors[i];
             mul_add(w, slope, value)
         };
         // x: the CW light's position on the table grid.
@@ -702,14 +744,14 @@ impl FastOptics {
             let draw = normals[k % 4];
             let mut beat = [0.0; 2];
             if BEAT {
-                beat = beat_at_position(beats, phase);
+                beat = beats.at(phase, &mul_add);
                 phase = advance_position(phase, step);
             }
             let cw_noise = mul_add(a, draw, mul_add(b, previous, bias[0]));
             let cw_beat = beat[0];
             previous = draw;
-            let cw = error(tables[0], x);
-            let ccw = error(tables[1], x + ccw_offset);
+            let cw = error(errors[0], x);
+            let ccw = error(errors[1], x + ccw_offset);
             // The loop's update, arranged so the serial chain x -> lookup -> x is the lookup
             // and one multiply-add: with y' = (1-α)y + α(e + n) and the laser
             // free + gain·(integral + β·y') + gain·y', the next position is
@@ -754,16 +796,13 @@ impl FastOptics {
     }
 }
 
-/// A beat table's value (given at the positions i/len of the sawtooth in its period, periodic)
-/// at `position` in [0, 1), interpolated linearly.
+/// [`DiscriminantTable::nearest_grid`] for a table of length `mask` + 1.
 #[inline(always)]
-fn beat_at_position(beats: [&[f64]; 2], position: f64) -> [f64; 2] {
-    beats.map(|b| {
-        let x = position * b.len() as f64;
-        let i = (x as usize).min(b.len() - 1);
-        let next = if i + 1 == b.len() { 0 } else { i + 1 };
-        b[i] + (x - i as f64) * (b[next] - b[i])
-    })
+fn nearest_grid(mask: usize, x: f64) -> (usize, f64) {
+    const ROUNDER: f64 = 6_755_399_441_055_744.0;
+    let shifted = x + ROUNDER;
+    let i = shifted.to_bits() as usize & mask;
+    (i, x - (shifted - ROUNDER))
 }
 
 /// A position in the sawtooth's period advanced by `step` (both in [0, 1)).

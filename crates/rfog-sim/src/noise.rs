@@ -69,7 +69,9 @@ impl NoiseSource {
     #[inline(always)]
     pub fn normal4(&mut self) -> [f64; 4] {
         let bits = self.rng.next_u64();
-        [0, 1, 2, 3].map(|i| self.normals[((bits >> (16 * i)) & 0xFFFF) as usize])
+        // Written out: `array::map` is not inlined into the fast engine's loop.
+        let at = |i: u32| self.normals[((bits >> (16 * i)) & 0xFFFF) as usize];
+        [at(0), at(1), at(2), at(3)]
     }
 
     /// Uniform on (-1/2, 1/2) in 2¹⁶ steps; variance 1/12.
