@@ -13,7 +13,11 @@
 //! the period, cavity transients included ([`FieldOptics::phase_noise_response`]), gives the
 //! variance of each direction's per-period noise and their covariance (one laser feeds both),
 //! exact at the low frequencies that reach the lock and the output (a flat per-period mean of
-//! the frequency noise would leave the output noise 15-25 % low). A sawtooth is an exact shift
+//! the frequency noise would leave the output noise 15-25 % low). The intensity is quadratic
+//! in the field, so the errors also hold a part second order in the phase increments: 0.7 % of
+//! each direction's variance, but the lock removes what the directions share, and of what the
+//! output sees at 30 °/s it is 3-4 %; a short Monte Carlo of the field engine per operating
+//! point gives it ([`FastOptics::nonlinear_noise`]). A sawtooth is an exact shift
 //! when ideal (a = 1, no flyback); otherwise the direction it drives uses an effective table
 //! Σ P_n·S(δ + n·f) over the ramp's serrodyne orders (the beats between orders average out in
 //! the demodulator, as in `rfog_physics::serrodyne`); its noise statistics are the field
@@ -27,23 +31,17 @@
 //! 0.1 µs flyback or a = 0.95, and the means within 2 ppm). The detector noise is the `field`
 //! engine's, from the same sums.
 //!
-//! Agreement with the field engine (`tests/engines.rs`, antithetic pairs, paper preset):
-//! - all noise off: means within 2 ppm at ±10..±50 °/s, ideal, a = 0.95 and 0.1 µs flyback,
-//!   the beat's rms within 1.5 %;
-//! - all noise on, ideal sawtooth: means within 10 ppm, noise within 3 %; at ±10 °/s the fast
-//!   engine's output is 8 ± 2 ppm larger in magnitude. That comes from the laser's phase noise
-//!   alone (detector noise alone: 0.2 ppm) and is odd in the rate: at 10 °/s the laser noise
-//!   lowers the output by 55 counts here (45 the curvature's rectification of the lock's jitter,
-//!   10 the lock/carry correlation below) and by 70 ± 4 in the field engine, whose lock jitter
-//!   has the same variance (ratio 1.03 ± 0.04). The missing 15 counts are a second-order term
-//!   of the laser noise that the per-period model leaves out; not the table, nor the jitter;
-//! - all noise on, a = 0.95 or 0.1 µs flyback: means within 10 ppm but +11.6 ± 3.2 ppm at
-//!   +10 °/s with the flyback; the noise 0.6-1.2 % low at ±10 °/s, 1.9-2.8 % at ±30/±50 °/s
-//!   (ideal: 2-3 %). With the noise response as the serrodyne orders' single-tone responses
-//!   summed (no beats) it was 3.2-3.7 % low at ±30/±50 °/s with a = 0.95. At 30 °/s the
-//!   output's noise is the CCW noise that the CW noise (which the lock follows) does not
-//!   explain, 3 % of the CCW variance, so it is sensitive to what a linear response leaves
-//!   out.
+//! Agreement with the field engine (`tests/engines.rs`, antithetic pairs, paper preset, all
+//! noise on, at 0, ±10, ±30, ±50 °/s, ideal, a = 0.95 and a 0.1 µs flyback): means within
+//! 6.2 ppm (standard errors 1.6-3.6 ppm), output noise within 1.2 % below and 1.7 % above the
+//! field engine's. With all noise off the means agree within 2 ppm and the beat's rms within
+//! 1.5 %. What each part of the noise model was worth, at 30-50 °/s: the flawed sawtooth's
+//! noise from the orders' single-tone responses summed (no beats) left the noise 3.2-3.7 %
+//! low with a = 0.95, the responses with the sawtooth applied 2.3-2.8 %, and the second-order
+//! part 0.4-1.2 %. The means at ±10 °/s once looked 8-12 ppm large in magnitude: three pairs
+//! of the field engine, the same seeds in every configuration; twelve pairs put them at
+//! 3-6 ± 3 ppm, and a separate check (16 pairs, a fixed lock loop, laser noise alone) at
+//! +1.7 ± 4.3 and -0.8 ± 4.4 ppm.
 
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -334,6 +332,9 @@ pub struct FastOptics {
     ramp_phase: f64,
     ramp_step: f64,
     rng: NoiseSource,
+    /// The seed, from which each operating point's Monte Carlo of the laser noise's
+    /// second-order part draws its own.
+    seed: u64,
     fused: bool,
 }
 
@@ -354,6 +355,13 @@ struct LaserNoise {
 /// (two field periods each, about 35 ms of setup per sawtooth setting): with 4096 the beat's
 /// rms at 10 °/s with a 0.1 µs flyback was 17 % short of the field engine's, with 16384 1.3 %.
 const BEAT_BINS: usize = 16384;
+
+/// Periods of the field engine with a sampled laser per operating point whose part of the
+/// errors beyond the linear response gives [`FastOptics::nonlinear_noise`] (about 60 ms), and
+/// the periods per block whose sums give its low-frequency (co)variances: 4000 blocks, so the
+/// output's share of it (3-4 % of the output's variance at 30 °/s) is known to about 2 %.
+const NONLINEAR_PERIODS: usize = 40_000;
+const NONLINEAR_BLOCK: usize = 10;
 
 /// Operating points whose laser noise and beat [`FastOptics`] keeps per sawtooth.
 const NOISE_CACHE_KEYS: usize = 64;
@@ -397,6 +405,7 @@ impl FastOptics {
             ramp_step: 0.0,
             fused: rfog_physics::cpu::features().fma,
             rng: NoiseSource::new(seed, "laser frequency noise"),
+            seed,
         };
         optics.set_ramp(None, 0.0);
         optics
@@ -640,13 +649,102 @@ impl FastOptics {
             }
         }
         let v = self.substep_variance / positions as f64;
+        // The second-order part at the light's strongest order (the ideal sawtooth's shift).
+        let shift = self.ramp.map_or([0.0; 2], |r| {
+            [0, 1].map(|d| r.direction_gain[d] * r.ramp_sign * r.frequency_hz)
+        });
+        let u = self.nonlinear_noise([detuning_hz[0] + shift[0], detuning_hz[1] + shift[1]]);
         LaserNoise {
-            cw: v * sums.cw,
-            ccw: v * sums.ccw,
-            covariance: v * sums.covariance,
-            cw_period: v * sums.cw_period,
-            cw_lag: v * sums.cw_lag,
+            cw: v * sums.cw + u.cw,
+            ccw: v * sums.ccw + u.ccw,
+            covariance: v * sums.covariance + u.covariance,
+            cw_period: v * sums.cw_period + u.cw_period,
+            cw_lag: v * sums.cw_lag + u.cw_lag,
             bias: bias_slope.map(|slope| self.lock_step_hz * v * slope),
+        }
+    }
+
+    /// The laser noise's part beyond the linear response, with the [CW, CCW] light at
+    /// `detuning_hz` (no sawtooth): the field engine with a sampled laser runs
+    /// [`NONLINEAR_PERIODS`] periods at a fixed laser, and from each period's errors the mean
+    /// dynamics' error and the linear response to the period's and the previous period's
+    /// phase increments (the [`FieldOptics::noise_response`] this model draws) are taken away.
+    /// What is left, u, is second order in the increments (the intensity is quadratic in the
+    /// field): 0.7 % of each direction's variance for the paper's gyro, but the lock removes
+    /// what the directions share, and of the CCW noise the CW noise does not explain (what the
+    /// output sees at 30 °/s) u is 3-4 %: without it the fast engine's output noise was 2-3 %
+    /// low there. Returned as the (co)variances u adds (its lag-one covariance for the CW
+    /// per-period noise; the low-frequency ones from block sums); its covariance with the
+    /// linear part (third-order terms, about 0.2 % of the variance) is left out. Seeded from
+    /// the engine's seed and the operating point, so it is the same whenever that point
+    /// returns.
+    fn nonlinear_noise(&mut self, detuning_hz: [f64; 2]) -> LaserNoise {
+        let o = self.table.origin;
+        let resonance_hz = detuning_hz.map(|d| -d);
+        let r = self.responder.noise_response(resonance_hz, 0.0, None);
+        let drive = PeriodDrive {
+            laser_prev_hz: 0.0,
+            laser_hz: 0.0,
+            resonance_hz,
+            ramp: None,
+            serrodyne: None,
+        };
+        let per_sample = 1.0 / self.samples_per_half;
+        let errors = |s: HalfSums| [0, 1].map(|d| (s.sums[d][0] - s.sums[d][1]) * per_sample);
+        // The responder runs the mean dynamics; four periods settle it from any state.
+        let mean = (0..4).fold([0.0; 2], |_, _| errors(self.responder.run_period(&drive)));
+        let seed = self.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ detuning_hz[0].to_bits().rotate_left(21)
+            ^ detuning_hz[1].to_bits();
+        let laser = (o.linewidth_hz, PhaseNoise::Sampled);
+        let mut field = FieldOptics::new(
+            o.timing,
+            o.round_trip_amplitude,
+            o.deviation_hz,
+            laser,
+            0.0,
+            seed,
+        );
+        for _ in 0..4 {
+            field.run_period(&drive);
+        }
+        let mut previous = field.substep_increments().to_vec();
+        let (mut block, mut blocks) = (
+            [0.0; 2],
+            Vec::with_capacity(NONLINEAR_PERIODS / NONLINEAR_BLOCK),
+        );
+        let (mut sum, mut square, mut lag, mut last) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..NONLINEAR_PERIODS {
+            let e = errors(field.run_period(&drive));
+            let w = field.substep_increments();
+            let u =
+                [0, 1].map(|d| e[d] - mean[d] - dot(&r.own[d], w) - dot(&r.carry[d], &previous));
+            previous.copy_from_slice(w);
+            (sum, square, lag, last) = (sum + u[0], square + u[0] * u[0], lag + u[0] * last, u[0]);
+            block = [block[0] + u[0], block[1] + u[1]];
+            if (k + 1) % NONLINEAR_BLOCK == 0 {
+                blocks.push(block);
+                block = [0.0; 2];
+            }
+        }
+        let n = NONLINEAR_PERIODS as f64;
+        let b = blocks.len() as f64;
+        let block_mean = [0, 1].map(|d| blocks.iter().map(|x| x[d]).sum::<f64>() / b);
+        let low = |i: usize, j: usize| {
+            blocks
+                .iter()
+                .map(|x| (x[i] - block_mean[i]) * (x[j] - block_mean[j]))
+                .sum::<f64>()
+                / ((b - 1.0) * NONLINEAR_BLOCK as f64)
+        };
+        let mean_u = sum / n;
+        LaserNoise {
+            cw: low(0, 0),
+            ccw: low(1, 1),
+            covariance: low(0, 1),
+            cw_period: square / n - mean_u * mean_u,
+            cw_lag: lag / (n - 1.0) - mean_u * mean_u,
+            bias: [0.0; 2],
         }
     }
 
@@ -1276,5 +1374,70 @@ mod tests {
                 .fold((f64::MAX, f64::MIN), |(l, h), &s| (l.min(s), h.max(s)));
             assert!(hi - lo > 1e-3 * hi.abs(), "{spread:?}");
         }
+    }
+
+    /// The laser noise the output sees, the CCW noise less the part the lock's following of
+    /// the CW noise removes (e_CCW − ρ·e_CW with ρ the tables' slope ratio; at 30 °/s, a fixed
+    /// laser), is the field engine's sampled noise only with the second-order part
+    /// ([`FastOptics::nonlinear_noise`]): the linear response alone leaves it 3 % low.
+    /// 1.2·10⁶ field periods (another seed than the Monte Carlo's): its low-frequency variance
+    /// is known to 0.6 %.
+    #[test]
+    fn the_output_sees_the_second_order_laser_noise() {
+        let offset_hz = 24.5e3;
+        let mut fast = FastOptics::new(table(5e3, 4096), &lock(0.0), 1);
+        let laser_hz = fast.lock_point_hz;
+        let drive = PeriodDrive {
+            laser_prev_hz: laser_hz,
+            laser_hz,
+            resonance_hz: [0.0, offset_hz],
+            ramp: None,
+            serrodyne: None,
+        };
+        fast.set_noise([0.0, 0.0], &drive);
+        let total = fast.laser_noise;
+        let u = fast.nonlinear_noise([laser_hz, laser_hz - offset_hz]);
+        let h = 100.0;
+        let slope = |x: f64| (fast.table.error(x + h) - fast.table.error(x - h)) / (2.0 * h);
+        let rho = slope(laser_hz - offset_hz) / slope(laser_hz);
+        let seen = |cw: f64, ccw: f64, cov: f64| ccw - 2.0 * rho * cov + rho * rho * cw;
+        let model = seen(total.cw, total.ccw, total.covariance);
+        let linear = seen(
+            total.cw - u.cw,
+            total.ccw - u.ccw,
+            total.covariance - u.covariance,
+        );
+        // The field engine: sampled laser minus the mean dynamics, block sums of 20 periods.
+        let new = |noise| FieldOptics::new(timing(), R, DEVIATION_HZ, (5e3, noise), 0.0, 77);
+        let (mut sampled, mut mean) = (new(PhaseNoise::Sampled), new(PhaseNoise::Expected));
+        let per_sample = 1.0 / timing().samples_per_half() as f64;
+        let error = |s: HalfSums, d: usize| (s.sums[d][0] - s.sums[d][1]) * per_sample;
+        let steady = (0..4).fold(HalfSums::default(), |_, _| mean.run_period(&drive));
+        let m = [error(steady, 0), error(steady, 1)];
+        for _ in 0..4 {
+            sampled.run_period(&drive);
+        }
+        let (block_len, blocks) = (20, 60_000);
+        let sums: Vec<f64> = (0..blocks)
+            .map(|_| {
+                (0..block_len)
+                    .map(|_| {
+                        let s = sampled.run_period(&drive);
+                        (error(s, 1) - m[1]) - rho * (error(s, 0) - m[0])
+                    })
+                    .sum()
+            })
+            .collect();
+        let block_mean = sums.iter().sum::<f64>() / blocks as f64;
+        let field = sums.iter().map(|x| (x - block_mean).powi(2)).sum::<f64>()
+            / ((blocks - 1) as f64 * block_len as f64);
+        assert!(
+            linear / field < 0.985,
+            "linear {linear:e} vs field {field:e}"
+        );
+        assert!(
+            (model / field - 1.0).abs() < 0.015,
+            "model {model:e} vs field {field:e}"
+        );
     }
 }

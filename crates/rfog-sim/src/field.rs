@@ -225,6 +225,15 @@ impl FieldOptics {
         self.samples.as_ref()
     }
 
+    /// The laser's phase increments in each sub-step of the last period (a sampled laser), rad:
+    /// what a [`NoiseResponse`] is per.
+    pub(crate) fn substep_increments(&self) -> &[f64] {
+        match self.timing.substeps {
+            1 => &self.step_noise,
+            m => &self.substep_noise[m - 1..],
+        }
+    }
+
     /// Round-trip steps done so far, counting each direction and sub-grid.
     pub fn steps_done(&self) -> u64 {
         self.steps_done

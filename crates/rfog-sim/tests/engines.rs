@@ -5,7 +5,7 @@
 //! The noisy means are measured on antithetic pairs (`Gyro::new_mirrored`), which cancels the
 //! noise's first-order part. What is left is the field engine's even-order noise (the
 //! fluctuation of the linewidth's broadening and of the loop's rectification), which grows with
-//! the rate, so the field runs are sized per rate for a comparison's standard error of 1-4 ppm;
+//! the rate, so the field runs are sized per rate for a comparison's standard error near 3 ppm;
 //! the fast engine's pairs cancel almost all of their noise, so it runs two longer pairs (its
 //! mean's error is below 1 ppm and its noise estimate as good as the field engine's). Every run
 //! is one job on a queue that all cores draw from, longest first.
@@ -32,13 +32,18 @@ struct Case {
 /// this many pairs.
 const FAST_PAIRS: u64 = 2;
 
-/// The field engine's pairs and seconds per run at a rate (the even-order noise grows with it).
+/// The field engine's pairs and seconds per run at a rate, for a standard error of the mean
+/// comparison near 3 ppm: a pair's mean scatters by about 10, 15 and 17 ppm at 10, 30 and
+/// 50 °/s over 8 s (the even-order noise grows with the rate), measured over 12 pairs. With
+/// three pairs of 8 s at 10 °/s (the first budget) the scatter of three means understated
+/// the error by half, and every configuration shared its seeds: all three showed the same
+/// +9 ppm, which twelve pairs put at +4 ± 3.
 fn budget(rate_deg_s: f64) -> (u64, f64) {
     match rate_deg_s.abs() as u32 {
         0 => (2, 10.0),
-        10 => (3, 8.0),
-        30 => (4, 20.0),
-        _ => (4, 36.0),
+        10 => (12, 8.0),
+        30 => (10, 20.0),
+        _ => (8, 32.0),
     }
 }
 
@@ -205,12 +210,8 @@ fn fast_engine_mean_within_10_ppm_and_noise_within_3_percent_of_the_field_engine
     assert!(failures.is_empty(), "engines disagree at {failures:?}");
 }
 
-/// The same targets with the generator's flaws the issue names. Fails today (see the report
-/// in `FastOptics`'s module notes): the fast engine's noise is 2-4 % low at 30-50 °/s with
-/// a = 0.95 and with the flyback, and its mean 9-12 ppm high at +10 °/s; the lead decides
-/// when it joins the default run.
+/// The same targets with the generator's flaws the issue names.
 #[test]
-#[ignore = "fails today: the fast engine's noise 2-4 % low at 30-50 °/s with a = 0.95 or the 0.1 µs flyback, its mean up to 12 ppm off at +10 °/s"]
 fn fast_engine_within_10_ppm_and_3_percent_with_amplitude_error_and_flyback() {
     let mut all = cases(&["signal_generator.amplitude_error=-0.05"], &FLAWED_RATES);
     all.extend(cases(&["signal_generator.flyback_s=1e-7"], &FLAWED_RATES));
