@@ -16,7 +16,7 @@ use crate::turntable::{TableState, Turntable};
 use crate::waveform::RampSignal;
 use crate::SimError;
 
-/// Grid points of the `fast` engine's table over one free spectral range (1.26 kHz apart for
+/// Grid points of the `fast` engine's table over one free spectral range (631 Hz apart for
 /// the paper's gyro; linear interpolation then errs by about 1e-6 of the peak signal).
 pub const FAST_TABLE_POINTS: usize = 16384;
 
