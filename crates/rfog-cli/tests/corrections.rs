@@ -240,7 +240,7 @@ fn a_flyback_too_long_to_compensate_stops_the_run_with_the_outputs_off_and_keeps
         &[
             "truth.flyback_s=3e-6",
             "plan.flyback_calibration.points=5",
-            "plan.flyback_calibration.dwell_s=0.3",
+            "plan.flyback_calibration.dwell_s=1",
             "plan.flyback_calibration.settle_s=0.1",
         ],
     );
@@ -249,12 +249,14 @@ fn a_flyback_too_long_to_compensate_stops_the_run_with_the_outputs_off_and_keeps
         "{all}"
     );
     assert_eq!(journal.matches("\"flyback_point\"").count(), 20);
+    // Measured (within its stated uncertainty, which is a measurement's: a flyback this long
+    // makes the output noisy, 0.33 µs with 0.3 s per point), recorded, refused.
     let f = &json(&dir.join("run.json"))["flyback_calibration"];
-    let t = f["flyback_s"].as_f64().unwrap();
-    assert!(
-        (t / 3e-6 - 1.0).abs() < 0.05,
-        "measured, recorded, refused: {t}"
+    let (t, u) = (
+        f["flyback_s"].as_f64().unwrap(),
+        f["u_flyback_s"].as_f64().unwrap(),
     );
+    assert!(u < 0.1 * 3e-6 && (t - 3e-6).abs() < 3.0 * u, "{t} ± {u}");
 }
 
 #[test]
