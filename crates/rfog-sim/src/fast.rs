@@ -16,8 +16,8 @@
 //! the frequency noise would leave the output noise 15-25 % low). The intensity is quadratic
 //! in the field, so the errors also hold a part second order in the phase increments: 0.7 % of
 //! each direction's variance, but the lock removes what the directions share, and of what the
-//! output sees at 30 °/s it is 3-4 %; a short Monte Carlo of the field engine per operating
-//! point gives it ([`FastOptics::nonlinear_noise`]). A sawtooth is an exact shift
+//! output sees at 30 °/s it is 3-4 %; a short Monte Carlo of the field engine every 5 kHz of
+//! detuning gives it (`FastOptics::nonlinear_noise`). A sawtooth is an exact shift
 //! when ideal (a = 1, no flyback); otherwise the direction it drives uses an effective table
 //! Σ P_n·S(δ + n·f) over the ramp's serrodyne orders (the beats between orders average out in
 //! the demodulator, as in `rfog_physics::serrodyne`); its noise statistics are the field
@@ -313,6 +313,10 @@ pub struct FastOptics {
     noise_key: Option<i64>,
     /// What was computed per key since the last [`Self::set_ramp`]: (key, laser noise, beat).
     noise_cache: Vec<(i64, LaserNoise, Beat)>,
+    /// The laser noise's second-order part computed so far, per grid point (CW detuning and
+    /// CCW-minus-CW detuning in [`NONLINEAR_GRID_HZ`] steps); it holds no sawtooth, so it
+    /// outlives [`Self::set_ramp`].
+    nonlinear_cache: Vec<((i64, i64), LaserNoise)>,
     /// Laser-noise variance of the [CW, CCW] per-period errors and their covariance.
     laser_noise: LaserNoise,
     /// Per-period noise (see [`FastOptics::set_noise`]): the CW noise's weights on this and the
@@ -356,12 +360,15 @@ struct LaserNoise {
 /// rms at 10 °/s with a 0.1 µs flyback was 17 % short of the field engine's, with 16384 1.3 %.
 const BEAT_BINS: usize = 16384;
 
-/// Periods of the field engine with a sampled laser per operating point whose part of the
-/// errors beyond the linear response gives [`FastOptics::nonlinear_noise`] (about 60 ms), and
+/// Periods of the field engine with a sampled laser per grid point whose part of the errors
+/// beyond the linear response gives [`FastOptics::nonlinear_noise`] (about 60 ms), and
 /// the periods per block whose sums give its low-frequency (co)variances: 4000 blocks, so the
 /// output's share of it (3-4 % of the output's variance at 30 °/s) is known to about 2 %.
 const NONLINEAR_PERIODS: usize = 40_000;
 const NONLINEAR_BLOCK: usize = 10;
+
+/// Spacing of the detunings at which [`FastOptics::nonlinear_noise`] is computed, Hz.
+const NONLINEAR_GRID_HZ: f64 = 5e3;
 
 /// Operating points whose laser noise and beat [`FastOptics`] keeps per sawtooth.
 const NOISE_CACHE_KEYS: usize = 64;
@@ -394,6 +401,7 @@ impl FastOptics {
             lock_step_hz: lock.gain_hz * lock.alpha * (1.0 + lock.period_over_integral),
             noise_key: None,
             noise_cache: Vec::new(),
+            nonlinear_cache: Vec::new(),
             laser_noise: LaserNoise::default(),
             cw_weights: [0.0; 2],
             ccw_on_cw: 0.0,
@@ -484,7 +492,7 @@ impl FastOptics {
     /// with the CW direction at its lock point and the CCW direction at the drive's
     /// CCW-minus-CW detuning from there (to a quarter grid step; recomputed when that moves),
     /// from the responses r = own + carry of [`FieldOptics::noise_response`] (averaged over the
-    /// positions of a non-ideal sawtooth, see [`Self::laser_noise_at`]), σ² the variance per
+    /// positions of a non-ideal sawtooth, see `FastOptics::laser_noise_at`), σ² the variance per
     /// sub-step:
     /// - the CW noise is a moving average a·z_k + b·z_{k-1} of unit draws with the CW error's
     ///   variance σ²·Σ(own² + carry²) + detector² per period and lag-one covariance
@@ -653,7 +661,7 @@ impl FastOptics {
         let shift = self.ramp.map_or([0.0; 2], |r| {
             [0, 1].map(|d| r.direction_gain[d] * r.ramp_sign * r.frequency_hz)
         });
-        let u = self.nonlinear_noise([detuning_hz[0] + shift[0], detuning_hz[1] + shift[1]]);
+        let u = self.nonlinear_at([detuning_hz[0] + shift[0], detuning_hz[1] + shift[1]]);
         LaserNoise {
             cw: v * sums.cw + u.cw,
             ccw: v * sums.ccw + u.ccw,
@@ -661,6 +669,37 @@ impl FastOptics {
             cw_period: v * sums.cw_period + u.cw_period,
             cw_lag: v * sums.cw_lag + u.cw_lag,
             bias: bias_slope.map(|slope| self.lock_step_hz * v * slope),
+        }
+    }
+
+    /// [`Self::nonlinear_noise`] at `detuning_hz` = [CW, CCW]: interpolated linearly in the
+    /// CCW-minus-CW detuning between the points of a [`NONLINEAR_GRID_HZ`] grid (the CW light
+    /// at the grid point nearest its own detuning), each computed once. It changes slowly with
+    /// the detuning (the directions' shared part by 25 % from 8 to 41 kHz), so a rate step or a
+    /// table accelerating through its rates costs a Monte Carlo only every 5 kHz.
+    fn nonlinear_at(&mut self, detuning_hz: [f64; 2]) -> LaserNoise {
+        let g = NONLINEAR_GRID_HZ;
+        let cw = (detuning_hz[0] / g).round() as i64;
+        let offset = (detuning_hz[1] - detuning_hz[0]) / g;
+        let below = offset.floor();
+        let w = offset - below;
+        let mut at = |k: i64| match self.nonlinear_cache.iter().find(|c| c.0 == (cw, k)) {
+            Some(c) => c.1,
+            None => {
+                let u = self.nonlinear_noise([cw as f64 * g, (cw + k) as f64 * g]);
+                self.nonlinear_cache.push(((cw, k), u));
+                u
+            }
+        };
+        let (a, b) = (at(below as i64), at(below as i64 + 1));
+        let mix = |x: f64, y: f64| x + w * (y - x);
+        LaserNoise {
+            cw: mix(a.cw, b.cw),
+            ccw: mix(a.ccw, b.ccw),
+            covariance: mix(a.covariance, b.covariance),
+            cw_period: mix(a.cw_period, b.cw_period),
+            cw_lag: mix(a.cw_lag, b.cw_lag),
+            bias: [0.0; 2],
         }
     }
 
@@ -1396,7 +1435,7 @@ mod tests {
         };
         fast.set_noise([0.0, 0.0], &drive);
         let total = fast.laser_noise;
-        let u = fast.nonlinear_noise([laser_hz, laser_hz - offset_hz]);
+        let u = fast.nonlinear_at([laser_hz, laser_hz - offset_hz]);
         let h = 100.0;
         let slope = |x: f64| (fast.table.error(x + h) - fast.table.error(x - h)) / (2.0 * h);
         let rho = slope(laser_hz - offset_hz) / slope(laser_hz);
