@@ -24,13 +24,20 @@
 //! ahead two steps, `G[k] = κ1·(1 + b_k) + b_k·b_{k-1}·G[k-2]` with `b` the noise-rotated
 //! multipliers, the products and the odd steps' fields computed beside the chain: every step's
 //! field and |G|² is still computed, the sums are the one-step recursion's within rounding
-//! (tested). Measured with `examples/bench.rs` (paper preset, on-CPU time, medians of 9
-//! alternating runs on a shared machine): 33.6× real time against 24.3× for the one-step
-//! kernel. The step loop is then bound by its arithmetic (about ten vector operations per step
-//! on two FMA ports: the noise rotation, the fields, the intensities and the look-ahead's
-//! products), not by its latency: by operation count a deeper look-ahead would not pay. The
-//! per-sample record (for a per-sample ADC) takes the same kernel. On a CPU without FMA and
-//! AVX2 the plain one-step kernel runs.
+//! (tested). It is then bound by its arithmetic (about ten vector operations per step on two
+//! FMA ports, half of them on 128-bit halves: the noise rotation, the fields, the intensities
+//! and the look-ahead's products). With 512-bit vectors (AVX-512F) a run of 16 steps or more
+//! is cut into four segments run side by side, each from zero with its multipliers' product
+//! beside it, and joined after (`kernel_wide`): no chain across the eight lanes, five FMA
+//! operations per step, the sums again the one-step recursion's within rounding (tested).
+//! The per-sample record (for a per-sample ADC) takes the look-ahead kernel. On a CPU without
+//! FMA and AVX2 the plain one-step kernel runs.
+//!
+//! Measured with `examples/bench.rs` (paper preset, on-CPU time, medians of 5 alternating
+//! runs on a shared machine, at rest / on the sawtooth at 30 °/s): the look-ahead kernel
+//! 32.4× / 28.0× real time (24.3× for the one-step kernel), with the vector noise generator
+//! (`NoiseSource::fill_centred_uniform`) 36.7× / 31.4×, with the segmented kernel
+//! 39.3× / 34.4×.
 //!
 //! Detection: each half's sum of samples is closed into the trapezoid rule for the detected
 //! intensity's integral over the half (half the sample at each turn, taken from the sub-grid
@@ -157,6 +164,8 @@ pub struct FieldOptics {
     steps_done: u64,
     /// Whether this CPU has fused multiply-add (checked once; see [`advance`]).
     fused: bool,
+    /// Whether it also has 512-bit vectors (AVX-512F; see [`advance`]).
+    wide: bool,
     /// Each direction's detected intensity per sample of the last period, sub-grid j's step k
     /// at j·N + k, when recorded ([`Self::record_samples`]).
     samples: Option<[Vec<f64>; 2]>,
@@ -202,6 +211,10 @@ impl FieldOptics {
                 let f = rfog_physics::cpu::features();
                 f.fma && f.avx2
             },
+            wide: {
+                let f = rfog_physics::cpu::features();
+                f.fma && f.avx2 && has_avx512f()
+            },
             samples: None,
         }
     }
@@ -210,6 +223,14 @@ impl FieldOptics {
     #[cfg(test)]
     pub(crate) fn use_plain_arithmetic(&mut self) {
         self.fused = false;
+        self.wide = false;
+    }
+
+    /// Takes the 256-bit fused path even on a CPU with 512-bit vectors (to test one against the
+    /// other).
+    #[cfg(test)]
+    pub(crate) fn use_narrow_arithmetic(&mut self) {
+        self.wide = false;
     }
 
     /// Records every sample's intensity from now on (for a per-sample ADC), at some cost in
@@ -439,6 +460,7 @@ impl FieldOptics {
         // half after it, telescoping to the half's two ends.
         let closing = j + 1 == t.substeps;
         let expected = self.phase_noise == PhaseNoise::Expected;
+        let paths = (self.fused, self.wide);
         for i in 0..self.bounds.len() {
             let start = self.bounds[i];
             let end = self.bounds.get(i + 1).copied().unwrap_or(n);
@@ -460,10 +482,10 @@ impl FieldOptics {
                     &mut ccw[base + start..base + end],
                 );
                 let input = self.input_amplitude;
-                advance(self.fused, noisy, &mut cavity, m, input, noise, out)
+                advance(paths, noisy, &mut cavity, m, input, noise, out)
             } else {
                 let input = self.input_amplitude;
-                advance(self.fused, noisy, &mut cavity, m, input, noise, ())
+                advance(paths, noisy, &mut cavity, m, input, noise, ())
             };
             if closing {
                 let after = cavity.intensity(expected);
@@ -623,12 +645,14 @@ pub(crate) fn demod_weight(k: usize, target: usize, n: usize, closing: bool) -> 
 }
 
 /// Runs the step loop: with fused multiply-add and 256-bit vectors when the CPU has them
-/// ([`kernel_fma`], the look-ahead recursion), else the plain one-step [`kernel`]. FMA rounds
+/// ([`kernel_fma`], the look-ahead recursion), and for runs of at least [`WIDE_MIN_STEPS`]
+/// steps not recorded, with 512-bit vectors when it has those too (`wide`: [`kernel_wide`],
+/// the run in four segments side by side); else the plain one-step [`kernel`]. FMA rounds
 /// differently in the last bit, so results are bit-identical for a seed on one machine, and
 /// equal within rounding across machines.
 #[inline(always)]
 fn advance<R: Recorder>(
-    fused: bool,
+    (fused, wide): (bool, bool),
     noisy: bool,
     cavity: &mut Cavity,
     m: ([f64; 2], [f64; 2]),
@@ -638,15 +662,123 @@ fn advance<R: Recorder>(
 ) -> [f64; 2] {
     #[cfg(target_arch = "x86_64")]
     if fused {
+        if wide && !R::RECORDS && noise.len() >= WIDE_MIN_STEPS {
+            // SAFETY: `wide` is true only when the CPU reported FMA, AVX2 and AVX-512F.
+            return unsafe { kernel_wide(noisy, cavity, m, input, noise) };
+        }
         // SAFETY: `fused` is true only when the CPU reported FMA and AVX2 (`rfog_physics::cpu`).
         return unsafe { kernel_fma(noisy, cavity, m, input, noise, recorder) };
     }
-    let _ = fused;
+    let _ = (fused, wide);
     if noisy {
         kernel::<true, _>(cavity, m, input, noise, recorder)
     } else {
         kernel::<false, _>(cavity, m, input, noise, recorder)
     }
+}
+
+/// Whether this CPU has AVX-512F (the [`kernel_wide`] path).
+fn has_avx512f() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx512f");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The shortest run [`kernel_wide`] takes (shorter ones gain nothing from its segments).
+const WIDE_MIN_STEPS: usize = 16;
+
+/// The run in four segments of q = ⌊L/4⌋ steps side by side, in 512-bit FMA vectors (lanes:
+/// CW, CCW of segment 0, then of segments 1, 2, 3), and its last L - 4q steps by
+/// [`kernel_fma`].
+///
+/// Segment s's field from its true start G₀ is `G[k] = H[k] + Π[k]·G₀`, where H is the
+/// recursion started from 0 (segment 0 from the cavity, with Π = 0) and Π[k] = a_k⋯a_1 the
+/// product of its multipliers. Each lane runs H and Π, independent of the others (no chain
+/// across segments, so no latency to wait for), and sums |H|², H·conj(Π) and |Π|²; the
+/// segments' true starts then follow one from the other, G₀' = H[q] + Π[q]·G₀, and each
+/// segment's Σ|G|² is Σ|H|² + 2·Re(Σ H·conj(Π)·conj(G₀)) + Σ|Π|²·|G₀|². Every term is O(1)
+/// (|Π| ≤ 1), so this is the one-step recursion within rounding (tested).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,fma,avx512f")]
+fn kernel_wide(
+    noisy: bool,
+    cavity: &mut Cavity,
+    (m_re, m_im): ([f64; 2], [f64; 2]),
+    input: f64,
+    noise: &[f64],
+) -> [f64; 2] {
+    use std::arch::x86_64::*;
+    let q = noise.len() / 4;
+    debug_assert!(q >= 1);
+    let pairs = |v: [f64; 2]| _mm512_set_pd(v[1], v[0], v[1], v[0], v[1], v[0], v[1], v[0]);
+    let (mr, mi) = (pairs(m_re), pairs(m_im));
+    let half = _mm512_set1_pd(0.5);
+    let (hr, hi) = (_mm512_mul_pd(half, mr), _mm512_mul_pd(half, mi));
+    let c = _mm512_set1_pd(input);
+    // Segment 0 from the cavity with Π = 0, the others from 0 with Π = 1.
+    let [g0r, g0i] = [cavity.re, cavity.im];
+    let (zero, one) = (0.0, 1.0);
+    let mut hr_ = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0r[1], g0r[0]);
+    let mut hi_ = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0i[1], g0i[0]);
+    let mut pr = _mm512_set_pd(one, one, one, one, one, one, zero, zero);
+    let mut pi = _mm512_setzero_pd();
+    let (mut sum_h, mut sum_xr, mut sum_xi, mut sum_p) = (
+        _mm512_setzero_pd(),
+        _mm512_setzero_pd(),
+        _mm512_setzero_pd(),
+        _mm512_setzero_pd(),
+    );
+    let qi = q as i64;
+    let index = _mm512_set_epi64(3 * qi, 3 * qi, 2 * qi, 2 * qi, qi, qi, 0, 0);
+    for i in 0..q {
+        let (ar, ai) = if noisy {
+            // SAFETY: lane s reads noise[s·q + i], s ≤ 3, i < q: within the slice.
+            let d = unsafe { _mm512_i64gather_pd::<8>(index, noise.as_ptr().add(i).cast()) };
+            (
+                _mm512_fmadd_pd(d, _mm512_fnmadd_pd(hr, d, mi), mr),
+                _mm512_fnmadd_pd(d, _mm512_fmadd_pd(hi, d, mr), mi),
+            )
+        } else {
+            (mr, mi)
+        };
+        // H ← a·H + κ1, Π ← a·Π.
+        let h_re = _mm512_fmadd_pd(ar, hr_, _mm512_fnmadd_pd(ai, hi_, c));
+        let h_im = _mm512_fmadd_pd(ar, hi_, _mm512_mul_pd(ai, hr_));
+        let p_re = _mm512_fmsub_pd(ar, pr, _mm512_mul_pd(ai, pi));
+        let p_im = _mm512_fmadd_pd(ar, pi, _mm512_mul_pd(ai, pr));
+        (hr_, hi_, pr, pi) = (h_re, h_im, p_re, p_im);
+        sum_h = _mm512_fmadd_pd(h_re, h_re, _mm512_fmadd_pd(h_im, h_im, sum_h));
+        // H·conj(Π) = (h_re·p_re + h_im·p_im) + i(h_im·p_re - h_re·p_im).
+        sum_xr = _mm512_fmadd_pd(h_re, p_re, _mm512_fmadd_pd(h_im, p_im, sum_xr));
+        sum_xi = _mm512_fmadd_pd(h_im, p_re, _mm512_fnmadd_pd(h_re, p_im, sum_xi));
+        sum_p = _mm512_fmadd_pd(p_re, p_re, _mm512_fmadd_pd(p_im, p_im, sum_p));
+    }
+    let lanes = |v: __m512d| {
+        let mut out = [0.0; 8];
+        // SAFETY: `out` holds eight f64.
+        unsafe { _mm512_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    };
+    let [h_re, h_im, p_re, p_im] = [hr_, hi_, pr, pi].map(lanes);
+    let [s_h, s_xr, s_xi, s_p] = [sum_h, sum_xr, sum_xi, sum_p].map(lanes);
+    let mut sums = [0.0; 2];
+    for l in 0..2 {
+        // The true start of the segment (segment 0's Π is 0: its start does not enter).
+        let (mut gr, mut gi) = (g0r[l], g0i[l]);
+        for s in 0..4 {
+            let k = 2 * s + l;
+            sums[l] += s_h[k] + 2.0 * (s_xr[k] * gr + s_xi[k] * gi) + s_p[k] * (gr * gr + gi * gi);
+            (gr, gi) = (
+                h_re[k] + p_re[k] * gr - p_im[k] * gi,
+                h_im[k] + p_re[k] * gi + p_im[k] * gr,
+            );
+        }
+        cavity.re[l] = gr;
+        cavity.im[l] = gi;
+    }
+    let rest = kernel_fma(noisy, cavity, (m_re, m_im), input, &noise[4 * q..], ());
+    [sums[0] + rest[0], sums[1] + rest[1]]
 }
 
 /// The kernel with a two-step look-ahead, in explicit FMA vectors (CW, CCW in the lanes).
@@ -1138,10 +1270,68 @@ mod tests {
         assert!(differed, "the look-ahead kernel did not run");
     }
 
-    /// The engine's fused path (the look-ahead kernel) and its plain path agree within rounding
-    /// over periods with the laser's phase noise on, a detuned laser and a sawtooth whose
-    /// flyback puts breakpoints inside round trips (single-step and odd-length runs), for one
-    /// and three sub-grids.
+    /// The segmented 512-bit kernel gives the one-step recursion's sums and final field within
+    /// rounding: runs from one step per segment up, with segment lengths' remainders 0 to 3
+    /// (taken by the look-ahead kernel), with and without noise, from a warm cavity, near
+    /// resonance (long memory, so the segments' starts matter) and far from it.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn segmented_kernel_is_the_one_step_recursion() {
+        let f = rfog_physics::cpu::features();
+        if !(f.fma && f.avx2 && has_avx512f()) {
+            eprintln!("this CPU has no AVX-512F: the segmented kernel does not run here");
+            return;
+        }
+        let mut rng = NoiseSource::new(8, "segmented test");
+        let mut noise = vec![0.0; 206];
+        rng.fill_centred_uniform(&mut noise, 0.3);
+        let warm = Cavity {
+            re: [0.7, -0.2],
+            im: [0.3, 0.9],
+            power: [0.0; 2],
+        };
+        let mut differed = false;
+        for (theta_cw, theta_ccw) in [(0.01, -0.02), (0.1, -0.2), (2.0, 3.1)] {
+            let m = (
+                [R * f64::cos(theta_cw), R * f64::cos(theta_ccw)],
+                [R * f64::sin(theta_cw), R * f64::sin(theta_ccw)],
+            );
+            for len in [4, 5, 6, 7, 16, 17, 51, 102, 103, 206] {
+                for noisy in [false, true] {
+                    let (mut wide, mut plain) = (warm, warm);
+                    let steps = &noise[..len];
+                    // SAFETY: the CPU reported FMA, AVX2 and AVX-512F above.
+                    let got = unsafe { kernel_wide(noisy, &mut wide, m, 1.0 - R, steps) };
+                    let expect = if noisy {
+                        kernel::<true, _>(&mut plain, m, 1.0 - R, steps, ())
+                    } else {
+                        kernel::<false, _>(&mut plain, m, 1.0 - R, steps, ())
+                    };
+                    let at = format!("θ {theta_cw}/{theta_ccw}, {len} steps, noisy {noisy}");
+                    for l in 0..2 {
+                        let scale = expect[l].abs().max(1.0);
+                        assert!(
+                            (got[l] - expect[l]).abs() <= 1e-12 * scale,
+                            "{at}, direction {l}: sum {} vs {}",
+                            got[l],
+                            expect[l]
+                        );
+                        for (a, b) in [(wide.re[l], plain.re[l]), (wide.im[l], plain.im[l])] {
+                            assert!((a - b).abs() <= 1e-12, "{at}: field {a} vs {b}");
+                        }
+                        differed |= got[l] != expect[l];
+                    }
+                }
+            }
+        }
+        assert!(differed, "the segmented kernel did not run");
+    }
+
+    /// The engine's fused paths (the segmented kernel where the CPU has 512-bit vectors, and
+    /// the look-ahead kernel alone) and its plain path agree within rounding over periods with
+    /// the laser's phase noise on, a detuned laser and a sawtooth whose flyback puts
+    /// breakpoints inside round trips (single-step and odd-length runs), for one and three
+    /// sub-grids.
     #[test]
     fn fused_and_plain_periods_agree_with_noise_on() {
         let ramp = short_flyback_ramp();
@@ -1151,6 +1341,8 @@ mod tests {
             let mut fused = optics(m, 144e3, (50e3, PhaseNoise::Sampled), 11);
             let mut plain = fused.clone();
             plain.use_plain_arithmetic();
+            let mut narrow = fused.clone();
+            narrow.use_narrow_arithmetic();
             let mut position = 0.3;
             for p in 0..20 {
                 let drive = PeriodDrive {
@@ -1160,15 +1352,20 @@ mod tests {
                     ramp: Some((&ramp, position)),
                     serrodyne: None,
                 };
-                let (a, b) = (fused.run_period(&drive).sums, plain.run_period(&drive).sums);
-                for d in 0..2 {
-                    for h in 0..2 {
-                        assert!(
-                            (a[d][h] - b[d][h]).abs() <= 1e-12 * b[d][h].abs(),
-                            "M {m}, period {p}, direction {d}, half {h}: {} vs {}",
-                            a[d][h],
-                            b[d][h]
-                        );
+                let b = plain.run_period(&drive).sums;
+                for (path, a) in [
+                    ("fused", fused.run_period(&drive).sums),
+                    ("look-ahead", narrow.run_period(&drive).sums),
+                ] {
+                    for d in 0..2 {
+                        for h in 0..2 {
+                            assert!(
+                                (a[d][h] - b[d][h]).abs() <= 1e-12 * b[d][h].abs(),
+                                "{path}, M {m}, period {p}, direction {d}, half {h}: {} vs {}",
+                                a[d][h],
+                                b[d][h]
+                            );
+                        }
                     }
                 }
                 position = (position + t.period_s() * ramp.frequency_hz).fract();
