@@ -590,10 +590,11 @@ impl FieldOptics {
     /// Round-trip multipliers R·e^{i(ψ - ΔΦ)} of [CW, CCW] for the round trip ending at `x`.
     fn multipliers(&self, x: f64, drive: &PeriodDrive) -> ([f64; 2], [f64; 2]) {
         let tau = self.timing.round_trip_s;
+        let (end, start) = (self.light_phase(x, drive), self.light_phase(x - tau, drive));
         let mut re = [0.0; 2];
         let mut im = [0.0; 2];
         for d in 0..2 {
-            let advance = self.light_phase(x, drive, d) - self.light_phase(x - tau, drive, d);
+            let advance = end[d] - start[d];
             let theta = 2.0 * PI * tau * drive.resonance_hz[d] - advance;
             let (s, c) = theta.sin_cos();
             re[d] = self.round_trip_amplitude * c;
@@ -602,21 +603,28 @@ impl FieldOptics {
         (re, im)
     }
 
-    /// Phase of direction d's light at `x` into the period (x ≥ -τ), relative to its value at
-    /// the period start for the laser, absolute for the modulators.
-    fn light_phase(&self, x: f64, drive: &PeriodDrive, d: usize) -> f64 {
+    /// Phase of [CW, CCW]'s light at `x` into the period (x ≥ -τ), relative to its value at
+    /// the period start for the laser, absolute for the modulators. The laser's and the
+    /// triangle's phase and each ramp's position are the same for both directions, computed
+    /// once.
+    fn light_phase(&self, x: f64, drive: &PeriodDrive) -> [f64; 2] {
         let laser_hz = if x < 0.0 {
             drive.laser_prev_hz
         } else {
             drive.laser_hz
         };
-        let mut phase =
+        let common =
             2.0 * PI * laser_hz * x + triangle_phase(x, self.timing.period_s(), self.deviation_hz);
+        let mut phase = [common; 2];
         for (ramp, u0) in drive.ramp.into_iter().chain(drive.serrodyne) {
-            let gain = ramp.direction_gain[d];
-            if gain != 0.0 {
-                let u = (u0 + x * ramp.frequency_hz).rem_euclid(1.0);
-                phase += gain * ramp.phase_at(u);
+            let gain = ramp.direction_gain;
+            if gain != [0.0; 2] {
+                let ramp_phase = ramp.phase_at((u0 + x * ramp.frequency_hz).rem_euclid(1.0));
+                for d in 0..2 {
+                    if gain[d] != 0.0 {
+                        phase[d] += gain[d] * ramp_phase;
+                    }
+                }
             }
         }
         phase
