@@ -96,6 +96,10 @@ impl NoiseSource {
         let scale = self.sign * scale;
         #[cfg(target_arch = "x86_64")]
         if rfog_physics::cpu::features().avx2 {
+            if std::arch::is_x86_feature_detected!("avx512vl") {
+                // SAFETY: the CPU reported AVX2, and AVX-512VL (which implies AVX-512F).
+                return unsafe { fill_lanes_avx512(&mut self.lanes, out, scale) };
+            }
             // SAFETY: the CPU reported AVX2.
             return unsafe { fill_lanes_avx2(&mut self.lanes, out, scale) };
         }
@@ -192,60 +196,81 @@ fn fill_lanes(lanes: &mut Lanes, out: &mut [f64], scale: f64) {
 }
 
 /// [`fill_lanes`] in explicit 256-bit vectors (LLVM takes the lanes' rotates out of the vector
-/// registers): the same integer operations and float rounding, so the same values.
+/// registers): the same integer operations and float rounding, so the same values. Compiled
+/// for AVX2 (`fill_lanes_avx2`) and with AVX-512VL as well (`fill_lanes_avx512`: a rotate and a
+/// mask-and-set are then one operation each).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn fill_lanes_avx2(lanes: &mut Lanes, out: &mut [f64], scale: f64) {
-    use std::arch::x86_64::*;
-    const EXPONENT_2_51: i64 = 0x4320_0000_0000_0000;
-    let rotl = |x: __m256i, k: i32| {
-        _mm256_or_si256(
-            _mm256_sll_epi64(x, _mm_cvtsi32_si128(k)),
-            _mm256_srl_epi64(x, _mm_cvtsi32_si128(64 - k)),
-        )
-    };
-    let load = |w: &[u64; 4]| {
-        // SAFETY: `w` is four u64, 32 bytes (an unaligned load).
-        unsafe { _mm256_loadu_si256(w.as_ptr().cast()) }
-    };
-    let [mut s0, mut s1, mut s2, mut s3] = lanes.state.each_ref().map(load);
-    let mask = _mm256_set1_epi64x(0x1_FFFE);
-    let exponent_one = _mm256_set1_epi64x(EXPONENT_2_51 | 1);
-    let offset = _mm256_set1_pd(f64::from_bits(EXPONENT_2_51 as u64) + 32_768.0);
-    let step = _mm256_set1_pd(scale * (1.0 / TABLE_LEN as f64));
-    let mut chunks = out.chunks_exact_mut(16);
-    for chunk in &mut chunks {
-        let bits = _mm256_add_epi64(rotl(_mm256_add_epi64(s0, s3), 23), s0);
-        let t = _mm256_slli_epi64::<17>(s1);
-        s2 = _mm256_xor_si256(s2, s0);
-        s3 = _mm256_xor_si256(s3, s1);
-        s1 = _mm256_xor_si256(s1, s2);
-        s0 = _mm256_xor_si256(s0, s3);
-        s2 = _mm256_xor_si256(s2, t);
-        s3 = rotl(s3, 45);
-        let fields = [
-            _mm256_slli_epi64::<1>(bits),
-            _mm256_srli_epi64::<15>(bits),
-            _mm256_srli_epi64::<31>(bits),
-            _mm256_srli_epi64::<47>(bits),
-        ];
-        for (field, v) in fields.into_iter().enumerate() {
-            let odd = _mm256_or_si256(_mm256_and_si256(v, mask), exponent_one);
-            let value = _mm256_mul_pd(_mm256_sub_pd(_mm256_castsi256_pd(odd), offset), step);
-            // SAFETY: `chunk` has 16 values; this stores values 4·field..4·field + 4.
-            unsafe { _mm256_storeu_pd(chunk.as_mut_ptr().add(4 * field), value) };
+macro_rules! fill_lanes_x86 {
+    ($(#[$doc:meta])* $name:ident, $features:literal) => {
+        $(#[$doc])*
+        #[target_feature(enable = $features)]
+        fn $name(lanes: &mut Lanes, out: &mut [f64], scale: f64) {
+            use std::arch::x86_64::*;
+            const EXPONENT_2_51: i64 = 0x4320_0000_0000_0000;
+            let rotl = |x: __m256i, k: i32| {
+                _mm256_or_si256(
+                    _mm256_sll_epi64(x, _mm_cvtsi32_si128(k)),
+                    _mm256_srl_epi64(x, _mm_cvtsi32_si128(64 - k)),
+                )
+            };
+            let load = |w: &[u64; 4]| {
+                // SAFETY: `w` is four u64, 32 bytes (an unaligned load).
+                unsafe { _mm256_loadu_si256(w.as_ptr().cast()) }
+            };
+            let [mut s0, mut s1, mut s2, mut s3] = lanes.state.each_ref().map(load);
+            let mask = _mm256_set1_epi64x(0x1_FFFE);
+            let exponent_one = _mm256_set1_epi64x(EXPONENT_2_51 | 1);
+            let offset = _mm256_set1_pd(f64::from_bits(EXPONENT_2_51 as u64) + 32_768.0);
+            let step = _mm256_set1_pd(scale * (1.0 / TABLE_LEN as f64));
+            let mut chunks = out.chunks_exact_mut(16);
+            for chunk in &mut chunks {
+                let bits = _mm256_add_epi64(rotl(_mm256_add_epi64(s0, s3), 23), s0);
+                let t = _mm256_slli_epi64::<17>(s1);
+                s2 = _mm256_xor_si256(s2, s0);
+                s3 = _mm256_xor_si256(s3, s1);
+                s1 = _mm256_xor_si256(s1, s2);
+                s0 = _mm256_xor_si256(s0, s3);
+                s2 = _mm256_xor_si256(s2, t);
+                s3 = rotl(s3, 45);
+                let fields = [
+                    _mm256_slli_epi64::<1>(bits),
+                    _mm256_srli_epi64::<15>(bits),
+                    _mm256_srli_epi64::<31>(bits),
+                    _mm256_srli_epi64::<47>(bits),
+                ];
+                for (field, v) in fields.into_iter().enumerate() {
+                    let odd = _mm256_or_si256(_mm256_and_si256(v, mask), exponent_one);
+                    let value = _mm256_mul_pd(_mm256_sub_pd(_mm256_castsi256_pd(odd), offset), step);
+                    // SAFETY: `chunk` has 16 values; this stores values 4·field..4·field + 4.
+                    unsafe { _mm256_storeu_pd(chunk.as_mut_ptr().add(4 * field), value) };
+                }
+            }
+            for (w, v) in lanes.state.iter_mut().zip([s0, s1, s2, s3]) {
+                // SAFETY: `w` is four u64, 32 bytes.
+                unsafe { _mm256_storeu_si256(w.as_mut_ptr().cast(), v) };
+            }
+            let rest = chunks.into_remainder();
+            if !rest.is_empty() {
+                let len = rest.len();
+                rest.copy_from_slice(&lanes.centred16(scale)[..len]);
+            }
         }
-    }
-    for (w, v) in lanes.state.iter_mut().zip([s0, s1, s2, s3]) {
-        // SAFETY: `w` is four u64, 32 bytes.
-        unsafe { _mm256_storeu_si256(w.as_mut_ptr().cast(), v) };
-    }
-    let rest = chunks.into_remainder();
-    if !rest.is_empty() {
-        let len = rest.len();
-        rest.copy_from_slice(&lanes.centred16(scale)[..len]);
-    }
+    };
 }
+
+#[cfg(target_arch = "x86_64")]
+fill_lanes_x86!(
+    /// [`fill_lanes`] with AVX2.
+    fill_lanes_avx2,
+    "avx2"
+);
+
+#[cfg(target_arch = "x86_64")]
+fill_lanes_x86!(
+    /// [`fill_lanes`] with AVX-512VL.
+    fill_lanes_avx512,
+    "avx2,avx512f,avx512vl"
+);
 
 /// The table of standard normals, built once per process from a fixed seed, or its negation.
 fn normal_table(negated: bool) -> &'static [f64] {
@@ -332,13 +357,21 @@ mod tests {
         let n = 206 * 2000;
         let mut u = vec![0.0; n];
         // Period-sized fills, as the field engine draws them (a partial last step each).
-        // The same values from the plain loop as from the vector one.
+        // The same values from the plain loop as from the vector ones (each this CPU has).
+        let mut avx2 = b.clone();
         for chunk in u.chunks_mut(206) {
             a.fill_centred_uniform(chunk, 2.0);
             let mut again = vec![0.0; chunk.len()];
             fill_lanes(&mut b.lanes, &mut again, 2.0);
             assert_eq!(chunk, &again[..]);
+            #[cfg(target_arch = "x86_64")]
+            if rfog_physics::cpu::features().avx2 {
+                // SAFETY: the CPU reported AVX2.
+                unsafe { fill_lanes_avx2(&mut avx2.lanes, &mut again, 2.0) };
+                assert_eq!(chunk, &again[..]);
+            }
         }
+        let _ = &mut avx2;
         // On the grid of 2¹⁶ steps, as the scalar conversion gives them.
         let mut bins = [0usize; 16];
         for &v in &u {
