@@ -738,11 +738,11 @@ fn kernel_wide(
     let half = _mm512_set1_pd(0.5);
     let (hr, hi) = (_mm512_mul_pd(half, mr), _mm512_mul_pd(half, mi));
     let c = _mm512_set1_pd(input);
-    // Segment 0 from the cavity with Π = 0, the others from 0 with Π = 1.
+    // H (in fr, fi): segment 0 from the cavity with Π = 0, the others from 0 with Π = 1.
     let [g0r, g0i] = [cavity.re, cavity.im];
     let (zero, one) = (0.0, 1.0);
-    let mut hr_ = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0r[1], g0r[0]);
-    let mut hi_ = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0i[1], g0i[0]);
+    let mut fr = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0r[1], g0r[0]);
+    let mut fi = _mm512_set_pd(zero, zero, zero, zero, zero, zero, g0i[1], g0i[0]);
     let mut pr = _mm512_set_pd(one, one, one, one, one, one, zero, zero);
     let mut pi = _mm512_setzero_pd();
     let (mut sum_h, mut sum_xr, mut sum_xi, mut sum_p) = (
@@ -765,11 +765,11 @@ fn kernel_wide(
             (mr, mi)
         };
         // H ← a·H + κ1, Π ← a·Π.
-        let h_re = _mm512_fmadd_pd(ar, hr_, _mm512_fnmadd_pd(ai, hi_, c));
-        let h_im = _mm512_fmadd_pd(ar, hi_, _mm512_mul_pd(ai, hr_));
+        let h_re = _mm512_fmadd_pd(ar, fr, _mm512_fnmadd_pd(ai, fi, c));
+        let h_im = _mm512_fmadd_pd(ar, fi, _mm512_mul_pd(ai, fr));
         let p_re = _mm512_fmsub_pd(ar, pr, _mm512_mul_pd(ai, pi));
         let p_im = _mm512_fmadd_pd(ar, pi, _mm512_mul_pd(ai, pr));
-        (hr_, hi_, pr, pi) = (h_re, h_im, p_re, p_im);
+        (fr, fi, pr, pi) = (h_re, h_im, p_re, p_im);
         sum_h = _mm512_fmadd_pd(h_re, h_re, _mm512_fmadd_pd(h_im, h_im, sum_h));
         // H·conj(Π) = (h_re·p_re + h_im·p_im) + i(h_im·p_re - h_re·p_im).
         sum_xr = _mm512_fmadd_pd(h_re, p_re, _mm512_fmadd_pd(h_im, p_im, sum_xr));
@@ -782,7 +782,7 @@ fn kernel_wide(
         unsafe { _mm512_storeu_pd(out.as_mut_ptr(), v) };
         out
     };
-    let [h_re, h_im, p_re, p_im] = [hr_, hi_, pr, pi].map(lanes);
+    let [h_re, h_im, p_re, p_im] = [fr, fi, pr, pi].map(lanes);
     let [s_h, s_xr, s_xi, s_p] = [sum_h, sum_xr, sum_xi, sum_p].map(lanes);
     let mut sums = [0.0; 2];
     for l in 0..2 {
