@@ -28,6 +28,16 @@ use crate::SimError;
 
 const ELECTRON_CHARGE_C: f64 = 1.602_176_634e-19;
 
+/// The detector noise of one period's demodulated [CW, CCW] errors (see
+/// [`Detector::demod_noise`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DemodNoise {
+    /// Standard deviation of each direction's error.
+    pub sd: [f64; 2],
+    /// Covariance of the two directions' errors (the laser's RIN).
+    pub covariance: f64,
+}
+
 /// The two detection chains and the demodulator.
 #[derive(Debug, Clone)]
 pub struct Detector {
@@ -109,21 +119,29 @@ impl Detector {
         (self.sample_variance_v2 - self.lsb_v * self.lsb_v / 12.0).sqrt() / self.lsb_v
     }
 
-    /// Standard deviation of each direction's demodulated error from these noise sources, for
-    /// half sums like `s` (the `fast` engine draws it once per period; it treats the RIN of the
-    /// two directions as independent).
-    pub fn demod_sd(&self, s: &HalfSums) -> [f64; 2] {
+    /// The detector noise of the demodulated errors for half sums like `s` (the `fast` engine
+    /// draws it once per period): each direction's standard deviation, and their covariance,
+    /// which is the RIN's (one laser: both directions' halves see the same relative intensity
+    /// noise, in proportion to their signals).
+    pub fn demod_noise(&self, s: &HalfSums) -> DemodNoise {
         if !self.noise_on {
-            return [0.0; 2];
+            return DemodNoise::default();
         }
         let n = self.samples_per_half;
-        [0, 1].map(|d| {
+        // The RIN's variance per unit signal product, in demodulated units.
+        let rin = self.rin_variance / (n * n * n);
+        let sd = [0, 1].map(|d| {
             let [up, down] = s.sums[d];
-            let independent =
-                2.0 * n * self.sample_variance_v2 + self.shot_variance_v2 * (up + down);
-            let rin = self.peak_v.powi(2) * self.rin_variance / n * (up * up + down * down);
-            (independent + rin).sqrt() / (n * self.peak_v)
-        })
+            let independent = (2.0 * n * self.sample_variance_v2
+                + self.shot_variance_v2 * (up + down))
+                / (n * self.peak_v).powi(2);
+            (independent + rin * (up * up + down * down)).sqrt()
+        });
+        let [cw, ccw] = s.sums;
+        DemodNoise {
+            sd,
+            covariance: rin * (cw[0] * ccw[0] + cw[1] * ccw[1]),
+        }
     }
 
     /// ADC samples clipped at 0 or full scale so far (per-sample ADC only).

@@ -29,7 +29,7 @@
 //! 16384 positions and the fast engine interpolates ([`FastOptics`]'s beat, zero mean; with
 //! all noise off its rms is within 1.5 % of the field engine's output fluctuation with a
 //! 0.1 µs flyback or a = 0.95, and the means within 2 ppm). The detector noise is the `field`
-//! engine's, from the same sums.
+//! engine's, from the same sums, the directions correlated by the laser's RIN as there.
 //!
 //! Agreement with the field engine (`tests/engines.rs`, antithetic pairs, paper preset, all
 //! noise on, at 0, ±10, ±30, ±50 °/s, ideal, a = 0.95 and a 0.1 µs flyback): means within
@@ -50,6 +50,7 @@ use num_complex::Complex64;
 use rfog_physics::serrodyne::SerrodyneSpectrum;
 use rustfft::FftPlanner;
 
+use crate::detector::DemodNoise;
 use crate::field::{FieldOptics, HalfSums, PeriodDrive, PhaseNoise};
 use crate::lock::Lock;
 use crate::noise::NoiseSource;
@@ -487,8 +488,11 @@ impl FastOptics {
     }
 
     /// Sets the per-period noise of the demodulated errors at the current operating point
-    /// (refreshed once per output sample): the detector's (`detector_sd`, from [`crate::Gyro`]'s
-    /// detector, white and independent per direction) and the laser's. The laser's is evaluated
+    /// (refreshed once per output sample): the detector's (`detector`, from [`crate::Gyro`]'s
+    /// detector, white, the directions correlated by the laser's RIN) and the laser's. The
+    /// detector's covariance joins the laser's in the CCW noise's regression on the CW noise
+    /// (treated as independent, the RIN left the output's noise 12 % high at 10-30 °/s with
+    /// only the detector's noise, against 0.7 % with the RIN off). The laser's is evaluated
     /// with the CW direction at its lock point and the CCW direction at the drive's
     /// CCW-minus-CW detuning from there (to a quarter grid step; recomputed when that moves),
     /// from the responses r = own + carry of [`FieldOptics::noise_response`] (averaged over the
@@ -506,7 +510,7 @@ impl FastOptics {
     ///   `lock_step`·σ²·Σ own_CW·∂carry/∂ν to each direction's mean error (∂/∂ν: the second
     ///   period's laser frequency); it moves the lock point by about 0.5 Hz for the paper's
     ///   gyro, 17 ppm of the output at 30 °/s.
-    pub fn set_noise(&mut self, detector_sd: [f64; 2], drive: &PeriodDrive) {
+    pub fn set_noise(&mut self, detector: DemodNoise, drive: &PeriodDrive) {
         let offset_hz = self.detuning_hz(drive, 1) - self.detuning_hz(drive, 0);
         let key = (offset_hz * 4.0 / self.table.step_hz).round() as i64;
         if self.noise_key != Some(key) {
@@ -535,18 +539,20 @@ impl FastOptics {
             }
         }
         let n = self.laser_noise;
+        let [cw_detector, ccw_detector] = detector.sd.map(|sd| sd * sd);
         // CW: a² + b² = variance, a·b = lag covariance, (a + b)² the low-frequency variance.
-        let cw_period = n.cw_period + detector_sd[0].powi(2);
+        let cw_period = n.cw_period + cw_detector;
         let low = (cw_period + 2.0 * n.cw_lag).max(0.0).sqrt();
         let high = (cw_period - 2.0 * n.cw_lag).max(0.0).sqrt();
         self.cw_weights = [(low + high) / 2.0, (low - high) / 2.0];
-        let cw_low = n.cw + detector_sd[0].powi(2);
+        let cw_low = n.cw + cw_detector;
+        let covariance = n.covariance + detector.covariance;
         self.ccw_on_cw = if cw_low > 0.0 {
-            n.covariance / cw_low
+            covariance / cw_low
         } else {
             0.0
         };
-        let own = n.ccw + detector_sd[1].powi(2) - self.ccw_on_cw * n.covariance;
+        let own = n.ccw + ccw_detector - self.ccw_on_cw * covariance;
         self.ccw_own_sd = own.max(0.0).sqrt();
     }
 
@@ -1178,7 +1184,7 @@ mod tests {
             ramp: None,
             serrodyne: None,
         };
-        optics.set_noise([0.0, 0.0], &drive);
+        optics.set_noise(DemodNoise::default(), &drive);
         let n = optics.laser_noise;
         assert!(n.cw_period > 0.0 && n.ccw > 0.0 && n.covariance > 0.0);
         let mean = [0, 1].map(|d| optics.table_of(d).error(optics.detuning_hz(&drive, d)));
@@ -1433,7 +1439,7 @@ mod tests {
             ramp: None,
             serrodyne: None,
         };
-        fast.set_noise([0.0, 0.0], &drive);
+        fast.set_noise(DemodNoise::default(), &drive);
         let total = fast.laser_noise;
         let u = fast.nonlinear_at([laser_hz, laser_hz - offset_hz]);
         let h = 100.0;

@@ -411,7 +411,7 @@ impl Gyro {
                     ramp: None,
                     serrodyne: None,
                 };
-                fast.set_noise(self.detector.demod_sd(&fast.half_sums(&drive)), &drive);
+                fast.set_noise(self.detector.demod_noise(&fast.half_sums(&drive)), &drive);
                 [cw, ccw] = fast.run_steady(&mut self.lock, resonance, k);
                 rate = state.rate_deg_s * k as f64;
                 self.laser_prev_hz = self.lock.laser_hz();
@@ -495,7 +495,7 @@ impl Gyro {
             }
             Optics::Fast(f) => {
                 if refresh_noise {
-                    f.set_noise(self.detector.demod_sd(&f.half_sums(&drive)), &drive);
+                    f.set_noise(self.detector.demod_noise(&f.half_sums(&drive)), &drive);
                 }
                 f.run_period(&drive)
             }

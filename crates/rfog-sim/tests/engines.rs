@@ -1,6 +1,7 @@
 //! The `fast` engine against the `field` engine with all noise on: mean output within 10 ppm
 //! and output noise within 3 %, at the paper's rates 0, ±10, ±30, ±50 °/s, ideal, with an
-//! amplitude error (a = 0.95) and with a 0.1 µs flyback.
+//! amplitude error (a = 0.95) and with a 0.1 µs flyback; and the noise with the detectors' noise
+//! alone.
 //!
 //! The noisy means are measured on antithetic pairs (`Gyro::new_mirrored`), which cancels the
 //! noise's first-order part. What is left is the field engine's even-order noise (the
@@ -41,7 +42,7 @@ const FAST_PAIRS: u64 = 2;
 fn budget(rate_deg_s: f64) -> (u64, f64) {
     match rate_deg_s.abs() as u32 {
         0 => (2, 10.0),
-        10 => (12, 8.0),
+        10 => (24, 8.0),
         30 => (10, 20.0),
         _ => (8, 32.0),
     }
@@ -216,5 +217,14 @@ fn fast_engine_within_10_ppm_and_3_percent_with_amplitude_error_and_flyback() {
     let mut all = cases(&["signal_generator.amplitude_error=-0.05"], &FLAWED_RATES);
     all.extend(cases(&["signal_generator.flyback_s=1e-7"], &FLAWED_RATES));
     let failures = disagreements(&all);
+    assert!(failures.is_empty(), "engines disagree at {failures:?}");
+}
+
+/// With the laser's phase noise off the output's noise is the detectors', whose RIN the two
+/// directions share (one laser): the fast engine's noise must follow that correlation too
+/// (drawn independently, it was 12 % high).
+#[test]
+fn fast_engine_within_3_percent_with_the_detectors_noise_alone() {
+    let failures = disagreements(&cases(&["laser.linewidth_hz=0"], &[10.0, 30.0, -50.0]));
     assert!(failures.is_empty(), "engines disagree at {failures:?}");
 }
