@@ -773,15 +773,7 @@ impl FastOptics {
             }
         }
         let n = NONLINEAR_PERIODS as f64;
-        let b = blocks.len() as f64;
-        let block_mean = [0, 1].map(|d| blocks.iter().map(|x| x[d]).sum::<f64>() / b);
-        let low = |i: usize, j: usize| {
-            blocks
-                .iter()
-                .map(|x| (x[i] - block_mean[i]) * (x[j] - block_mean[j]))
-                .sum::<f64>()
-                / ((b - 1.0) * NONLINEAR_BLOCK as f64)
-        };
+        let low = |i: usize, j: usize| sample_covariance(&blocks, i, j) / NONLINEAR_BLOCK as f64;
         let mean_u = sum / n;
         LaserNoise {
             cw: low(0, 0),
@@ -957,6 +949,17 @@ fn advance_position(position: f64, step: f64) -> f64 {
     } else {
         next
     }
+}
+
+/// The sample covariance of components `i` and `j` of paired values.
+fn sample_covariance(values: &[[f64; 2]], i: usize, j: usize) -> f64 {
+    let n = values.len() as f64;
+    let mean = [0, 1].map(|d| values.iter().map(|x| x[d]).sum::<f64>() / n);
+    values
+        .iter()
+        .map(|x| (x[i] - mean[i]) * (x[j] - mean[j]))
+        .sum::<f64>()
+        / (n - 1.0)
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -1226,16 +1229,7 @@ mod tests {
             n.cw_lag
         );
         // Block means of 1000 periods: the low-frequency variances and covariance per period.
-        let b = blocks.len() as f64;
-        let bm = [0, 1].map(|d| blocks.iter().map(|x| x[d]).sum::<f64>() / b);
-        let cov = |i: usize, j: usize| {
-            blocks
-                .iter()
-                .map(|x| (x[i] - bm[i]) * (x[j] - bm[j]))
-                .sum::<f64>()
-                / (b - 1.0)
-                * 1000.0
-        };
+        let cov = |i: usize, j: usize| sample_covariance(&blocks, i, j) * 1000.0;
         // 400 blocks: the variances' standard error is 7 %.
         assert!(
             (cov(0, 0) / n.cw - 1.0).abs() < 0.25,
