@@ -34,14 +34,16 @@ struct Case {
 const FAST_PAIRS: u64 = 2;
 
 /// The field engine's pairs and seconds per run at a rate, for a standard error of the mean
-/// comparison near 3 ppm: a pair's mean scatters by about 10, 15 and 17 ppm at 10, 30 and
-/// 50 °/s over 8 s (the even-order noise grows with the rate), measured over 12 pairs. With
-/// three pairs of 8 s at 10 °/s (the first budget) the scatter of three means understated
-/// the error by half, and every configuration shared its seeds: all three showed the same
-/// +9 ppm, which twelve pairs put at +4 ± 3.
+/// comparison near 3 ppm (2.5 at 10 °/s) and of the noise ratio near 1 %: a pair's mean
+/// scatters by about 10, 15 and 17 ppm at 10, 30 and 50 °/s over 8 s (the even-order noise
+/// grows with the rate), measured over 12 pairs, and one run's standard deviation over 10 s
+/// by about 3 % (8 seeds; a mirrored twin's is nearly the same). With three pairs of 8 s at
+/// 10 °/s (the first budget) the scatter of three means understated the error by half, and
+/// every configuration shared its seeds; with two pairs at rest the noise ratio was known to
+/// 3 % only.
 fn budget(rate_deg_s: f64) -> (u64, f64) {
     match rate_deg_s.abs() as u32 {
-        0 => (2, 10.0),
+        0 => (8, 10.0),
         10 => (24, 8.0),
         30 => (10, 20.0),
         _ => (8, 32.0),
