@@ -68,13 +68,7 @@ pub fn calibrate_amplitude(
             .collect();
         for &amplitude_vpp in &amplitudes {
             check_interrupt(interrupt, &step)?;
-            let setting = plan
-                .sawtooth_at(rate_deg_s, amplitude_vpp)
-                .map_err(|e| fault(e.to_string()))?;
-            plan.config
-                .ramp_limits()
-                .check(&setting)
-                .map_err(|e| fault(format!("{amplitude_vpp:.3} Vpp: {e}")))?;
+            let setting = checked_setting(plan, rate_deg_s, amplitude_vpp).map_err(fault)?;
             frequency_hz = setting.frequency_hz;
             let stats = record_setting(
                 bench,
@@ -157,6 +151,25 @@ pub(crate) fn first_equivalent_step(plan: &LoadedPlan) -> StepPlan {
         .into_iter()
         .find(|s| s.method == Method::Equivalent)
         .expect("validated: the plan has equivalent steps")
+}
+
+/// A calibration's setting for `rate_deg_s` at `amplitude_vpp` (the plan's flyback
+/// pre-compensation applied) within the generator's limits; an error names the setting.
+pub(crate) fn checked_setting(
+    plan: &LoadedPlan,
+    rate_deg_s: f64,
+    amplitude_vpp: f64,
+) -> Result<SawtoothSetting, String> {
+    let refuse =
+        |e: &dyn std::fmt::Display| format!("{rate_deg_s} °/s at {amplitude_vpp:.3} Vpp: {e}");
+    let setting = plan
+        .sawtooth_at(rate_deg_s, amplitude_vpp)
+        .map_err(|e| refuse(&e))?;
+    plan.config
+        .ramp_limits()
+        .check(&setting)
+        .map_err(|e| refuse(&e))?;
+    Ok(setting)
 }
 
 /// Sets `setting` on the generator and records `settle_dwell` samples of the gyro under

@@ -63,7 +63,7 @@ use rfog_run::run_dir::{utc_now, JournalEvent, RunDir, RunRecord, SampleTag, Ste
 use rfog_run::{LoadedPlan, Method};
 use rfog_sim::fast::DiscriminantTable;
 
-use crate::calibration::{first_equivalent_step, generator, record_setting};
+use crate::calibration::{checked_setting, first_equivalent_step, generator, record_setting};
 use crate::sequencer::{Bench, SequenceError};
 
 /// Standard uncertainty of the fit's model itself, s, added in quadrature to the fit's: the
@@ -105,7 +105,6 @@ pub fn calibrate_flyback(
     let dwell = plan.samples_in(c.dwell_s.unwrap_or(plan.plan.dwell_s));
     let rate_hz = bench.gyro.sample_rate_hz();
     let amplitude_vpp = plan.config.sawtooth_amplitude_vpp();
-    let limits = plan.config.ramp_limits();
     let mut points = Vec::with_capacity(2 * rates.len());
     let mut elapsed = 0usize;
     let order = rates
@@ -113,12 +112,7 @@ pub fn calibrate_flyback(
         .map(|&r| (1, r))
         .chain(rates.iter().rev().map(|&r| (2, r)));
     for (sweep, rate_deg_s) in order {
-        let setting = plan
-            .sawtooth_at(rate_deg_s, amplitude_vpp)
-            .map_err(|e| fault(e.to_string()))?;
-        limits
-            .check(&setting)
-            .map_err(|e| fault(format!("{rate_deg_s} °/s: {e}")))?;
+        let setting = checked_setting(plan, rate_deg_s, amplitude_vpp).map_err(fault)?;
         let tag = SampleTag {
             step: step.index,
             method: Method::Equivalent,
